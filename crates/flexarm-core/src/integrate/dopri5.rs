@@ -56,7 +56,8 @@ const EXPO1: f64 = 0.2 - BETA * 0.75;
 pub(super) struct Dopri5 {
     k: [Vec<f64>; 7],
     y: Vec<f64>,
-    atol: f64,
+    /// Per-component absolute tolerances.
+    atol: Vec<f64>,
     rtol: f64,
     /// Error of the last accepted step (the "I" memory of the PI controller).
     err_old: f64,
@@ -64,11 +65,11 @@ pub(super) struct Dopri5 {
 }
 
 impl Dopri5 {
-    pub(super) fn new(n: usize, opts: &IntegratorOptions) -> Self {
+    pub(super) fn new(n: usize, opts: &IntegratorOptions, atol: Vec<f64>) -> Self {
         Dopri5 {
             k: std::array::from_fn(|_| vec![0.0; n]),
             y: vec![0.0; n],
-            atol: opts.atol,
+            atol,
             rtol: opts.rtol,
             err_old: 1e-4,
             last_rejected: false,
@@ -131,7 +132,7 @@ impl Stepper for Dopri5 {
                     + E6 * k[5][i]
                     + E7 * k[6][i]);
         }
-        let err = wrms(&self.y, x, x_new, self.atol, self.rtol);
+        let err = wrms(&self.y, x, x_new, &self.atol, self.rtol);
         let err = if err.is_finite() { err } else { f64::INFINITY };
 
         // PI controller: h_new = h · safe · err^(−EXPO1) · err_old^BETA, bounded.

@@ -28,6 +28,11 @@ pub trait OdeSystem {
     /// the `events` slice given to [`integrate`]) exactly at time `t`. The system
     /// switches its discrete mode here; it may also modify the state `x`.
     fn event(&mut self, _index: usize, _t: f64, _x: &mut [f64]) {}
+    /// Per-component absolute-tolerance scales: component i is integrated with the
+    /// absolute tolerance `atol · scale[i]` (`scale` arrives filled with 1; entries must
+    /// stay finite and > 0). Lets slow states such as adapted parameters carry a tighter
+    /// allowance than the state's magnitude would give them.
+    fn atol_scale(&self, _scale: &mut [f64]) {}
 }
 
 /// One-step method used by [`integrate`].
@@ -202,13 +207,14 @@ fn eval<S: OdeSystem>(sys: &mut S, stats: &mut Stats, t: f64, x: &[f64], dx: &mu
     sys.rhs(t, x, dx);
 }
 
-/// Weighted RMS norm of `e` with weights atol + rtol·max(|a_i|, |b_i|).
-fn wrms(e: &[f64], a: &[f64], b: &[f64], atol: f64, rtol: f64) -> f64 {
+/// Weighted RMS norm of `e` with weights atol_i + rtol·max(|a_i|, |b_i|).
+fn wrms(e: &[f64], a: &[f64], b: &[f64], atol: &[f64], rtol: f64) -> f64 {
     let sum: f64 = e
         .iter()
         .zip(a.iter().zip(b))
-        .map(|(&ei, (&ai, &bi))| {
-            let r = ei / (atol + rtol * ai.abs().max(bi.abs()));
+        .zip(atol)
+        .map(|((&ei, (&ai, &bi)), &at)| {
+            let r = ei / (at + rtol * ai.abs().max(bi.abs()));
             r * r
         })
         .sum();
@@ -232,12 +238,13 @@ fn initial_step<S: OdeSystem>(
     order: i32,
     span: f64,
     opts: &IntegratorOptions,
+    atol: &[f64],
     x1: &mut [f64],
     f1: &mut [f64],
     stats: &mut Stats,
 ) -> f64 {
-    let dnf = wrms(f0, x, x, opts.atol, opts.rtol);
-    let dny = wrms(x, x, x, opts.atol, opts.rtol);
+    let dnf = wrms(f0, x, x, atol, opts.rtol);
+    let dny = wrms(x, x, x, atol, opts.rtol);
     let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
         1e-6
     } else {
@@ -251,7 +258,7 @@ fn initial_step<S: OdeSystem>(
     for i in 0..x.len() {
         f1[i] -= f0[i];
     }
-    let der2 = wrms(f1, x, x, opts.atol, opts.rtol) / h;
+    let der2 = wrms(f1, x, x, atol, opts.rtol) / h;
     let der12 = der2.max(dnf);
     let h1 = if !der12.is_finite() {
         h * 1e-3
@@ -300,25 +307,33 @@ pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     }
     check_sorted("t_out", t_out, Some(t0))?;
     check_sorted("events", events, None)?;
+    let mut atol = vec![1.0; n];
+    sys.atol_scale(&mut atol);
+    if let Some(i) = atol.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(FlexError::param(format!("atol_scale[{i}]"), atol[i], "must be finite and > 0"));
+    }
+    atol.iter_mut().for_each(|s| *s *= opts.atol);
     let result = match opts.method {
         Method::Dopri5 => drive(
-            &mut Dopri5::new(n, opts),
+            &mut Dopri5::new(n, opts, atol.clone()),
             sys,
             t0,
             x0,
             t_out,
             events,
             opts,
+            &atol,
             record,
         ),
         Method::Radau5 => drive(
-            &mut Radau5::new(n, opts),
+            &mut Radau5::new(n, opts, &atol),
             sys,
             t0,
             x0,
             t_out,
             events,
             opts,
+            &atol,
             record,
         ),
     };
@@ -372,6 +387,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     t_out: &[f64],
     events: &[f64],
     opts: &IntegratorOptions,
+    atol: &[f64],
     mut record: F,
 ) -> (Status, Stats) {
     let n = x0.len();
@@ -415,6 +431,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                 M::ORDER,
                 tb - t,
                 opts,
+                atol,
                 &mut x_out,
                 &mut scratch,
                 &mut stats,
@@ -763,5 +780,48 @@ pub(crate) mod tests {
         assert_eq!(run(&[1.0], &[1.0], &[0.5, 0.2]), "events");
         assert_eq!(run(&[1.0, 2.0], &[1.0], &[]), "x0");
         assert_eq!(run(&[f64::INFINITY], &[1.0], &[]), "x0");
+    }
+
+    /// ẋ = −x in both components from x = 1e-3 with atol = 1e-4, rtol = 1e-3: the
+    /// allowance is atol for both unless component 1 gets the scale 1e-6, which leaves
+    /// rtol·|x| ≈ 1e-6. The run with the scale must be that accurate (exact solution
+    /// 1e-3·e^{−t}) and far more accurate than without it; a non-positive scale is an
+    /// error naming its index.
+    struct ScaledPair(f64);
+
+    impl OdeSystem for ScaledPair {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) {
+            dx[0] = -x[0];
+            dx[1] = -x[1];
+        }
+        fn atol_scale(&self, scale: &mut [f64]) {
+            scale[1] = self.0;
+        }
+    }
+
+    #[test]
+    fn per_component_atol_scale_tightens_the_error_test() {
+        for method in [Method::Dopri5, Method::Radau5] {
+            let o = opts(method, 1e-3, 1e-4);
+            let t_out = [0.0, 1.0, 2.0, 5.0];
+            let max_err = |scale: f64| {
+                let mut err = 0.0f64;
+                integrate(&mut ScaledPair(scale), 0.0, &[1e-3, 1e-3], &t_out, &[], &o, |_, t, x| {
+                    err = err.max((x[1] - 1e-3 * (-t).exp()).abs());
+                })
+                .unwrap();
+                err
+            };
+            let (loose, tight) = (max_err(1.0), max_err(1e-6));
+            assert!(tight < 1e-6, "{method:?}: {tight:e}");
+            // a 100× tighter allowance: global error down by 100^(p/(p+1)) for a local
+            // error control of order p; at least 10× for both methods
+            assert!(loose > 10.0 * tight, "{method:?}: {loose:e} vs {tight:e}");
+            let bad = integrate(&mut ScaledPair(0.0), 0.0, &[1.0, 1.0], &t_out, &[], &o, |_, _, _| {});
+            assert!(matches!(bad, Err(FlexError::InvalidParameter { ref field, .. }) if field == "atol_scale[1]"));
+        }
     }
 }

@@ -267,7 +267,8 @@ fn condensed_solve<T: ComplexField<RealField = f64> + Copy>(
 pub(super) struct Radau5 {
     n: usize,
     tab: Tableau,
-    atol: f64,
+    /// Per-component absolute tolerances (mapped like rtol, see the module doc).
+    atol: Vec<f64>,
     rtol: f64,
     /// Newton stopping tolerance (relative to the weighted norm).
     fnewt: f64,
@@ -306,9 +307,9 @@ pub(super) struct Radau5 {
 }
 
 impl Radau5 {
-    pub(super) fn new(n: usize, opts: &IntegratorOptions) -> Self {
+    pub(super) fn new(n: usize, opts: &IntegratorOptions, atol: &[f64]) -> Self {
         let rtol = 0.1 * opts.rtol.powf(2.0 / 3.0);
-        let atol = rtol * opts.atol / opts.rtol;
+        let atol = atol.iter().map(|a| rtol * a / opts.rtol).collect();
         let v = || vec![0.0; n];
         Radau5 {
             n,
@@ -488,7 +489,7 @@ impl Radau5 {
         }
         let (g, m) = (self.tab.gamma / h, self.m2);
         condensed_solve(&self.e1, &self.piv1, &self.jac, n, m, g, &mut self.tmp);
-        let mut err = wrms(&self.tmp, x, x_new, self.atol, self.rtol);
+        let mut err = wrms(&self.tmp, x, x_new, &self.atol, self.rtol);
         if err >= 1.0 && (!self.have_acc || self.last_rejected) {
             // Improved estimate for stiff components: one more filtering pass.
             for k in 0..n {
@@ -499,7 +500,7 @@ impl Radau5 {
                 self.tmp[k] = self.ftmp[k] + self.ez[k];
             }
             condensed_solve(&self.e1, &self.piv1, &self.jac, n, m, g, &mut self.tmp);
-            err = wrms(&self.tmp, x, x_new, self.atol, self.rtol);
+            err = wrms(&self.tmp, x, x_new, &self.atol, self.rtol);
         }
         if err.is_finite() {
             err.max(1e-10)
@@ -567,7 +568,7 @@ impl Stepper for Radau5 {
             self.fact_h = h;
         }
         for k in 0..n {
-            self.sc[k] = self.atol + self.rtol * x[k].abs();
+            self.sc[k] = self.atol[k] + self.rtol * x[k].abs();
         }
         // Newton start: the previous collocation polynomial continued, or zero.
         if self.have_acc {
