@@ -17,9 +17,10 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use rayon::prelude::*;
 
+use crate::control::sim_model::MAX_IM_DIM;
 use crate::control::{
     exosystem, AdaptiveController, AdaptiveGains, NonAdaptiveGains, PdGains, PiecewiseConstant, RefSample,
-    Reference, VibrationFeedback, ADAPTIVE_CONTROLLER_STATES,
+    Reference, SimController, SimInternalModel, StabilityCheck, VibrationFeedback, ADAPTIVE_CONTROLLER_STATES,
 };
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, IntegratorOptions, OdeSystem, Stats, Status};
@@ -79,8 +80,17 @@ pub trait Controller: Send + Sync + Debug {
     fn adaptation_start(&self) -> Option<f64> {
         None
     }
-    /// Adapted-frequency diagnostic (per joint, the two frequencies of F + GΨ̂), if any.
+    /// Adapted-frequency diagnostic, if any: per joint the lowest and the highest
+    /// frequency of F + GΨ̂ (equal for a one-frequency internal model).
     fn adapted_frequencies(&self, _x: &[f64]) -> Option<[[f64; 2]; 2]> {
+        None
+    }
+    /// Absolute-tolerance scales of the internal states (n_c; filled with 1 on entry),
+    /// see [`crate::integrate::OdeSystem::atol_scale`].
+    fn atol_scale(&self, _scale: &mut [f64]) {}
+    /// Linear stability of the nominal loop at σ0 and along the σ path through the
+    /// scheduled values `sigmas`, computed before a run ([`crate::control::linear_check`]).
+    fn linear_stability(&self, _sigmas: &[f64]) -> Option<StabilityCheck> {
         None
     }
 }
@@ -180,6 +190,58 @@ impl Controller for Adaptive {
     fn adaptation_start(&self) -> Option<f64> {
         Some(self.ctrl.internal_model.params().t_adapt).filter(|t| t.is_finite())
     }
+    fn linear_stability(&self, sigmas: &[f64]) -> Option<StabilityCheck> {
+        Some(self.ctrl.linear_stability(sigmas))
+    }
+}
+
+/// The Serrani–Isidori–Marconi adaptive internal model + high-gain observer + its
+/// stabiliser ([`crate::control::sim_model`]), beside the paper's [`Adaptive`].
+#[derive(Debug, Clone, Copy)]
+pub struct SimAdaptive {
+    pub ctrl: SimController,
+    pub observer_init: ObserverInit,
+}
+
+impl Controller for SimAdaptive {
+    fn name(&self) -> &'static str {
+        "sim"
+    }
+    fn n_states(&self) -> usize {
+        self.ctrl.n_states()
+    }
+    fn state_names(&self) -> Vec<String> {
+        self.ctrl.state_names()
+    }
+    fn init(&self, m: &Measurement, x: &mut [f64]) {
+        let e = m.error();
+        let xhat0 = match self.observer_init {
+            ObserverInit::MeasuredError => [[e[0], 0.0], [e[1], 0.0]],
+            ObserverInit::Zero => [[0.0; 2]; 2],
+        };
+        self.ctrl.initial_state(xhat0, x);
+    }
+    fn state_rhs(&self, m: &Measurement, x: &[f64], dx: &mut [f64]) {
+        self.ctrl.rhs(x, m.error(), m.adapting, dx);
+    }
+    fn command(&self, m: &Measurement, x: &[f64]) -> Command {
+        Command::Acceleration { nu0: self.ctrl.known_part(x, m.reference.acc), ka: self.ctrl.accel_coeff() }
+    }
+    fn adapted_frequencies(&self, x: &[f64]) -> Option<[[f64; 2]; 2]> {
+        let m = self.ctrl.internal_model.dim() / 2;
+        let mut f = [0.0; MAX_IM_DIM];
+        self.ctrl.adapted_frequencies_into(x, &mut f[..2 * m]);
+        Some([[f[0], f[m - 1]], [f[m], f[2 * m - 1]]])
+    }
+    fn adaptation_start(&self) -> Option<f64> {
+        Some(self.ctrl.internal_model.params().t_adapt).filter(|t| t.is_finite())
+    }
+    fn atol_scale(&self, scale: &mut [f64]) {
+        self.ctrl.tolerance_scale(scale);
+    }
+    fn linear_stability(&self, sigmas: &[f64]) -> Option<StabilityCheck> {
+        Some(self.ctrl.linear_stability(sigmas))
+    }
 }
 
 /// A data description of the built-in controllers: what [`ControllerSpec::build`]
@@ -196,6 +258,22 @@ pub enum ControllerSpec {
     NonAdaptive(NonAdaptiveGains),
     /// [`Adaptive`]: gains `kc1`, `kc2`, `ka`.
     Adaptive { ctrl: AdaptiveController, observer_init: ObserverInit },
+    /// [`SimAdaptive`]: gains `k_s`, `k`, `ka`, `gamma`, `mu` and the F pole groups `f_re{i}`, `f_im{i}` (see [`SIM_GAIN_NAMES`]).
+    Sim { ctrl: SimController, observer_init: ObserverInit },
+}
+
+/// Tunable names of the SIM controller; one with n F pole groups has the first
+/// 5 + 2n (`f_re{i}`, `f_im{i}`: real and imaginary part of group i; im = 0 is one real
+/// pole, im > 0 the pair re ± j im).
+pub const SIM_GAIN_NAMES: [&str; 5 + 2 * MAX_IM_DIM] = [
+    "k_s", "k", "ka", "gamma", "mu", "f_re0", "f_im0", "f_re1", "f_im1", "f_re2", "f_im2", "f_re3", "f_im3", "f_re4",
+    "f_im4", "f_re5", "f_im5", "f_re6", "f_im6", "f_re7", "f_im7",
+];
+
+/// Index i and part (0 = re, 1 = im) of a name `f_re{i}` / `f_im{i}`.
+fn pole_name(name: &str) -> Option<(usize, usize)> {
+    let (part, idx) = if let Some(r) = name.strip_prefix("f_re") { (0, r) } else { (1, name.strip_prefix("f_im")?) };
+    Some((idx.parse().ok()?, part))
 }
 
 impl ControllerSpec {
@@ -206,6 +284,7 @@ impl ControllerSpec {
             ControllerSpec::Pd(_) => "pd",
             ControllerSpec::NonAdaptive(_) => "nonadaptive",
             ControllerSpec::Adaptive { .. } => "adaptive",
+            ControllerSpec::Sim { .. } => "sim",
         }
     }
 
@@ -216,6 +295,7 @@ impl ControllerSpec {
             ControllerSpec::Pd(_) => &["pd_kp", "pd_kd"],
             ControllerSpec::NonAdaptive(_) => &["kp", "kd", "ka"],
             ControllerSpec::Adaptive { .. } => &["kc1", "kc2", "ka"],
+            ControllerSpec::Sim { ctrl, .. } => &SIM_GAIN_NAMES[..5 + 2 * ctrl.internal_model.params().n_groups],
         }
     }
 
@@ -226,6 +306,7 @@ impl ControllerSpec {
             ControllerSpec::Pd(g) => Arc::new(JointPd(g)),
             ControllerSpec::NonAdaptive(g) => Arc::new(NonAdaptive(g)),
             ControllerSpec::Adaptive { ctrl, observer_init } => Arc::new(Adaptive { ctrl, observer_init }),
+            ControllerSpec::Sim { ctrl, observer_init } => Arc::new(SimAdaptive { ctrl, observer_init }),
         }
     }
 
@@ -240,6 +321,20 @@ impl ControllerSpec {
             (ControllerSpec::Adaptive { ctrl, .. }, "kc1") => Ok(ctrl.gains.kc1),
             (ControllerSpec::Adaptive { ctrl, .. }, "kc2") => Ok(ctrl.gains.kc2),
             (ControllerSpec::Adaptive { ctrl, .. }, "ka") => Ok(ctrl.gains.ka),
+            (ControllerSpec::Sim { ctrl, .. }, _) if self.gain_names().contains(&name) => {
+                let p = ctrl.internal_model.params();
+                Ok(match name {
+                    "k_s" => p.k_s,
+                    "k" => p.k,
+                    "ka" => p.ka,
+                    "gamma" => p.gamma,
+                    "mu" => p.mu,
+                    _ => {
+                        let (i, part) = pole_name(name).ok_or_else(|| self.unknown_gain(name))?;
+                        p.f_poles[i][part]
+                    }
+                })
+            }
             _ => Err(self.unknown_gain(name)),
         }
     }
@@ -262,6 +357,21 @@ impl ControllerSpec {
                     "kc2" => AdaptiveGains::new(g.kc1, value, g.ka),
                     _ => AdaptiveGains::new(g.kc1, g.kc2, value),
                 }?;
+            }
+            (ControllerSpec::Sim { ctrl, .. }, _) if self.gain_names().contains(&name) => {
+                let mut p = *ctrl.internal_model.params();
+                match name {
+                    "k_s" => p.k_s = value,
+                    "k" => p.k = value,
+                    "ka" => p.ka = value,
+                    "gamma" => p.gamma = value,
+                    "mu" => p.mu = value,
+                    _ => {
+                        let (i, part) = pole_name(name).ok_or_else(|| self.unknown_gain(name))?;
+                        p.f_poles[i][part] = value;
+                    }
+                }
+                ctrl.internal_model = SimInternalModel::new(p)?;
             }
             _ => return Err(self.unknown_gain(name)),
         }
@@ -349,9 +459,35 @@ pub struct ClosedLoopResult {
     /// Adapted frequencies per joint (N × 4: joint 1 low, high, joint 2 low, high);
     /// empty for controllers without an internal model.
     pub adapted_frequency: Vec<f64>,
+    /// Linear stability of the nominal loop predicted before the run (controllers with
+    /// an internal model; `stable()` false flags a design predicted to diverge).
+    pub stability: Option<StabilityCheck>,
     pub validity: ValidityMonitor,
     pub status: Status,
     pub stats: Stats,
+}
+
+impl ClosedLoopResult {
+    /// Time-to-5 %-of-σ metric (any `tol`): the delay after `t_from` from which on the
+    /// lowest adapted frequency of `joint` stays within `tol`·σ(t) of σ(t) up to the end
+    /// of the record; 0 if it holds from `t_from` on, `None` if it is outside at the last
+    /// sample or there is no adapted-frequency diagnostic. Samples before `t_from` are
+    /// ignored.
+    pub fn adaptation_time(&self, joint: usize, t_from: f64, tol: f64) -> Option<f64> {
+        if self.adapted_frequency.len() != 4 * self.t.len() || joint > 1 {
+            return None;
+        }
+        let inside = |i: usize| (self.adapted_frequency[4 * i + 2 * joint] - self.sigma[i]).abs() <= tol * self.sigma[i].abs();
+        let first = self.t.iter().position(|&t| t >= t_from)?;
+        let mut start = None;
+        for i in (first..self.t.len()).rev() {
+            if !inside(i) {
+                break;
+            }
+            start = Some(i);
+        }
+        start.map(|i| if i == first { 0.0 } else { self.t[i] - t_from })
+    }
 }
 
 /// Event kinds of the closed loop, merged into one time-sorted list.
@@ -564,6 +700,11 @@ impl OdeSystem for ClosedLoop<'_> {
         }
     }
 
+    fn atol_scale(&self, scale: &mut [f64]) {
+        let (n, nc) = (self.n(), self.nc_states());
+        self.cfg.controller.atol_scale(&mut scale[2 * n..2 * n + nc]);
+    }
+
     fn event(&mut self, index: usize, _t: f64, _x: &mut [f64]) {
         match self.events[index].1 {
             Event::Payload => {
@@ -641,6 +782,7 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         controller_state: Vec::with_capacity(nc * cap),
         controller_state_names: cfg.controller.state_names(),
         adapted_frequency: Vec::with_capacity(if has_im { 4 * cap } else { 0 }),
+        stability: cfg.controller.linear_stability(cfg.exosystem.as_ref().map_or(&[][..], |e| e.sigma.values())),
         validity: ValidityMonitor::default(),
         status: Status::Ok,
         stats: Stats::default(),

@@ -331,6 +331,7 @@ mod tests {
             controller_state: vec![],
             controller_state_names: vec![],
             adapted_frequency: vec![],
+            stability: None,
             validity: ValidityMonitor::default(),
             status,
             stats: Stats::default(),

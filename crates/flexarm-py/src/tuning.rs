@@ -189,6 +189,7 @@ fn tune_cost<'py>(
         controller_state: vec![],
         controller_state_names: vec![],
         adapted_frequency: vec![],
+        stability: None,
         validity: ValidityMonitor::default(),
         status: st,
         stats: Stats::default(),

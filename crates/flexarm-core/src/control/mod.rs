@@ -12,6 +12,8 @@
 //! | [`exosystem`] | ẇ = S(σ)w, τ_d = w (SPEC 3.4) | 2: `[w1, w2]` |
 //! | [`observer`] | high-gain observer of (e, ė) per joint (SPEC 3.2) | 2 per joint: `[ê, ė̂]` |
 //! | [`internal_model`] | adaptive internal model per joint (SPEC 3.3) | 8 per joint: `[ζ1..ζ4, Ψ̂1..Ψ̂4]` |
+//! | [`sim_model`] | SIM (Serrani–Isidori–Marconi) adaptive internal model: ζ driven by the applied control | 2d per joint: `[ζ, Ψ̂ − Ψ0]` |
+//! | [`linear_check`] | linear stability of the nominal loop with Ψ̂ frozen, along the σ path | – |
 //! | [`stabiliser`] | error-feedback laws ν0 (ν = ν0 − ka θ̈), PD baseline, vibration feedback | – |
 //!
 //! # State layout of the adaptive controller
@@ -36,16 +38,20 @@
 
 pub mod exosystem;
 pub mod internal_model;
+pub mod linear_check;
 pub mod observer;
 pub mod reference;
 pub mod schedule;
+pub mod sim_model;
 pub mod stabiliser;
 
 pub use exosystem::{Exosystem, EXO_STATES};
 pub use internal_model::{sat, InternalModel, InternalModelParams, IM_STATES};
 pub use observer::{HighGainObserver, OBSERVER_STATES};
 pub use reference::{RefSample, Reference};
+pub use linear_check::{JointLoop, StabilityCheck};
 pub use schedule::PiecewiseConstant;
+pub use sim_model::{SimController, SimInternalModel, SimParams};
 pub use stabiliser::{AdaptiveGains, NonAdaptiveGains, PdGains, VibrationFeedback};
 
 use crate::{FlexError, Result};
@@ -178,6 +184,35 @@ impl AdaptiveController {
     /// The coefficient of θ̈ in ν = ν0 − ka θ̈.
     pub fn accel_coeff(&self) -> f64 {
         self.gains.ka
+    }
+
+    /// The nominal per-joint loop (see [`linear_check`]): ζ̇ = (F + GΨ)ζ − K G ϑ̂,
+    /// u = Ψζ − Kc1 ê − Kc2 ė̂.
+    pub fn joint_loop(&self) -> JointLoop {
+        let (p, f) = (self.internal_model.params(), self.internal_model.f_matrix());
+        JointLoop {
+            observer: self.observer,
+            k: p.k,
+            ka: self.gains.ka,
+            c_e: -self.gains.kc1,
+            c_edot: -self.gains.kc2,
+            a_fixed: nalgebra::DMatrix::from_fn(4, 4, |r, c| f[(r, c)]),
+            psi_in_a: true,
+            b_theta: vec![0.0, 0.0, 0.0, -p.k_zeta],
+            b_u: vec![0.0; 4],
+        }
+    }
+
+    /// Linear stability of the nominal loop at σ0 and along the σ path through the
+    /// scheduled `sigmas`, Ψ frozen at Ψ(σ) = row Φ(σ) − row F.
+    pub fn linear_stability(&self, sigmas: &[f64]) -> StabilityCheck {
+        let l = self.joint_loop();
+        let f = self.internal_model.f_last_row();
+        let path = linear_check::sigma_path(self.internal_model.params().sigma0, sigmas);
+        StabilityCheck::along(&path, |s| {
+            let phi = internal_model::phi_last_row(s);
+            l.max_real_part(&[phi[0] - f[0], phi[1] - f[1], phi[2] - f[2], phi[3] - f[3]])
+        })
     }
 
     /// Adapted-frequency diagnostic per joint (see [`InternalModel::adapted_frequencies`]).

@@ -1,0 +1,182 @@
+//! Benchmark of the adaptive internal models (issue 10): the SIM designs of case 1,
+//! case 2 and the g = 10 variant, the paper's literal law, and robustness variants.
+//! Prints the markdown tables of `benchmarks/results/adaptive_sim.md`.
+//!
+//!     cargo run --release -p flexarm-core --example adaptive_sim
+//!
+//! Conditions (issue 10): exact controller model (`paper` reduction for plant and
+//! controller), C_f = 0, quintic reference 0 → (π/2, −π/2) over 1.5 s, disturbance as
+//! joint acceleration, w(0) = (π/20, −π/20), dopri5 rtol 1e-8 / atol 1e-10, 10 ms grid.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::Arc;
+use std::time::Instant;
+
+use flexarm_core::closed_loop::*;
+use flexarm_core::control::*;
+use flexarm_core::integrate::IntegratorOptions;
+use flexarm_core::model::ArmModel;
+use flexarm_core::params::ArmParams;
+use flexarm_core::simulate::ValidityEnvelope;
+
+struct Case {
+    plant: ArmParams,
+    plant_reduction: &'static str,
+    payload: PiecewiseConstant,
+    w0: f64,
+    sigma: PiecewiseConstant,
+    t_end: f64,
+}
+
+fn nominal() -> ArmParams {
+    ArmParams { coulomb_friction: 0.0, ..Default::default() }
+}
+
+fn case(sigma: [f64; 2], t_end: f64) -> Case {
+    Case {
+        plant: nominal(),
+        plant_reduction: "paper",
+        payload: PiecewiseConstant::constant(nominal().payload_mass).unwrap(),
+        w0: PI / 20.0,
+        sigma: PiecewiseConstant::new(vec![7.0], sigma.to_vec()).unwrap(),
+        t_end,
+    }
+}
+
+fn run(c: &Case, controller: Arc<dyn Controller>) -> (ClosedLoopResult, f64) {
+    let plant = Arc::new(ArmModel::new(c.plant.clone(), c.plant_reduction.parse().unwrap()).unwrap());
+    let ctrl_model = Arc::new(ArmModel::new(nominal(), "paper".parse().unwrap()).unwrap());
+    let n = (c.t_end / 0.01).round() as usize;
+    let cfg = ClosedLoopConfig {
+        plant,
+        payload: c.payload.clone(),
+        controller_model: ctrl_model,
+        controller,
+        friction_compensation: true,
+        vibration: VibrationFeedback::off(),
+        reference: Reference::quintic([0.0; 2], [FRAC_PI_2, -FRAC_PI_2], 1.5).unwrap(),
+        exosystem: Some(Exosystem::new([c.w0, -c.w0], c.sigma.clone()).unwrap()),
+        disturbance_entry: DisturbanceEntry::Acceleration,
+        t_out: (0..=n).map(|i| i as f64 * 0.01).collect(),
+        q0: None,
+        qd0: None,
+        integrator: IntegratorOptions { rtol: 1e-8, atol: 1e-10, ..Default::default() },
+        envelope: ValidityEnvelope::default(),
+    };
+    let t0 = Instant::now();
+    let r = simulate_closed_loop(&cfg).unwrap();
+    (r, t0.elapsed().as_secs_f64())
+}
+
+fn sim(c: SimController) -> Arc<dyn Controller> {
+    Arc::new(SimAdaptive { ctrl: c, observer_init: ObserverInit::MeasuredError })
+}
+
+/// The same loop without an internal model: u = −K_s (ė̂ + k ê) behind the same
+/// observer (the paper's structure with K = γ = 0, Kc2 = K_s, Kc1 = k K_s).
+fn no_im(c: &SimController) -> Arc<dyn Controller> {
+    let p = c.internal_model.params();
+    let im = InternalModel::new(InternalModelParams { k: p.k, k_zeta: 0.0, gamma: 0.0, ..Default::default() }).unwrap();
+    let gains = AdaptiveGains::new(p.k * p.k_s, p.k_s, p.ka).unwrap();
+    let ctrl = AdaptiveController::new(c.observer, im, gains).unwrap();
+    Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError })
+}
+
+fn max_err(r: &ClosedLoopResult, a: f64, b: f64) -> f64 {
+    let n = r.ndof;
+    let mut m = 0.0f64;
+    for (i, &t) in r.t.iter().enumerate() {
+        if t >= a - 1e-9 && t <= b + 1e-9 {
+            for j in 0..2 {
+                m = m.max((r.q[i * n + j] - r.theta_ref[2 * i + j]).abs());
+            }
+        }
+    }
+    if r.t.last().copied().unwrap_or(0.0) < b - 1e-9 {
+        f64::NAN
+    } else {
+        m
+    }
+}
+
+fn f_at(r: &ClosedLoopResult, t: f64) -> [f64; 2] {
+    match r.t.iter().position(|&s| (s - t).abs() < 1e-9) {
+        Some(i) => [r.adapted_frequency[4 * i], r.adapted_frequency[4 * i + 2]],
+        None => [f64::NAN; 2],
+    }
+}
+
+fn fmt_t(x: Option<f64>) -> String {
+    x.map_or("never".into(), |v| format!("{v:.2}"))
+}
+
+fn stab(r: &ClosedLoopResult) -> String {
+    r.stability.map_or("–".into(), |s| {
+        format!("{} (max Re {:.3} at σ = {:.3})", if s.stable() { "stable" } else { "UNSTABLE" }, s.max_real_part, s.worst_sigma)
+    })
+}
+
+/// One row: name, status, t5 (joint 1/2), f(t_f), max|e| on the window, envelope, wall.
+fn row(name: &str, r: &ClosedLoopResult, wall: f64, t_f: f64, win: [f64; 2]) -> String {
+    let f = f_at(r, t_f);
+    format!(
+        "| {name} | {} | {} / {} | {:.4} / {:.4} | {:.2e} | {} | {} | {:.2} |",
+        r.status.as_str(),
+        fmt_t(r.adaptation_time(0, 7.0, 0.05)),
+        fmt_t(r.adaptation_time(1, 7.0, 0.05)),
+        f[0],
+        f[1],
+        max_err(r, win[0], win[1]),
+        r.validity.within_envelope,
+        stab(r),
+        wall
+    )
+}
+
+fn main() {
+    let header = "| run | status | t5 after switch (s), joint 1 / 2 | f(t_f) joint 1 / 2 | max\\|e\\| window (rad) | in envelope | linear check | wall (s) |\n|---|---|---|---|---|---|---|---|";
+    let c1 = SimController::design_case1();
+    let c2 = SimController::design_case2();
+    let g10 = SimController::design_g10();
+
+    println!("## Issue numbers\n\n{header}");
+    let k1 = case([1.0, 2.0], 20.0);
+    let (r, w) = run(&k1, sim(c1));
+    let e_sim = max_err(&r, 18.0, 20.0);
+    println!("{}", row("case 1 SIM (t_f = 20, window [18, 20])", &r, w, 20.0, [18.0, 20.0]));
+    let (r0, w) = run(&k1, no_im(&c1));
+    let e_none = max_err(&r0, 18.0, 20.0);
+    println!("{}", row("case 1, same loop without internal model", &r0, w, 20.0, [18.0, 20.0]));
+    let k2 = case([10.0, 40.0], 14.0);
+    let (r, w) = run(&k2, sim(c2));
+    println!("{}", row("case 2 SIM (t_f = 14, window [12, 14])", &r, w, 14.0, [12.0, 14.0]));
+    let (r, w) = run(&k1, sim(g10));
+    println!("{}", row("g = 10 SIM, case 1 (t_f = 20, window [18, 20])", &r, w, 20.0, [18.0, 20.0]));
+    let paper = AdaptiveController::new(
+        HighGainObserver::default(),
+        InternalModel::default(),
+        AdaptiveGains::new(50.0, 10.0, 1.0).unwrap(),
+    )
+    .unwrap();
+    let (r, w) = run(&case([1.0, 2.0], 30.0), Arc::new(Adaptive { ctrl: paper, observer_init: ObserverInit::MeasuredError }));
+    let dev = (0..r.t.len()).map(|i| (r.adapted_frequency[4 * i] - 1.0).abs().max((r.adapted_frequency[4 * i + 2] - 1.0).abs())).fold(0.0, f64::max);
+    println!("{}", row("paper's law K = 0.001, γ = 1, Kc 50/10 (t_f = 30, window [28, 30])", &r, w, 30.0, [28.0, 30.0]));
+    println!("\ncase 1: error ratio without / with SIM internal model = {:.0}", e_none / e_sim);
+    println!("paper's law: max over 0–30 s of |f − 1| (both joints) = {dev:.2e}");
+
+    println!("\n## Robustness of the case-1 SIM design\n\n{header}");
+    let variants: Vec<(&str, Case)> = vec![
+        ("w(0) = (π/3, −π/3)", Case { w0: PI / 3.0, ..case([1.0, 2.0], 20.0) }),
+        ("w(0) = (π/6, −π/6)", Case { w0: PI / 6.0, ..case([1.0, 2.0], 20.0) }),
+        ("plant hub inertia 1.5× the controller's (input gain)", Case { plant: ArmParams { hub_inertia: 1.5 * nominal().hub_inertia, ..nominal() }, ..case([1.0, 2.0], 20.0) }),
+        ("plant payload 0.5 kg, controller 0.2 kg", Case { payload: PiecewiseConstant::constant(0.5).unwrap(), ..case([1.0, 2.0], 20.0) }),
+        ("payload schedule 0.2 → 1.2 → 0.5 kg (controller 0.2)", Case { payload: PiecewiseConstant::default_payload(), ..case([1.0, 2.0], 20.0) }),
+        ("plant cb(3,3), controller paper", Case { plant_reduction: "cb(3,3)", ..case([1.0, 2.0], 20.0) }),
+    ];
+    for (name, c) in &variants {
+        let (r, w) = run(c, sim(c1));
+        println!("{}", row(name, &r, w, 20.0, [18.0, 20.0]));
+        let (r, w) = run(c, no_im(&c1));
+        println!("{}", row(&format!("{name}, without internal model"), &r, w, 20.0, [18.0, 20.0]));
+    }
+}
