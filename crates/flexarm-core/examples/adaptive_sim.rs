@@ -164,6 +164,26 @@ fn main() {
     println!("\ncase 1: error ratio without / with SIM internal model = {:.0}", e_none / e_sim);
     println!("paper's law: max over 0–30 s of |f − 1| (both joints) = {dev:.2e}");
 
+    // The paper's structure at its most favourable tuning ("design set D" of
+    // adaptive_study.md: K = 1, F poles −3, −5, −5, −5, Kc 20/40, g = 10), formerly the
+    // "does not adapt" bands of tests/adaptive.rs, now measured here.
+    println!("\n## The paper's structure, design set D (60 s)\n\n{header}");
+    let d_set = |gamma: f64, k_zeta: f64| {
+        let im = InternalModel::new(InternalModelParams { k_zeta, gamma, f_poles: [-3.0, -5.0, -5.0, -5.0], ..Default::default() }).unwrap();
+        let ctrl = AdaptiveController::new(HighGainObserver::default(), im, AdaptiveGains::new(20.0, 40.0, 1.0).unwrap()).unwrap();
+        Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError }) as Arc<dyn Controller>
+    };
+    let flat = Case { sigma: PiecewiseConstant::constant(1.0).unwrap(), ..case([1.0, 1.0], 60.0) };
+    for (name, c, ctl) in [
+        ("D, σ = 1, γ = 1e5", &flat, d_set(1e5, 1.0)),
+        ("D, σ = 1, γ = 0 (fixed internal model at σ0)", &flat, d_set(0.0, 1.0)),
+        ("D, σ = 1, no internal model (K = γ = 0)", &flat, d_set(0.0, 0.0)),
+        ("D, σ 1 → 2 at 7 s, γ = 1e5", &case([1.0, 2.0], 60.0), d_set(1e5, 1.0)),
+    ] {
+        let (r, w) = run(c, ctl);
+        println!("{}", row(name, &r, w, 60.0, [50.0, 60.0]));
+    }
+
     println!("\n## Robustness of the case-1 SIM design\n\n{header}");
     let variants: Vec<(&str, Case)> = vec![
         ("w(0) = (π/3, −π/3)", Case { w0: PI / 3.0, ..case([1.0, 2.0], 20.0) }),
