@@ -74,6 +74,9 @@ class Result:
     reduction: str
     controller: str
     wall_time: float = field(default=float("nan"))
+    #: Linear stability of the nominal loop predicted before the run (controllers with an
+    #: internal model): ``{"stable", "max_real_part", "worst_sigma", "max_real_part_sigma0"}``.
+    stability: Optional[dict] = None
 
     @property
     def ok(self) -> bool:
@@ -183,6 +186,7 @@ def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Res
         reduction=d["reduction"],
         controller=d["controller"],
         wall_time=wall_time,
+        stability=d.get("stability"),
     )
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "Reference",
     "Observer",
     "InternalModel",
+    "Sim",
     "Controller",
     "Disturbance",
     "Scenario",
@@ -41,6 +42,9 @@ __all__ = [
     "adaptive_case1",
     "adaptive_case2",
     "large_exosystem",
+    "sim_case1",
+    "sim_case2",
+    "sim_g10",
     "SCENARIOS",
     "get",
 ]
@@ -287,12 +291,40 @@ class InternalModel(_Node):
 
 
 @dataclass
+class Sim(_Node):
+    """Serrani–Isidori–Marconi adaptive internal model per joint (issue 10; core
+    ``control::sim_model``): ζ̇ = (F + GΨ̂)ζ − ``k_s`` G s, ν = Ψ̂ζ − ``k_s`` s,
+    s = sat(``sat_level``, ė̂ + ``k`` ê), Ψ̂̇ = −``gamma`` s Wζ/(``mu`` + ζᵀWζ)
+    (``normalised``) or −``gamma`` s Wζ/``mu``; two states per frequency σ0·h for h in
+    ``harmonics``; ``f_poles``: groups (re, 0) = a real pole, (re, im > 0) = the pair
+    re ± j im; ``weights``: diag W (``None`` = all 1); ``tol_scale_*``: absolute-
+    tolerance scales of the ζ and Ψ̂ − Ψ0 states. ``ka`` and the observer come from the
+    :class:`Controller`.
+    """
+
+    harmonics: list[float] = field(default_factory=lambda: [1.0])
+    f_poles: list[tuple[float, float]] = field(default_factory=lambda: [(-3.0, 0.0), (-4.0, 0.0)])
+    k: float = 1.0
+    k_s: float = 20.0
+    sat_level: float = 1.0
+    gamma: float = 60.0
+    normalised: bool = True
+    mu: float = 1e-6
+    weights: Optional[list[float]] = None
+    t_adapt: float = 4.0
+    sigma0: float = 1.0
+    tol_scale_zeta: float = 1.0
+    tol_scale_psi: float = 1.0
+
+
+@dataclass
 class Controller(_Node):
     """Controller choice and gains (SPEC 2, 3).
 
     ``kind``: "nonadaptive" (SPEC 3.1: ``kp``, ``kd``, ``ka``), "adaptive" (SPEC 3.3:
     stabiliser ``kc1``, ``kc2`` tuned by BB-BC, plus ``ka``, ``observer``,
-    ``internal_model``), "pd" (SPEC 3.5 baseline: ``pd_kp``, ``pd_kd``) or "none".
+    ``internal_model``), "sim" (the Serrani–Isidori–Marconi structure: ``sim``, ``ka``,
+    ``observer``), "pd" (SPEC 3.5 baseline: ``pd_kp``, ``pd_kd``) or "none".
     ``vibration_gains``: K_f as 2 × n_flex row-major, empty = off (SPEC 3.1).
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
@@ -312,6 +344,7 @@ class Controller(_Node):
     model: Optional[Plant] = None
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)
+    sim: Sim = field(default_factory=Sim)
 
 
 @dataclass
@@ -451,12 +484,57 @@ def large_exosystem() -> Scenario:
                      disturbance=s.disturbance.replace(w0=(math.pi / 3, -math.pi / 3)))
 
 
+def sim_case1() -> Scenario:
+    """Issue 10, SIM design for case 1: exact controller model, C_f = 0, quintic reference
+    over 1.5 s, disturbance as joint acceleration, w0 = (π/20, −π/20), σ 1 → 2 at 7 s,
+    20 s; observer g = 50, one frequency, F poles −3, −4, K_s = 20, k = 1, γ = 60
+    (normalised, μ = 1e-6), adaptation from 4 s (benchmarks/results/adaptive_sim.md).
+    """
+    return Scenario(
+        name="sim-case1",
+        plant=Plant(coulomb_friction=0.0),
+        payload=PayloadSchedule.constant(),
+        controller=Controller(kind="sim", ka=1.0, observer=Observer(g=50.0), sim=Sim()),
+        reference=Reference(kind="quintic", target=(math.pi / 2, -math.pi / 2), duration=1.5),
+        disturbance=Disturbance(kind="exosystem", entry="acceleration", w0=(math.pi / 20, -math.pi / 20),
+                                sigma_times=[7.0], sigma_values=[1.0, 2.0]),
+        t_end=20.0,
+        dt_out=0.01,
+    )
+
+
+def sim_case2() -> Scenario:
+    """Issue 10, SIM design for case 2 (σ 10 → 40 at 7 s, 14 s): observer g = 100,
+    σ0 = 10, F poles −10 ± 10j, K_s = 50, γ = 200, W = diag(1600, 1).
+    """
+    s = sim_case1()
+    return s.replace(name="sim-case2", t_end=14.0,
+                     controller=s.controller.replace(
+                         observer=Observer(g=100.0),
+                         sim=Sim(sigma0=10.0, f_poles=[(-10.0, 10.0)], k_s=50.0, gamma=200.0,
+                                 weights=[1600.0, 1.0])),
+                     disturbance=s.disturbance.replace(sigma_values=[10.0, 40.0]))
+
+
+def sim_g10() -> Scenario:
+    """Issue 10, SIM design for case 1 behind the paper's g = 10 observer: F poles
+    −0.5 ± 1j, K_s = 20, γ = 30.
+    """
+    s = sim_case1()
+    return s.replace(name="sim-g10",
+                     controller=s.controller.replace(observer=Observer(g=10.0),
+                                                     sim=Sim(f_poles=[(-0.5, 1.0)], gamma=30.0)))
+
+
 SCENARIOS = {
     "nonadaptive": nonadaptive,
     "nonadaptive-smooth": nonadaptive_smooth,
     "adaptive-case1": adaptive_case1,
     "adaptive-case2": adaptive_case2,
     "large-exo": large_exosystem,
+    "sim-case1": sim_case1,
+    "sim-case2": sim_case2,
+    "sim-g10": sim_g10,
 }
 
 

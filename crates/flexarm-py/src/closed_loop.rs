@@ -9,7 +9,7 @@ use flexarm_core::closed_loop::{
 };
 use flexarm_core::control::{
     AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModel, InternalModelParams, NonAdaptiveGains,
-    PdGains, PiecewiseConstant, Reference, VibrationFeedback,
+    PdGains, PiecewiseConstant, Reference, SimController, SimInternalModel, SimParams, VibrationFeedback,
 };
 use flexarm_core::integrate::IntegratorOptions;
 use flexarm_core::model::ArmModel;
@@ -106,6 +106,23 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
         f_poles: or(get(&im_d, "f_poles", "controller.internal_model")?, im_defaults.f_poles),
         zeta0: im_defaults.zeta0,
     };
+    let observer = || -> PyResult<(HighGainObserver, ObserverInit)> {
+        let od = HighGainObserver::default();
+        let observer = HighGainObserver::new(
+            or(get(&obs_d, "g", "controller.observer")?, od.g),
+            or(get(&obs_d, "c0", "controller.observer")?, od.c0),
+            or(get(&obs_d, "c1", "controller.observer")?, od.c1),
+            or(get(&obs_d, "sat_e", "controller.observer")?, od.sat_e),
+            or(get(&obs_d, "sat_edot", "controller.observer")?, od.sat_edot),
+        )
+        .py_err()?;
+        let init = match or(get::<String>(&obs_d, "init", "controller.observer")?, "error".into()).as_str() {
+            "error" => ObserverInit::MeasuredError,
+            "zero" => ObserverInit::Zero,
+            other => return Err(to_py(FlexError::param("controller.observer.init", format!("{other:?}"), "must be \"error\" or \"zero\""))),
+        };
+        Ok((observer, init))
+    };
     let spec = match kind.as_str() {
         "none" => ControllerSpec::None,
         "pd" => ControllerSpec::Pd(
@@ -115,26 +132,40 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
             NonAdaptiveGains::new(or(get(&c, "kp", "controller")?, 800.0), or(get(&c, "kd", "controller")?, 60.0), ka).py_err()?,
         ),
         "adaptive" => {
-            let od = HighGainObserver::default();
-            let observer = HighGainObserver::new(
-                or(get(&obs_d, "g", "controller.observer")?, od.g),
-                or(get(&obs_d, "c0", "controller.observer")?, od.c0),
-                or(get(&obs_d, "c1", "controller.observer")?, od.c1),
-                or(get(&obs_d, "sat_e", "controller.observer")?, od.sat_e),
-                or(get(&obs_d, "sat_edot", "controller.observer")?, od.sat_edot),
-            )
-            .py_err()?;
+            let (observer, observer_init) = observer()?;
             let gains = AdaptiveGains::new(or(get(&c, "kc1", "controller")?, 800.0), or(get(&c, "kc2", "controller")?, 60.0), ka).py_err()?;
-            let observer_init = match or(get::<String>(&obs_d, "init", "controller.observer")?, "error".into()).as_str() {
-                "error" => ObserverInit::MeasuredError,
-                "zero" => ObserverInit::Zero,
-                other => return Err(to_py(FlexError::param("controller.observer.init", format!("{other:?}"), "must be \"error\" or \"zero\""))),
-            };
             let ctrl = AdaptiveController::new(observer, InternalModel::new(im_params).py_err()?, gains).py_err()?;
             ControllerSpec::Adaptive { ctrl, observer_init }
         }
+        "sim" => {
+            let (observer, observer_init) = observer()?;
+            let sd = section(&c, "sim")?;
+            let path = "controller.sim";
+            let harmonics: Vec<f64> = or(get(&sd, "harmonics", path)?, vec![1.0]);
+            let poles: Vec<[f64; 2]> = or(get(&sd, "f_poles", path)?, vec![[-3.0, 0.0], [-4.0, 0.0]]);
+            let mut p = SimParams::new(&harmonics, &poles).py_err()?;
+            p.k = or(get(&sd, "k", path)?, p.k);
+            p.k_s = or(get(&sd, "k_s", path)?, p.k_s);
+            p.ka = ka;
+            p.sat_level = or(get(&sd, "sat_level", path)?, p.sat_level);
+            p.gamma = or(get(&sd, "gamma", path)?, p.gamma);
+            p.normalised = or(get(&sd, "normalised", path)?, p.normalised);
+            p.mu = or(get(&sd, "mu", path)?, p.mu);
+            p.t_adapt = or(get(&sd, "t_adapt", path)?, p.t_adapt);
+            p.sigma0 = or(get(&sd, "sigma0", path)?, p.sigma0);
+            p.tol_scale_zeta = or(get(&sd, "tol_scale_zeta", path)?, p.tol_scale_zeta);
+            p.tol_scale_psi = or(get(&sd, "tol_scale_psi", path)?, p.tol_scale_psi);
+            if let Some(w) = get::<Vec<f64>>(&sd, "weights", path)? {
+                if w.len() != p.dim() {
+                    return Err(to_py(FlexError::shape("controller.sim.weights", w.len(), p.dim())));
+                }
+                p.weights[..w.len()].copy_from_slice(&w);
+            }
+            let ctrl = SimController::new(observer, SimInternalModel::new(p).py_err()?).py_err()?;
+            ControllerSpec::Sim { ctrl, observer_init }
+        }
         other => {
-            return Err(to_py(FlexError::param("controller.kind", format!("{other:?}"), "one of \"nonadaptive\", \"adaptive\", \"pd\", \"none\"")))
+            return Err(to_py(FlexError::param("controller.kind", format!("{other:?}"), "one of \"nonadaptive\", \"adaptive\", \"sim\", \"pd\", \"none\"")))
         }
     };
     let controller: Arc<dyn Controller> = spec.build();
@@ -237,6 +268,17 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
         out.set_item("adapted_frequency", py.None())?;
     } else {
         out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
+    }
+    match r.stability {
+        None => out.set_item("stability", py.None())?,
+        Some(st) => {
+            let d = PyDict::new(py);
+            d.set_item("stable", st.stable())?;
+            d.set_item("max_real_part", st.max_real_part)?;
+            d.set_item("worst_sigma", st.worst_sigma)?;
+            d.set_item("max_real_part_sigma0", st.max_real_part_sigma0)?;
+            out.set_item("stability", d)?;
+        }
     }
     out.set_item("controller", cfg.controller.name())?;
     out.set_item("ndof", n)?;
