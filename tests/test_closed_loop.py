@@ -243,3 +243,31 @@ def test_paper_scenarios_run(factory, record_property):
     record_property("status", r.status)
     print(f"{s.name}: status={r.status} wall={r.wall_time:.3f}s steps={r.stats['steps']} "
           f"final|e|={np.abs(r.error[-1]).max():.3g} within_envelope={r.within_envelope}")
+
+
+def test_sim_case1_adapts_to_the_exosystem_frequency():
+    """The SIM structure (issue 10): after σ switches 1 → 2 at 7 s the lowest adapted
+    frequency of both joints is σ = 2 (the exosystem's, set independently of the
+    controller), the nominal loop is predicted stable, and the paper's law in the same
+    conditions stays at σ0 = 1."""
+    r = flexarm.simulate("sim-case1")
+    assert r.status == "ok" and r.controller == "sim"
+    assert r.stability["stable"] and r.stability["max_real_part"] < 0
+    np.testing.assert_allclose(r.adapted_frequency[-1, [0, 2]], 2.0, atol=1e-3)
+    paper = sc.get("sim-case1").with_values({"controller.kind": "adaptive", "controller.kc1": 50.0,
+                                             "controller.kc2": 10.0, "controller.observer.g": 10.0})
+    p = flexarm.simulate(paper)
+    np.testing.assert_allclose(p.adapted_frequency[-1, [0, 2]], 1.0, atol=1e-3)
+    assert not p.stability["stable"]  # its ±j10σ pair is just right of the axis for K > 0
+
+
+def test_sim_fields_are_validated_naming_them():
+    s = sc.get("sim-case1")
+    with pytest.raises(ValueError, match="f_poles"):
+        flexarm.simulate(s.with_values({"controller.sim.f_poles": [(-1.0, 0.0)]}))
+    with pytest.raises(ValueError, match="controller.sim.weights"):
+        flexarm.simulate(s.with_values({"controller.sim.weights": [1.0, 2.0, 3.0]}))
+    with pytest.raises(ValueError, match="k_s"):
+        flexarm.simulate(s.with_values({"controller.sim.k_s": -1.0}))
+    with pytest.raises(ValueError, match="harmonic_order"):
+        flexarm.simulate(s.with_values({"disturbance.harmonic_order": 1}))

@@ -86,9 +86,15 @@ def test_schema_field_names():
     assert names(sc.InternalModel) == ["k", "K", "gamma", "sat_level", "t_adapt", "sigma0", "f_poles"]
     assert names(sc.Controller) == [
         "kind", "kp", "kd", "ka", "kc1", "kc2", "pd_kp", "pd_kd", "vibration_gains",
-        "friction_compensation", "model", "observer", "internal_model",
+        "friction_compensation", "model", "observer", "internal_model", "sim",
     ]
-    assert names(sc.Disturbance) == ["kind", "entry", "w0", "sigma_times", "sigma_values"]
+    assert names(sc.Sim) == [
+        "harmonics", "f_poles", "k", "k_s", "sat_level", "gamma", "normalised", "mu", "weights",
+        "t_adapt", "sigma0", "tol_scale_zeta", "tol_scale_psi",
+    ]
+    assert names(sc.Disturbance) == [
+        "kind", "entry", "w0", "sigma_times", "sigma_values", "harmonic_order", "harmonic_amplitude",
+    ]
     assert names(sc.Scenario) == [
         "name", "plant", "payload", "controller", "reference", "disturbance", "t_end",
         "dt_out", "q0", "qd0", "rtol", "atol", "method", "max_steps", "state_bound",
@@ -251,7 +257,7 @@ def test_adaptive_case2_and_large_exo():
 
 def test_registry_and_get():
     assert set(sc.SCENARIOS) == {"nonadaptive", "nonadaptive-smooth", "adaptive-case1",
-                                 "adaptive-case2", "large-exo"}
+                                 "adaptive-case2", "large-exo", "sim-case1", "sim-case2", "sim-g10"}
     for name, factory in sc.SCENARIOS.items():
         s = sc.get(name)
         assert s.name == name and s == factory()

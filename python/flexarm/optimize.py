@@ -215,18 +215,22 @@ def minimize(
 #: Tunable gains per controller kind (the scenario's ``controller.*`` fields).
 GAINS = {
     "adaptive": ("kc1", "kc2", "ka"),
+    # the SIM structure's stabiliser gain, k, ka and gradient (``controller.sim.*``; the
+    # core also tunes its F poles as f_re{i}/f_im{i}, not offered here: they are negative)
+    "sim": ("k_s", "k", "ka", "gamma", "mu"),
     "nonadaptive": ("kp", "kd", "ka"),
     "pd": ("pd_kp", "pd_kd"),
     "none": (),
 }
 # Gains that must be > 0 (the others must be >= 0), as checked by the core.
-_POSITIVE_GAINS = {"kc1", "kp", "pd_kp"}
+_POSITIVE_GAINS = {"kc1", "kp", "pd_kp", "k_s", "k", "mu"}
 
 #: Default weights of the cost functional (``flexarm_core::tuning::CostWeights``).
 DEFAULT_WEIGHTS = {
     "itae": 1.0,
     "control_energy": 1e-4,
     "overshoot": 0.01,
+    "adaptation": 0.0,
     "horizon": None,
     "diverged_penalty": 1e6,
 }
@@ -329,8 +333,14 @@ def _check_params(scenario, params) -> tuple:
     return names
 
 
+def _gain_path(kind, name):
+    """The scenario field of gain ``name``: ``controller.sim.*`` for the SIM structure's own."""
+    return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
+
+
 def _set_gains(scenario, names, x):
-    return scenario.with_values({f"controller.{n}": float(v) for n, v in zip(names, x)})
+    kind = scenario.controller.kind
+    return scenario.with_values({_gain_path(kind, n): float(v) for n, v in zip(names, x)})
 
 
 def tune(

@@ -70,6 +70,7 @@ FIGURES = {
 
 EXTRA_FILES = [
     "flex_nonadaptive.png", "flex_case1.png", "adapted_frequency_case1.png", "adapted_frequency_variant.png",
+    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png",
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png",
     "spillover.png", "torque_reading.png", "comparison_optimised.png", "animation_case1.gif",
     "animation_frame.png", "REPORT.md", "report.html",
@@ -165,6 +166,23 @@ def _adapt_delay(r, event_value):
         if np.isclose(sv, event_value) and at.events[k] >= s.controller.internal_model.t_adapt:
             return at.delays[k]
     return np.array([np.nan, np.nan])
+
+
+def _sim_claim(r):
+    """Claims 4/5/7 under the SIM structure: time to 5 % of the last σ, final error,
+    overshoot and the pre-run linear check."""
+    d = _adapt_delay(r, r.scenario.disturbance.sigma_values[-1])
+    fe = _final_err(r)
+    osr = _overshoot(r)
+    st = r.stability or {}
+    quick = bool(np.all(np.isfinite(d)) and np.all(d < 3.0))
+    f_end = r.adapted_frequency[-1, [0, 2]] if r.adapted_frequency is not None and r.t.size else [np.nan] * 2
+    measured = (f"status {r.status}, adapted frequency at t_end {_fmt(f_end, 5)} rad/s for σ = {r.sigma[-1]:g}, "
+                f"time to 5 % of σ after the switch {_fmt(d)} s, final max|e| {_fmt(fe)} rad, overshoot {_fmt(osr)} %, "
+                f"linear check {'stable' if st.get('stable') else 'NOT stable'} (max Re {_fmt(st.get('max_real_part'))} 1/s)")
+    reading = (f"adaptation {'quick (< 3 s)' if quick else 'not within 3 s'}, overshoot "
+               f"{'< 5 %' if np.all(osr < 5.0) else '≥ 5 %'}")
+    return dict(measured=measured, reading=reading, delay=d)
 
 
 def _env(r):
@@ -411,6 +429,12 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         "variant-D": _variant_D(budget["study_t"]),
         "spill": _spillover("cb(3,3)", "paper"),
         "spill-matched": _spillover("cb(3,3)", "cb(3,3)"),
+        # the Serrani–Isidori–Marconi structure beside the paper's law (issue 10)
+        "sim-case1": S.sim_case1(),
+        "sim-case2": S.sim_case2(),
+        "sim-g10": S.sim_g10(),
+        "sim-large-exo": S.sim_case1().with_values({"name": "sim-case1, w0 = (π/3, −π/3)",
+                                                    "disturbance.w0": (math.pi / 3, -math.pi / 3)}),
     }
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
@@ -459,6 +483,10 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         .savefig(out / "adapted_frequency_case1.png", dpi=110)
     plots.adapted_frequency(res["variant-D"], title="Adapted frequency vs σ – most favourable set D (K = 1, γ = 1e5)") \
         .savefig(out / "adapted_frequency_variant.png", dpi=110)
+    plots.adapted_frequency(res["sim-case1"], title="Adapted frequency vs σ – SIM structure, case 1 (g = 50)") \
+        .savefig(out / "adapted_frequency_sim_case1.png", dpi=110)
+    plots.adapted_frequency(res["sim-case2"], title="Adapted frequency vs σ – SIM structure, case 2 (g = 100)") \
+        .savefig(out / "adapted_frequency_sim_case2.png", dpi=110)
     plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}) \
         .savefig(out / "bbbc_convergence.png", dpi=110)
 
@@ -644,6 +672,7 @@ def _claims(c) -> list:
     fD = rD.adapted_frequency[-1, [0, 2]] if rD.adapted_frequency is not None and rD.t.size else [np.nan] * 2
     dD = _adapt_delay(rD, rD.scenario.disturbance.sigma_values[-1])
     s4 = [bool(np.all(os1 < 5.0)), bool(np.all(tv1 < tv2)), bool(np.all(np.isfinite(d1)) and np.all(d1 < 2.0))]
+    sim1 = _sim_claim(res["sim-case1"])
     out.append(dict(id="4", claim="Adaptive case 1: almost no overshoot, smooth torque; adaptation is quick",
                     measured=f"overshoot θ1/θ2 {_fmt(os1)} %; torque variation after 0.5 s {_fmt(tv1)} N m/s (case 2: "
                              f"{_fmt(tv2)}); adapted frequency at t_end {_fmt(r1.adapted_frequency[-1, [0, 2]], 5)} "
@@ -654,14 +683,17 @@ def _claims(c) -> list:
                     verdict=_verdict(sum(s4), 3),
                     reading=f"acceleration entry, K = 0.001, γ = 1, BB-BC gains: overshoot "
                             f"{'< 5 %' if s4[0] else '≥ 5 %'}, torque {'smoother' if s4[1] else 'not smoother'} than "
-                            f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'}",
-                    envelope=envnote("case1", "case2", "variant-D")))
+                            f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'} (verdict for the paper's law); "
+                            f"SIM structure: {sim1['reading']}",
+                    envelope=envnote("case1", "case2", "variant-D", "sim-case1")))
+    out[-1]["measured"] += f"; SIM structure (sim-case1): {sim1['measured']}"
 
     # 5 case 2
     fe2 = _final_err(r2)
     d2 = _adapt_delay(r2, r2.scenario.disturbance.sigma_values[-1])
     rt = res["torque"]
     s5 = [bool(r2.ok and np.all(fe2 < 0.01)), bool(np.all(np.isfinite(d2)) and np.all(d2 < 2.0))]
+    sim2 = _sim_claim(res["sim-case2"])
     out.append(dict(id="5", claim="Adaptive case 2 handles the high-frequency disturbance",
                     measured=f"status {r2.status}, final max|e| {_fmt(fe2)} rad (σ = {r2.sigma[-1]:g}), adapted "
                              f"frequency at t_end {_fmt(r2.adapted_frequency[-1, [0, 2]], 4)} rad/s, time to 5 % "
@@ -669,8 +701,10 @@ def _claims(c) -> list:
                              f"torque reading (case 1): {rt.status}, peak |e| {_fmt(np.abs(rt.error).max(axis=0))} rad",
                     verdict=_verdict(sum(s5), 2),
                     reading=f"acceleration entry: error {'small' if s5[0] else 'large'}, adaptation "
-                            f"{'quick' if s5[1] else 'absent'}; under the torque entry the loop does not hold the set-point",
-                    envelope=envnote("case2")))
+                            f"{'quick' if s5[1] else 'absent'}; under the torque entry the loop does not hold the set-point "
+                            f"(verdict for the paper's law); SIM structure: {sim2['reading']}",
+                    envelope=envnote("case2", "sim-case2")))
+    out[-1]["measured"] += f"; SIM structure (sim-case2): {sim2['measured']}"
 
     # 6 optimisation: overshoot and control amplitude
     rn = res["nonadaptive"]
@@ -713,6 +747,7 @@ def _claims(c) -> list:
     else:
         slower = (not bool(np.all(np.isnan(d1)))) and bool(np.nanmax(dl) > np.nanmax(d1))
     more_os = bool(np.any(osl > os1 + 1.0))
+    sim7 = _sim_claim(res["sim-large-exo"])
     out.append(dict(id="7", claim="Larger exosystem initial conditions (±π/3): slower adaptation, overshoot; basin "
                                   "boundary near ±π/3",
                     measured=f"large-exo: overshoot {_fmt(osl)} % (case 1 {_fmt(os1)} %), final max|e| {_fmt(fel)} rad "
@@ -724,7 +759,9 @@ def _claims(c) -> list:
                     verdict=_verdict(int(slower or more_os) + int(boundary_near), 2),
                     reading=f"acceleration entry, case-1 BB-BC gains: slower adaptation {'yes' if slower else 'no'}, "
                             f"more overshoot {'yes' if more_os else 'no'}, boundary near π/3 "
-                            f"{'yes' if boundary_near else 'no'}",
+                            f"{'yes' if boundary_near else 'no'} (verdict for the paper's law); SIM structure at "
+                            f"±π/3: {sim7['reading']}; time to 5 % {_fmt(sim7['delay'])} s vs {_fmt(sim1['delay'])} s "
+                            f"at ±π/20",
                     envelope=envnote("large-exo") + f"; basin runs outside: "
                     f"{sum(not r.within_envelope for r in c['basin_res'])}/{len(c['basin_res'])}"))
 
@@ -936,6 +973,14 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
         f"rad/s after {rD.t[-1]:g} s (status {rD.status}) — it moves toward σ = 2 but does not reach it.")
     R.img("adapted_frequency_case1.png", "Adapted frequency vs σ(t), adaptive case 1 (paper's parameters)")
     R.img("adapted_frequency_variant.png", "Adapted frequency vs σ(t), most favourable set D")
+    rs1, rs2, rsg = res["sim-case1"], res["sim-case2"], res["sim-g10"]
+    R.p("The Serrani–Isidori–Marconi structure (ζ driven by the applied stabiliser signal, one frequency, normalised "
+        "gradient; benchmarks/results/adaptive_sim.md) adapts: time to 5 % of σ after the switch "
+        f"{_fmt(_adapt_delay(rs1, 2.0))} s (case 1, g = 50), {_fmt(_adapt_delay(rs2, 40.0))} s (case 2, g = 100), "
+        f"{_fmt(_adapt_delay(rsg, 2.0))} s behind the paper's g = 10 observer; final max|e| {_fmt(_final_err(rs1))} / "
+        f"{_fmt(_final_err(rs2))} / {_fmt(_final_err(rsg))} rad.")
+    R.img("adapted_frequency_sim_case1.png", "Adapted frequency vs σ(t), SIM structure, case 1")
+    R.img("adapted_frequency_sim_case2.png", "Adapted frequency vs σ(t), SIM structure, case 2")
     R.h(3, "Comparison the paper makes: non-optimised vs optimised")
     R.img("comparison_optimised.png", "Control on Θ2: the non-adaptive 800/60 loop vs the BB-BC-tuned adaptive loops")
     R.h(3, "Payload robustness sweep")

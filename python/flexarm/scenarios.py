@@ -358,6 +358,9 @@ class Disturbance(_Node):
     SPEC 3.4's reading τ_d = w. Under feedback linearisation a torque disturbance is
     amplified by D_r = [M⁻¹B]_θθ (≈ 7.7e3 (kg m²)⁻¹ on joint 2 of the paper model), so
     π/20 N m means ~600 rad/s² and the paper's loop cannot hold the set-point.
+
+    ``harmonic_amplitude`` a > 0 (beyond the paper) adds a harmonic of order
+    ``harmonic_order`` n: ρ_i(w) = w_i + a |w| T_n(w_i/|w|) = w_i + a |w| cos(n(σt + φ_i)).
     """
 
     kind: str = "none"
@@ -365,6 +368,8 @@ class Disturbance(_Node):
     w0: tuple[float, float] = (math.pi / 20, -math.pi / 20)
     sigma_times: list[float] = field(default_factory=lambda: [7.0])
     sigma_values: list[float] = field(default_factory=lambda: [1.0, 2.0])
+    harmonic_order: int = 10
+    harmonic_amplitude: float = 0.0
 
 
 @dataclass

@@ -20,6 +20,7 @@ use flexarm_core::params::ArmParams;
 use flexarm_core::simulate::ValidityEnvelope;
 
 struct Case {
+    harmonic: f64,
     plant: ArmParams,
     plant_reduction: &'static str,
     payload: PiecewiseConstant,
@@ -34,6 +35,7 @@ fn nominal() -> ArmParams {
 
 fn case(sigma: [f64; 2], t_end: f64) -> Case {
     Case {
+        harmonic: 0.0,
         plant: nominal(),
         plant_reduction: "paper",
         payload: PiecewiseConstant::constant(nominal().payload_mass).unwrap(),
@@ -55,7 +57,7 @@ fn run(c: &Case, controller: Arc<dyn Controller>) -> (ClosedLoopResult, f64) {
         friction_compensation: true,
         vibration: VibrationFeedback::off(),
         reference: Reference::quintic([0.0; 2], [FRAC_PI_2, -FRAC_PI_2], 1.5).unwrap(),
-        exosystem: Some(Exosystem::new([c.w0, -c.w0], c.sigma.clone()).unwrap()),
+        exosystem: Some(Exosystem::new([c.w0, -c.w0], c.sigma.clone()).unwrap().with_harmonic(10, c.harmonic).unwrap()),
         disturbance_entry: DisturbanceEntry::Acceleration,
         t_out: (0..=n).map(|i| i as f64 * 0.01).collect(),
         q0: None,
@@ -133,6 +135,33 @@ fn row(name: &str, r: &ClosedLoopResult, wall: f64, t_f: f64, win: [f64; 2]) -> 
     )
 }
 
+/// Both adapted frequencies of joints 1 and 2 at t.
+fn pairs_at(r: &ClosedLoopResult, t: f64) -> String {
+    match r.t.iter().position(|&s| (s - t).abs() < 1e-9) {
+        Some(i) => {
+            let f = &r.adapted_frequency[4 * i..4 * i + 4];
+            format!("({:.3}, {:.3}) / ({:.3}, {:.3})", f[0], f[1], f[2], f[3])
+        }
+        None => "–".into(),
+    }
+}
+
+/// Identifiability: a (σ, 10σ) SIM model (g = 50, F poles −2…−5, K_s = 40, γ = 20,
+/// W = I), with and without a 10σ harmonic in ρ.
+fn identifiability() {
+    let mut p = SimParams::new(&[1.0, 10.0], &[[-2.0, 0.0], [-3.0, 0.0], [-4.0, 0.0], [-5.0, 0.0]]).unwrap();
+    p.k_s = 40.0;
+    p.gamma = 20.0;
+    let c = SimController::new(HighGainObserver { g: 50.0, ..Default::default() }, SimInternalModel::new(p).unwrap()).unwrap();
+    println!("\n## Identifiability: (σ, 10σ) SIM model, σ 1 → 2 at 7 s, 60 s\n");
+    println!("| disturbance | status | pairs at 7 s, joint 1 / 2 | pairs at 30 s | pairs at 60 s | max\\|e\\| [50, 60] | linear check |\n|---|---|---|---|---|---|---|");
+    for a in [0.0, 0.5] {
+        let k = Case { harmonic: a, ..case([1.0, 2.0], 60.0) };
+        let (r, _) = run(&k, sim(c));
+        println!("| w + {a}·r·T_10(w/r) | {} | {} | {} | {} | {:.2e} | {} |", r.status.as_str(), pairs_at(&r, 7.0), pairs_at(&r, 30.0), pairs_at(&r, 60.0), max_err(&r, 50.0, 60.0), stab(&r));
+    }
+}
+
 fn main() {
     let header = "| run | status | t5 after switch (s), joint 1 / 2 | f(t_f) joint 1 / 2 | max\\|e\\| window (rad) | in envelope | linear check | wall (s) |\n|---|---|---|---|---|---|---|---|";
     let c1 = SimController::design_case1();
@@ -199,4 +228,5 @@ fn main() {
         let (r, w) = run(c, no_im(&c1));
         println!("{}", row(&format!("{name}, without internal model"), &r, w, 20.0, [18.0, 20.0]));
     }
+    identifiability();
 }

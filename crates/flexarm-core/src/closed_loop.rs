@@ -649,8 +649,8 @@ impl<'a> ClosedLoop<'a> {
         let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
-            (Some(_), DisturbanceEntry::Torque) => Vector2::from(exosystem::disturbance_torque([w[0], w[1]])),
-            (Some(_), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::new(w[0], w[1])).ok_or_else(|| FlexError::Numerical {
+            (Some(exo), DisturbanceEntry::Torque) => Vector2::from(exo.disturbance([w[0], w[1]])),
+            (Some(exo), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::from(exo.disturbance([w[0], w[1]]))).ok_or_else(|| FlexError::Numerical {
                 context: "disturbance".into(),
                 detail: "plant input gain D_r is singular".into(),
             })?,

@@ -7,11 +7,16 @@
 //! the commanded joint torques:
 //!
 //! ```text
-//! J = w_itae · ITAE + w_u · E_u + w_os · OS
+//! J = w_itae · ITAE + w_u · E_u + w_os · OS + w_ad · AT
 //! ITAE = ∫ (t − t_0) (|e_1| + |e_2|) dt          [rad s²]
 //! E_u  = ∫ (τ_1² + τ_2²) dt                       [N² m² s]
 //! OS   = Σ_j 100 · max(0, max_t s_j (θ_j(t) − θ*_j)) / |θ*_j − θ_j(t_0)|   [%]
 //! ```
+//!
+//! AT [s] is the adaptation time of the controllers with an internal model: per joint the
+//! time-to-5 %-of-σ after the last σ change of the retained record
+//! ([`ClosedLoopResult::adaptation_time`]), or the record's length after that change when
+//! the joint is outside the band at its end; 0 without a diagnostic. `w_ad` defaults to 0.
 //!
 //! Integrals are trapezoid sums over the retained output samples (no interpolation
 //! at the horizon). θ* is the reference target, read as the last retained sample of
@@ -66,6 +71,8 @@ pub struct CostWeights {
     pub control_energy: f64,
     /// Weight w_os of the overshoot in percent of the move (default 0.01).
     pub overshoot: f64,
+    /// Weight w_ad of the adaptation time AT in seconds (default 0).
+    pub adaptation: f64,
     /// Only samples with t − t_0 ≤ horizon count (default `None`: the whole run).
     pub horizon: Option<f64>,
     /// Base cost of a failed run (default 1e6); see the module doc.
@@ -74,7 +81,7 @@ pub struct CostWeights {
 
 impl Default for CostWeights {
     fn default() -> Self {
-        CostWeights { itae: 1.0, control_energy: 1e-4, overshoot: 0.01, horizon: None, diverged_penalty: 1e6 }
+        CostWeights { itae: 1.0, control_energy: 1e-4, overshoot: 0.01, adaptation: 0.0, horizon: None, diverged_penalty: 1e6 }
     }
 }
 
@@ -84,6 +91,7 @@ impl CostWeights {
         check_nonneg("weights.itae", self.itae)?;
         check_nonneg("weights.control_energy", self.control_energy)?;
         check_nonneg("weights.overshoot", self.overshoot)?;
+        check_nonneg("weights.adaptation", self.adaptation)?;
         if let Some(h) = self.horizon {
             check_positive("weights.horizon", h)?;
         }
@@ -100,6 +108,8 @@ pub struct CostTerms {
     pub control_energy: f64,
     /// Overshoot, percent of the move, summed over the joints.
     pub overshoot: f64,
+    /// Adaptation time AT (s), summed over the joints.
+    pub adaptation_time: f64,
     /// `Some(t_fail)` for a failed run (then `total` is the penalty and the terms are NaN).
     pub failed_at: Option<f64>,
     /// The weighted cost J.
@@ -119,6 +129,7 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
         itae: f64::NAN,
         control_energy: f64::NAN,
         overshoot: f64::NAN,
+        adaptation_time: f64::NAN,
         failed_at: Some(t_fail),
         total: w.diverged_penalty * (1.0 + 1.0 / (1.0 + (t_fail - t0).max(0.0))),
     };
@@ -163,11 +174,27 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
         let peak = (0..m).map(|i| s * (theta(i, j) - target)).fold(0.0f64, f64::max);
         overshoot += 100.0 * peak / delta.abs();
     }
-    let total = w.itae * itae + w.control_energy * energy + w.overshoot * overshoot;
+    let adaptation_time = adaptation_term(r, m);
+    let total = w.itae * itae + w.control_energy * energy + w.overshoot * overshoot + w.adaptation * adaptation_time;
     if !total.is_finite() {
         return failed(r.t[m - 1], t0);
     }
-    CostTerms { itae, control_energy: energy, overshoot, failed_at: None, total }
+    CostTerms { itae, control_energy: energy, overshoot, adaptation_time, failed_at: None, total }
+}
+
+/// AT over the first `m` samples (see the module doc).
+fn adaptation_term(r: &ClosedLoopResult, m: usize) -> f64 {
+    if r.adapted_frequency.len() != 4 * r.t.len() || m < 2 {
+        return 0.0;
+    }
+    let head = ClosedLoopResult {
+        t: r.t[..m].to_vec(),
+        sigma: r.sigma[..m].to_vec(),
+        adapted_frequency: r.adapted_frequency[..4 * m].to_vec(),
+        ..r.clone()
+    };
+    let t_from = (1..m).rev().find(|&i| head.sigma[i] != head.sigma[i - 1]).map_or(head.t[0], |i| head.t[i]);
+    (0..2).map(|j| head.adaptation_time(j, t_from, 0.05).unwrap_or(head.t[m - 1] - t_from)).sum()
 }
 
 /// Outcome of [`tune`].

@@ -208,7 +208,9 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
             )
             .py_err()?;
             let w0: [f64; 2] = or(get(&dist, "w0", "disturbance")?, [std::f64::consts::PI / 20.0, -std::f64::consts::PI / 20.0]);
-            Some(Exosystem::new(w0, sigma).py_err()?)
+            let order: u32 = or(get(&dist, "harmonic_order", "disturbance")?, 10);
+            let amplitude: f64 = or(get(&dist, "harmonic_amplitude", "disturbance")?, 0.0);
+            Some(Exosystem::new(w0, sigma).and_then(|e| e.with_harmonic(order, amplitude)).py_err()?)
         }
         other => return Err(to_py(FlexError::param("disturbance.kind", format!("{other:?}"), "must be \"none\" or \"exosystem\""))),
     };

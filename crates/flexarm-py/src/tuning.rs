@@ -8,7 +8,7 @@
 //!   results produced elsewhere, e.g. by a Dask evaluator).
 //!
 //! Weights come as a dict with the keys of `CostWeights` (`itae`, `control_energy`,
-//! `overshoot`, `horizon`, `diverged_penalty`); missing keys take the core defaults,
+//! `overshoot`, `adaptation`, `horizon`, `diverged_penalty`); missing keys take the core defaults,
 //! unknown keys raise `ParameterError`.
 
 use flexarm_core::bbbc::BbbcOptions;
@@ -25,7 +25,7 @@ use crate::closed_loop::config_and_spec_from_dict;
 use crate::errors::{to_py, IntoPy};
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
 
-const WEIGHT_KEYS: [&str; 5] = ["itae", "control_energy", "overshoot", "horizon", "diverged_penalty"];
+const WEIGHT_KEYS: [&str; 6] = ["itae", "control_energy", "overshoot", "adaptation", "horizon", "diverged_penalty"];
 
 /// Cost weights from an optional dict (missing keys → defaults; validated).
 fn weights_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<CostWeights> {
@@ -40,6 +40,7 @@ fn weights_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<CostWeights> {
                 "itae" => w.itae = num()?,
                 "control_energy" => w.control_energy = num()?,
                 "overshoot" => w.overshoot = num()?,
+                "adaptation" => w.adaptation = num()?,
                 "horizon" => w.horizon = if v.is_none() { None } else { Some(num()?) },
                 "diverged_penalty" => w.diverged_penalty = num()?,
                 other => {
@@ -57,6 +58,7 @@ fn weights_dict<'py>(py: Python<'py>, w: &CostWeights) -> PyResult<Bound<'py, Py
     d.set_item("itae", w.itae)?;
     d.set_item("control_energy", w.control_energy)?;
     d.set_item("overshoot", w.overshoot)?;
+    d.set_item("adaptation", w.adaptation)?;
     d.set_item("horizon", w.horizon)?;
     d.set_item("diverged_penalty", w.diverged_penalty)?;
     Ok(d)
@@ -200,6 +202,7 @@ fn tune_cost<'py>(
     out.set_item("itae", c.itae)?;
     out.set_item("control_energy", c.control_energy)?;
     out.set_item("overshoot", c.overshoot)?;
+    out.set_item("adaptation_time", c.adaptation_time)?;
     out.set_item("failed_at", c.failed_at)?;
     Ok(out)
 }

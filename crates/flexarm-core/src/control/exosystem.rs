@@ -6,7 +6,12 @@
 //! ẇ = S(σ) w,   S(σ) = [[0, σ], [−σ, 0]]
 //! ```
 //!
-//! Joint i receives the disturbance torque τ_d,i = ρ_i(w_i) = w_i **\[interp\]**.
+//! Joint i receives the disturbance torque τ_d,i = ρ_i(w) = w_i **\[interp\]**, or, with a
+//! harmonic of order n and relative amplitude a (beyond the paper, default a = 0),
+//! ρ_i(w) = w_i + a r T_n(w_i / r), r = |w| (constant on the orbit), T_n the Chebyshev
+//! polynomial: since w_i = r cos(σt + φ_i), the extra term is a r cos(n(σt + φ_i)) — a
+//! polynomial ρ that puts a harmonic at nσ into the disturbance (for identifiability runs
+//! of a (σ, nσ) internal model).
 //! σ is piecewise constant in time (a [`PiecewiseConstant`] schedule); a switch is
 //! a time event and w is continuous through it.
 
@@ -40,6 +45,18 @@ pub fn disturbance_torque(w: [f64; 2]) -> [f64; 2] {
     w
 }
 
+/// T_n(x) by the three-term recurrence.
+fn chebyshev(n: u32, x: f64) -> f64 {
+    let (mut a, mut b) = (1.0, x);
+    if n == 0 {
+        return a;
+    }
+    for _ in 1..n {
+        (a, b) = (b, 2.0 * x * b - a);
+    }
+    b
+}
+
 /// Exosystem set-up: initial state and σ schedule.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Exosystem {
@@ -47,21 +64,41 @@ pub struct Exosystem {
     pub w0: [f64; 2],
     /// σ(t) (rad/s), right-continuous piecewise constant. Default: case 1 (1 → 2 at 7 s).
     pub sigma: PiecewiseConstant,
+    /// Harmonic (order n ≥ 2, relative amplitude a ≥ 0) of ρ; default (10, 0) = none.
+    pub harmonic: (u32, f64),
 }
 
 impl Default for Exosystem {
     fn default() -> Self {
         let a = std::f64::consts::PI / 20.0;
-        Self { w0: [a, -a], sigma: PiecewiseConstant::sigma_case1() }
+        Self { w0: [a, -a], sigma: PiecewiseConstant::sigma_case1(), harmonic: (10, 0.0) }
     }
 }
 
 impl Exosystem {
     /// Validated constructor: `w0` finite, σ values `>= 0`.
     pub fn new(w0: [f64; 2], sigma: PiecewiseConstant) -> Result<Self> {
-        let e = Self { w0, sigma };
+        let e = Self { w0, sigma, harmonic: (10, 0.0) };
         e.validate()?;
         Ok(e)
+    }
+
+    /// The same with the harmonic (order, relative amplitude) of ρ (validated).
+    pub fn with_harmonic(mut self, order: u32, amplitude: f64) -> Result<Self> {
+        self.harmonic = (order, amplitude);
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// ρ(w): w, plus a r T_n(w_i / r) per joint when the harmonic is on.
+    #[inline]
+    pub fn disturbance(&self, w: [f64; 2]) -> [f64; 2] {
+        let (n, a) = self.harmonic;
+        let r = w[0].hypot(w[1]);
+        if a == 0.0 || r == 0.0 {
+            return w;
+        }
+        w.map(|wi| wi + a * r * chebyshev(n, (wi / r).clamp(-1.0, 1.0)))
     }
 
     /// Checks `w0` finite and every σ value `>= 0` (errors name `w0[i]` / `sigma[i]`).
@@ -71,6 +108,10 @@ impl Exosystem {
                 return Err(FlexError::param(format!("w0[{i}]"), x, "must be finite"));
             }
         }
+        if self.harmonic.0 < 2 {
+            return Err(FlexError::param("harmonic_order", self.harmonic.0, "must be >= 2"));
+        }
+        crate::error::check_nonneg("harmonic_amplitude", self.harmonic.1)?;
         self.sigma.check_nonneg("sigma")
     }
 
@@ -165,6 +206,24 @@ mod tests {
         assert_eq!(x, y);
         assert_eq!(e.sigma_at(7.0), 2.0);
         assert_eq!(disturbance_torque([0.1, 0.2]), [0.1, 0.2]);
+    }
+
+    #[test]
+    fn harmonic_is_the_cosine_of_n_times_the_phase() {
+        let e = Exosystem::new([0.3, -0.4], PiecewiseConstant::constant(2.0).unwrap()).unwrap().with_harmonic(10, 0.25).unwrap();
+        assert_eq!(Exosystem::default().disturbance([0.3, -0.4]), [0.3, -0.4]);
+        for t in [0.0, 0.37, 1.9, 4.2] {
+            let w = e.exact(t);
+            let d = e.disturbance(w);
+            // w_i = r cos(σt + φ_i)
+            let r = 0.5;
+            for i in 0..2 {
+                let phase = (w[i] / r).acos();
+                assert!((d[i] - w[i] - 0.25 * r * (10.0 * phase).cos()).abs() < 1e-12, "t = {t}, joint {i}");
+            }
+        }
+        assert!(matches!(e.clone().with_harmonic(1, 0.1), Err(FlexError::InvalidParameter { ref field, .. }) if field == "harmonic_order"));
+        assert!(matches!(e.with_harmonic(10, -0.1), Err(FlexError::InvalidParameter { ref field, .. }) if field == "harmonic_amplitude"));
     }
 
     #[test]
