@@ -248,6 +248,9 @@ impl Controller for SimAdaptive {
 /// turns into an `Arc<dyn Controller>`. Lets gains change per candidate (gain tuning,
 /// sweeps) without going back to the scenario parser. Custom controllers still plug
 /// into [`ClosedLoopConfig::controller`] directly.
+// A `Copy` data description built once per run or candidate: the ~0.5 kB of the SIM
+// variant's fixed-size parameters are cheaper than boxing it and losing `Copy`.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ControllerSpec {
     /// [`ZeroTorque`].

@@ -108,7 +108,8 @@ impl StabilityCheck {
             if i == 0 {
                 out.max_real_part_sigma0 = r;
             }
-            if !(r <= out.max_real_part) {
+            // NaN (failed eigen-solve) wins: the check must not report it as stable
+            if r.is_nan() || r > out.max_real_part {
                 out.max_real_part = r;
                 out.worst_sigma = s;
             }

@@ -355,11 +355,7 @@ impl SimInternalModel {
         let p = &self.params;
         let s = theta_hat.clamp(-p.sat_level, p.sat_level);
         let zeta = &x[..d];
-        let u = self.output(x, theta_hat);
-        let mut last = u;
-        for j in 0..d {
-            last += self.f_row[j] * zeta[j];
-        }
+        let last = self.output(x, theta_hat) + self.f_row[..d].iter().zip(zeta).map(|(f, z)| f * z).sum::<f64>();
         dx[..d - 1].copy_from_slice(&zeta[1..d]);
         dx[d - 1] = last;
         let dpsi = &mut dx[d..2 * d];
@@ -397,9 +393,9 @@ impl SimInternalModel {
     }
 }
 
-/// The SIM adaptive error-feedback controller, both joints: high-gain observer (SPEC 3.2)
-/// + [`SimInternalModel`] + its stabiliser. Per joint j the state block (2 + 2d) at offset
-/// j (2 + 2d) is `[ê, ė̂, ζ_1 … ζ_d, ΔΨ̂_1 … ΔΨ̂_d]`.
+/// The SIM adaptive error-feedback controller, both joints: high-gain observer (SPEC 3.2),
+/// [`SimInternalModel`] and its stabiliser. Per joint j the state block of 2 + 2d states
+/// at offset j·(2 + 2d) is `[ê, ė̂, ζ_1 … ζ_d, ΔΨ̂_1 … ΔΨ̂_d]`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SimController {
     pub observer: HighGainObserver,
