@@ -18,4 +18,5 @@ pub mod basis;
 pub mod closed_loop;
 pub mod bbbc;
 pub mod control;
+pub mod schema;
 pub mod tuning;

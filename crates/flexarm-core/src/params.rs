@@ -16,6 +16,35 @@ pub enum Damping {
     Rayleigh { alpha: f64, beta: f64 },
 }
 
+impl Damping {
+    /// The scenario form (modal ζ, Rayleigh (α, β)), zeros where unset.
+    pub fn parts(&self) -> (f64, [f64; 2]) {
+        match *self {
+            Damping::None => (0.0, [0.0, 0.0]),
+            Damping::Modal { zeta } => (zeta, [0.0, 0.0]),
+            Damping::Rayleigh { alpha, beta } => (0.0, [alpha, beta]),
+        }
+    }
+
+    /// From the scenario form: `modal_damping` ≠ 0 → Modal, `rayleigh_damping` ≠ (0, 0)
+    /// → Rayleigh, both → error (fields named with `prefix`). NaN counts as set, so that
+    /// [`ArmParams::validate`] rejects it instead of it being dropped.
+    pub fn from_parts(zeta: f64, ab: [f64; 2], prefix: &str) -> Result<Self> {
+        let modal = zeta != 0.0;
+        let rayleigh = ab[0] != 0.0 || ab[1] != 0.0;
+        match (modal, rayleigh) {
+            (true, true) => Err(FlexError::param(
+                format!("{prefix}modal_damping"),
+                format!("{zeta} together with {prefix}rayleigh_damping = ({}, {})", ab[0], ab[1]),
+                "set either modal_damping or rayleigh_damping, not both",
+            )),
+            (true, false) => Ok(Damping::Modal { zeta }),
+            (false, true) => Ok(Damping::Rayleigh { alpha: ab[0], beta: ab[1] }),
+            (false, false) => Ok(Damping::None),
+        }
+    }
+}
+
 /// Parameters of the planar two-link flexible arm. Defaults are Table I of the paper;
 /// fields marked [interp] are not given there (SPEC 1.1).
 #[derive(Debug, Clone, PartialEq)]

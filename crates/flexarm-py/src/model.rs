@@ -132,38 +132,12 @@ fn float_slot<'a>(p: &'a mut ArmParams, key: &str) -> Option<&'a mut f64> {
     })
 }
 
-/// (modal ζ, Rayleigh (α, β)) of a damping setting, zeros where unset.
-fn damping_parts(d: &Damping) -> (f64, [f64; 2]) {
-    match *d {
-        Damping::None => (0.0, [0.0, 0.0]),
-        Damping::Modal { zeta } => (zeta, [0.0, 0.0]),
-        Damping::Rayleigh { alpha, beta } => (0.0, [alpha, beta]),
-    }
-}
-
-/// `modal_damping` ≠ 0 → Modal, `rayleigh_damping` ≠ (0, 0) → Rayleigh, both → error.
-/// NaN counts as set, so that `validate()` rejects it instead of it being dropped.
-fn resolve_damping(zeta: f64, ab: [f64; 2]) -> Result<Damping, FlexError> {
-    let modal = zeta != 0.0;
-    let rayleigh = ab[0] != 0.0 || ab[1] != 0.0;
-    match (modal, rayleigh) {
-        (true, true) => Err(FlexError::param(
-            "modal_damping",
-            format!("{zeta} together with rayleigh_damping = ({}, {})", ab[0], ab[1]),
-            "set either modal_damping or rayleigh_damping, not both",
-        )),
-        (true, false) => Ok(Damping::Modal { zeta }),
-        (false, true) => Ok(Damping::Rayleigh { alpha: ab[0], beta: ab[1] }),
-        (false, false) => Ok(Damping::None),
-    }
-}
-
 /// Applies the entries of `d` (ArmParams keywords) on top of `base` and validates.
 /// With `allow_reduction`, a `reduction` key (a scenario's plant section) is accepted
 /// and ignored.
 pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow_reduction: bool) -> PyResult<ArmParams> {
     let mut p = base;
-    let (mut zeta, mut ab) = damping_parts(&p.damping);
+    let (mut zeta, mut ab) = p.damping.parts();
     if let Some(d) = d {
         for (k, v) in d.iter() {
             let key: String = k.extract().map_err(|_| PyTypeError::new_err("ArmParams keywords must be strings"))?;
@@ -187,7 +161,7 @@ pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow
             }
         }
     }
-    p.damping = resolve_damping(zeta, ab).py_err()?;
+    p.damping = Damping::from_parts(zeta, ab, "").py_err()?;
     p.validate().py_err()?;
     Ok(p)
 }
@@ -272,7 +246,7 @@ pub(crate) struct PyArmParams {
 impl PyArmParams {
     fn dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = &self.inner;
-        let (zeta, ab) = damping_parts(&p.damping);
+        let (zeta, ab) = p.damping.parts();
         let d = PyDict::new(py);
         d.set_item("link_lengths", (p.link_lengths[0], p.link_lengths[1]))?;
         d.set_item("youngs_modulus", p.youngs_modulus)?;
@@ -418,12 +392,12 @@ impl PyArmParams {
     /// Modal damping ratio ζ (0 when unset).
     #[getter]
     fn modal_damping(&self) -> f64 {
-        damping_parts(&self.inner.damping).0
+        self.inner.damping.parts().0
     }
     /// Rayleigh damping (α, β) ((0, 0) when unset).
     #[getter]
     fn rayleigh_damping(&self) -> (f64, f64) {
-        let ab = damping_parts(&self.inner.damping).1;
+        let ab = self.inner.damping.parts().1;
         (ab[0], ab[1])
     }
     /// Bending stiffness EI [N m²].
@@ -657,14 +631,6 @@ fn clamped_free_frequencies_analytic<'py>(
     Ok(vec_to_py(py, w))
 }
 
-pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
-    match s.to_ascii_lowercase().as_str() {
-        "dopri5" => Ok(Method::Dopri5),
-        "radau5" => Ok(Method::Radau5),
-        _ => Err(FlexError::param("method", format!("{s:?}"), "must be \"dopri5\" (explicit) or \"radau5\" (implicit, stiff)")),
-    }
-}
-
 /// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
 /// `t` (N,) (linear interpolation between samples), from (q0, qd0) (zeros by default).
 ///
@@ -732,7 +698,7 @@ fn simulate_open_loop<'py>(
     check_positive("envelope[1]", env[1]).py_err()?;
     let envelope = ValidityEnvelope { max_slope: env[0], max_deflection_ratio: env[1] };
     let opts = IntegratorOptions {
-        method: parse_method(method).py_err()?,
+        method: method.parse().py_err()?,
         rtol,
         atol,
         h_init,

@@ -223,7 +223,7 @@ mod tests {
         // joint 2's ė̂ = 250 is saturated at 100 in ϑ̂ and in ν0
         let nu0 = c.known_part(&x, [0.0, 0.0]).unwrap();
         let s = AdaptiveJointState::read(&x, 1);
-        let want = InternalModel::output(&s.zeta, &s.psi) - 800.0 * -0.2 - 60.0 * 100.0;
+        let want = InternalModel::output(&s.zeta, &s.psi) - c.gains.kc1 * -0.2 - c.gains.kc2 * 100.0;
         assert!((nu0[1] - want).abs() < 1e-12);
         // not adapting → Ψ̂ frozen
         c.rhs(&x, e, false, &mut dx).unwrap();

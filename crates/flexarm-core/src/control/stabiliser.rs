@@ -75,16 +75,16 @@ impl NonAdaptiveGains {
 }
 
 /// Gains of the adaptive controller's stabiliser v_s. Kc1, Kc2 are tuned by BB-BC in
-/// the paper (values not given); the defaults are the non-adaptive 800 / 60 — the
-/// "non-optimised" controller. ka = 1 as in eq. 4.
+/// the paper (values not given); the defaults Kc1 = 50, Kc2 = 10 are an untuned pair
+/// that is stable with the default observer (see below). ka = 1 as in eq. 4.
 ///
 /// **Warning (measured, not in the paper):** v_s acts on the *observer* estimates, and
 /// the high-gain observer does not know ν, so on the ideal loop (1+ka) ë = −Kc1 ê − Kc2 ė̂
 /// the characteristic polynomial is [`AdaptiveGains::nominal_loop_poly`]. With the
-/// default observer (g = 10: poles −10, −20) the defaults 800 / 60 make it **unstable**
-/// (Routh: s⁴ + 30s³ + 200s² + 18000s + 80000 has a negative s² entry); the estimates then
-/// hit their saturation bounds and the loop limit-cycles. Lower gains (e.g. Kc1 = 50,
-/// Kc2 = 10) or a larger g are needed; check with [`AdaptiveGains::nominal_loop_is_stable`].
+/// default observer (g = 10: poles −10, −20) the non-adaptive gains 800 / 60 make it
+/// **unstable** (Routh: s⁴ + 30s³ + 200s² + 18000s + 80000 has a negative s² entry); the
+/// estimates then hit their saturation bounds and the loop limit-cycles. Hence the lower
+/// defaults; check other pairs with [`AdaptiveGains::nominal_loop_is_stable`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptiveGains {
     /// Kc1 > 0, gain on ê.
@@ -97,7 +97,7 @@ pub struct AdaptiveGains {
 
 impl Default for AdaptiveGains {
     fn default() -> Self {
-        Self { kc1: 800.0, kc2: 60.0, ka: 1.0 }
+        Self { kc1: 50.0, kc2: 10.0, ka: 1.0 }
     }
 }
 
@@ -293,8 +293,7 @@ mod tests {
 
     #[test]
     fn adaptive_known_part() {
-        let g = AdaptiveGains::default();
-        assert_eq!((g.kc1, g.kc2, g.ka), (800.0, 60.0, 1.0));
+        let g = AdaptiveGains::new(800.0, 60.0, 1.0).unwrap();
         assert_eq!(g.stabiliser_known_part([0.1, -0.2], 0.0), -80.0 + 12.0);
         assert_eq!(g.stabiliser_known_part([0.0, 0.0], 2.0), 4.0);
         assert_eq!(g.known_part_joint(0.5, [0.1, -0.2], 2.0), 0.5 - 80.0 + 12.0 + 4.0);
@@ -304,10 +303,13 @@ mod tests {
     #[test]
     fn nominal_adaptive_loop_stability() {
         let obs = super::super::HighGainObserver::default();
-        let d = AdaptiveGains::default();
+        let d = AdaptiveGains::new(800.0, 60.0, 1.0).unwrap();
         assert_eq!(d.nominal_loop_poly(&obs), [80000.0, 18000.0, 200.0, 30.0]);
         assert!(!d.nominal_loop_is_stable(&obs), "800/60 with g = 10 is unstable");
-        let low = AdaptiveGains::new(50.0, 10.0, 1.0).unwrap();
+        // the defaults 50/10: s⁴ + 30s³ + 200s² + (1500 + 2000)/2 s + 5000, Routh-stable
+        let low = AdaptiveGains::default();
+        assert_eq!((low.kc1, low.kc2, low.ka), (50.0, 10.0, 1.0));
+        assert_eq!(low.nominal_loop_poly(&obs), [5000.0, 1750.0, 200.0, 30.0]);
         assert!(low.nominal_loop_is_stable(&obs));
         // cross-check Routh against the eigenvalues of the companion matrix
         for (kc1, kc2) in [(800.0, 60.0), (50.0, 10.0), (100.0, 10.0), (50.0, 20.0), (300.0, 5.0), (10.0, 1.0)] {

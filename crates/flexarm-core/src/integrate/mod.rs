@@ -41,6 +41,36 @@ pub enum Method {
     Radau5,
 }
 
+impl Method {
+    /// Every method with its scenario name (the `method` field) and a short description.
+    pub const ALL: [(Method, &'static str, &'static str); 2] =
+        [(Method::Dopri5, "dopri5", "explicit"), (Method::Radau5, "radau5", "implicit, stiff")];
+
+    /// The method's name as written in a scenario.
+    pub fn as_str(&self) -> &'static str {
+        Method::ALL.iter().find(|m| m.0 == *self).map_or("?", |m| m.1)
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = FlexError;
+
+    /// Parses a method name (case-insensitive); the error lists the known names.
+    fn from_str(s: &str) -> Result<Self> {
+        let lower = s.to_ascii_lowercase();
+        Method::ALL.iter().find(|m| m.1 == lower).map(|m| m.0).ok_or_else(|| {
+            let known: Vec<String> = Method::ALL.iter().map(|m| format!("\"{}\" ({})", m.1, m.2)).collect();
+            FlexError::param("method", format!("{s:?}"), format!("must be one of {}", known.join(", ")))
+        })
+    }
+}
+
 /// Options of [`integrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IntegratorOptions {
