@@ -174,7 +174,7 @@ def test_replace_helper():
 def test_defaults_are_not_shared():
     a, b = sc.Scenario(), sc.Scenario()
     a.payload.masses.append(9.0)
-    assert b.payload.masses == [0.2, 1.2, 0.5]
+    assert b.payload.masses == []
 
 
 # ---------------------------------------------------------------- paper values

@@ -196,7 +196,7 @@ def test_population_evaluator_embedded():
     out = ev(pop)
     assert [r.status for r in out] == ["ok", "invalid", "diverged"]
     assert np.array_equal(out[0].q, fa.simulate(short()).q) and out[0].tip is None
-    assert "kp" in out[1].stats["error"] and out[1].t.size == 0
+    assert "controller.kp" in out[1].message and out[1].t.size == 0
     with pytest.raises(fa.ParameterError, match="scenario 1 of the population"):
         sweep.population_evaluator()(pop)
 

@@ -1,10 +1,12 @@
 """Closed-loop runs of a :class:`~flexarm.scenarios.Scenario` (SPEC 4.1).
 
 ``simulate(scenario)`` runs one scenario in the Rust core with the GIL released;
-``simulate_many(scenarios)`` runs a batch in parallel in Rust (results in input
-order). Both return :class:`Result` objects: named numpy arrays, the scenario that
-made them, ``to_dataframe()`` and ``save``/``load`` (``.npz`` with the scenario
-stored beside the arrays).
+``simulate_many(scenarios)`` runs a batch in parallel in Rust and returns one
+:class:`Result` per scenario in input order — a scenario that cannot run gives a
+Result with status "invalid" (rejected at set-up) or "error" (failed while running)
+and the exception in ``message``, and the others still run. Results hold named numpy
+arrays, the scenario that made them, ``to_dataframe()`` and ``save``/``load``
+(``.npz`` with the scenario stored beside the arrays).
 """
 
 from __future__ import annotations
@@ -47,7 +49,11 @@ class Result:
     Every entry of :data:`ARRAYS` is an attribute; ``status`` is "ok", "diverged",
     "step_size_too_small" or "max_steps_exceeded" (``t_fail`` the time it stopped);
     ``stats`` the integrator counters; ``validity`` the small-deflection monitor of
-    SPEC 1.7; ``scenario`` the scenario that produced it.
+    SPEC 1.7; ``scenario`` the scenario that produced it; ``wall_time`` the seconds
+    the core spent integrating it. From :func:`simulate_many`, a scenario that could
+    not run has status "invalid" (rejected at set-up, e.g. a value out of range) or
+    "error" (the core failed while running it), no samples, and ``message``
+    "ExceptionType: text" naming the scenario index and the field.
     """
 
     scenario: Scenario
@@ -74,6 +80,7 @@ class Result:
     reduction: str
     controller: str
     wall_time: float = field(default=float("nan"))
+    message: Optional[str] = None
 
     @property
     def ok(self) -> bool:
@@ -144,6 +151,7 @@ class Result:
             "reduction": self.reduction,
             "controller": self.controller,
             "wall_time": self.wall_time,
+            "message": self.message,
         }
         np.savez_compressed(
             path,
@@ -170,7 +178,15 @@ def load(path) -> Result:
     )
 
 
-def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Result:
+def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result:
+    """A Result from a core result dict, or from a core error entry (``status``
+    "invalid"/"error", ``error_type``, ``message`` "scenario {index}: ...", ``index``);
+    ``number`` relabels the scenario (e.g. its run number in a sweep)."""
+    if "error_type" in d:
+        text = d["message"]
+        if number is not None:
+            text = f"scenario {number}: " + text.removeprefix(f"scenario {d['index']}: ")
+        return failed_result(scenario, d["status"], f"{d['error_type']}: {text}")
     return Result(
         scenario=scenario,
         **{k: d[k] for k in ARRAYS},
@@ -182,8 +198,19 @@ def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Res
         controller_state_names=tuple(d["controller_state_names"]),
         reduction=d["reduction"],
         controller=d["controller"],
-        wall_time=wall_time,
+        wall_time=d["wall_time"],
     )
+
+
+def failed_result(scenario: Optional[Scenario], status: str, message: str) -> Result:
+    """A Result with no samples for a scenario that could not run (``status`` "invalid"
+    or "error", or a caller's own such as "lost"); ``message`` says why."""
+    e2 = np.empty((0, 2))
+    return Result(scenario=scenario, t=np.empty(0), q=e2, qd=e2, tip=e2, energy=np.empty(0), theta_ref=e2,
+                  tau=e2, tau_net=e2, tau_d=e2, sigma=np.empty(0), payload=np.empty(0), theta_ddot=e2,
+                  controller_state=np.empty((0, 0)), adapted_frequency=None, status=status, t_fail=None, stats={},
+                  validity={"within_envelope": False}, coordinate_names=(), controller_state_names=(),
+                  reduction="", controller="", message=message)
 
 
 def _as_scenario(s) -> Scenario:
@@ -200,19 +227,22 @@ def simulate(scenario) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
     "adaptive-case1"). Divergence is a status of the result, not an exception;
     invalid values raise :class:`flexarm.ParameterError` naming the field."""
-    import time
-
     s = _as_scenario(scenario)
-    t0 = time.perf_counter()
-    d = _core.simulate_scenario(s.to_dict())
-    return _result(s, d, time.perf_counter() - t0)
+    return _result(s, _core.simulate_scenario(s.to_dict()))
 
 
 def simulate_many(scenarios: Iterable, threads: Optional[int] = None) -> list:
     """Runs scenarios in parallel in Rust (``threads`` rayon threads, None = all
-    cores) with the GIL released; results in input order."""
-    ss = [_as_scenario(s) for s in scenarios]
+    cores) with the GIL released. Returns one :class:`Result` per scenario, in input
+    order; a scenario that cannot run gives a Result with status "invalid" or "error"
+    and ``message`` (the others still run)."""
+    return _simulate_many([_as_scenario(s) for s in scenarios], threads)
+
+
+def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None) -> list:
+    """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i)."""
     if not ss:
         return []
     out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads)
-    return [_result(s, d) for s, d in zip(ss, out)]
+    numbers = numbers if numbers is not None else [None] * len(ss)
+    return [_result(s, d, n) for s, d, n in zip(ss, out, numbers)]

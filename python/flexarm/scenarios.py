@@ -2,9 +2,18 @@
 
 Plain, editable dataclasses holding every parameter of SPEC Tables I/II (SPEC 1.1,
 1.6, 3, 3.4) plus the integration settings (SPEC 4.2). Nothing here simulates: the
-nested dict from :meth:`Scenario.to_dict` is what the Rust binding parses, so the
-field names below are a contract. Types and ranges are validated in Rust; this
-module only checks structure (unknown keys raise ``ValueError`` naming the key).
+nested dict from :meth:`Scenario.to_dict` is what the Rust binding parses into the
+core's scenario schema (``flexarm_core::schema``), so the field names below are a
+contract. Every default is the core's: the dataclasses read them from
+``flexarm._core.scenario_defaults()``, and a dict missing keys gives the same
+scenario here and in ``_core.simulate_scenario``. Types and ranges are validated in
+Rust; this module only checks structure (unknown keys raise ``ValueError`` naming
+the key).
+
+Defaults worth knowing: no payload schedule means a constant payload equal to
+``plant.payload_mass`` (the paper's 0.2/1.2/0.5 kg schedule is
+:meth:`PayloadSchedule.paper`, chosen by the paper's factories below); the adaptive
+stabiliser gains default to the Routh-stable pair ``kc1 = 50``, ``kc2 = 10``.
 
 Editing::
 
@@ -26,6 +35,8 @@ import types
 import typing
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Union
+
+from . import _core
 
 __all__ = [
     "Plant",
@@ -185,7 +196,20 @@ class _Node:
 
 
 # --------------------------------------------------------------------------------------
-# the schema
+# the schema; every default comes from the core
+
+_CORE_DEFAULTS = _core.scenario_defaults()
+
+
+def _d(path: str):
+    """The core's default of the dotted ``path`` as a dataclass default (lists get a
+    fresh copy per instance)."""
+    v = _CORE_DEFAULTS
+    for part in path.split("."):
+        v = v[part]
+    if isinstance(v, list):
+        return field(default_factory=lambda v=tuple(v): list(v))
+    return v
 
 
 @dataclass
@@ -203,43 +227,49 @@ class Plant(_Node):
     modal(m1, m2), cb(m1, m2)). The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
     """
 
-    link_lengths: tuple[float, float] = (0.5, 0.5)
-    youngs_modulus: float = 200e9
-    density: float = 7800.0
-    area: float = 9e-5
-    area_moment: float = 4.7e-11
-    hub_inertia: float = 0.02
-    payload_mass: float = 0.2
-    payload_inertia: float = 0.0
-    joint2_mass: float = 0.0
-    joint2_stator_inertia: float = 0.0
-    joint2_rotor_inertia: float = 0.0
-    viscous_friction: float = 0.001
-    coulomb_friction: float = 0.07
-    friction_epsilon: float = 1e-6
-    elements: tuple[int, int] = (10, 10)
-    geometric_stiffening: bool = False
-    modal_damping: float = 0.0
-    rayleigh_damping: tuple[float, float] = (0.0, 0.0)
-    reduction: str = "paper"
+    link_lengths: tuple[float, float] = _d("plant.link_lengths")
+    youngs_modulus: float = _d("plant.youngs_modulus")
+    density: float = _d("plant.density")
+    area: float = _d("plant.area")
+    area_moment: float = _d("plant.area_moment")
+    hub_inertia: float = _d("plant.hub_inertia")
+    payload_mass: float = _d("plant.payload_mass")
+    payload_inertia: float = _d("plant.payload_inertia")
+    joint2_mass: float = _d("plant.joint2_mass")
+    joint2_stator_inertia: float = _d("plant.joint2_stator_inertia")
+    joint2_rotor_inertia: float = _d("plant.joint2_rotor_inertia")
+    viscous_friction: float = _d("plant.viscous_friction")
+    coulomb_friction: float = _d("plant.coulomb_friction")
+    friction_epsilon: float = _d("plant.friction_epsilon")
+    elements: tuple[int, int] = _d("plant.elements")
+    geometric_stiffening: bool = _d("plant.geometric_stiffening")
+    modal_damping: float = _d("plant.modal_damping")
+    rayleigh_damping: tuple[float, float] = _d("plant.rayleigh_damping")
+    reduction: str = _d("plant.reduction")
 
 
 @dataclass
 class PayloadSchedule(_Node):
     """Piecewise-constant payload mass (SPEC 1.6): ``masses[0]`` on [0, times[0]),
     ``masses[i]`` on [times[i-1], times[i]), the last after ``times[-1]``;
-    ``len(masses) == len(times) + 1``. Default [interp]: 0.2 / 1.2 / 0.5 kg switching
-    at 1 s and 2 s. Empty ``times`` and ``masses`` mean a constant payload equal to
-    ``plant.payload_mass`` (what a payload sweep over ``plant.payload_mass`` needs).
+    ``len(masses) == len(times) + 1``. Empty ``times`` and ``masses`` (the default) mean
+    a constant payload equal to ``plant.payload_mass`` (what a payload sweep over
+    ``plant.payload_mass`` needs); :meth:`paper` is the paper's schedule.
     """
 
-    times: list[float] = field(default_factory=lambda: [1.0, 2.0])
-    masses: list[float] = field(default_factory=lambda: [0.2, 1.2, 0.5])
+    times: list[float] = _d("payload.times")
+    masses: list[float] = _d("payload.masses")
 
     @classmethod
     def constant(cls, mass: Optional[float] = None) -> "PayloadSchedule":
         """A payload that never changes: ``mass``, or ``plant.payload_mass`` if None."""
         return cls(times=[], masses=[] if mass is None else [float(mass)])
+
+    @classmethod
+    def paper(cls) -> "PayloadSchedule":
+        """The [interp] schedule of the paper's Fig. 3 (SPEC 1.6): 0.2 kg, 1.2 kg from
+        1 s, 0.5 kg from 2 s (the paper gives the masses, not the switch times)."""
+        return cls(times=[1.0, 2.0], masses=[0.2, 1.2, 0.5])
 
 
 @dataclass
@@ -249,10 +279,10 @@ class Reference(_Node):
     ``start=None`` means the initial joint angles.
     """
 
-    kind: str = "step"
-    target: tuple[float, float] = (math.pi / 2, -math.pi / 2)
-    duration: float = 1.5
-    start: Optional[tuple[float, float]] = None
+    kind: str = _d("reference.kind")
+    target: tuple[float, float] = _d("reference.target")
+    duration: float = _d("reference.duration")
+    start: Optional[tuple[float, float]] = _d("reference.start")
 
 
 @dataclass
@@ -262,12 +292,12 @@ class Observer(_Node):
     ``init`` [interp]: "error" starts the observer at (e(0), 0), "zero" at (0, 0).
     """
 
-    g: float = 10.0
-    c0: float = 2.0
-    c1: float = 3.0
-    sat_e: float = 10.0
-    sat_edot: float = 100.0
-    init: str = "error"
+    g: float = _d("controller.observer.g")
+    c0: float = _d("controller.observer.c0")
+    c1: float = _d("controller.observer.c1")
+    sat_e: float = _d("controller.observer.sat_e")
+    sat_edot: float = _d("controller.observer.sat_edot")
+    init: str = _d("controller.observer.init")
 
 
 @dataclass
@@ -277,13 +307,13 @@ class InternalModel(_Node):
     for t ≥ ``t_adapt``, initial σ0 = ``sigma0``, ``f_poles`` the poles of F ([interp]).
     """
 
-    k: float = 0.5
-    K: float = 0.001
-    gamma: float = 1.0
-    sat_level: float = 1.0
-    t_adapt: float = 4.0
-    sigma0: float = 1.0
-    f_poles: tuple[float, float, float, float] = (-1.0, -2.0, -3.0, -4.0)
+    k: float = _d("controller.internal_model.k")
+    K: float = _d("controller.internal_model.K")
+    gamma: float = _d("controller.internal_model.gamma")
+    sat_level: float = _d("controller.internal_model.sat_level")
+    t_adapt: float = _d("controller.internal_model.t_adapt")
+    sigma0: float = _d("controller.internal_model.sigma0")
+    f_poles: tuple[float, float, float, float] = _d("controller.internal_model.f_poles")
 
 
 @dataclass
@@ -293,23 +323,25 @@ class Controller(_Node):
     ``kind``: "nonadaptive" (SPEC 3.1: ``kp``, ``kd``, ``ka``), "adaptive" (SPEC 3.3:
     stabiliser ``kc1``, ``kc2`` tuned by BB-BC, plus ``ka``, ``observer``,
     ``internal_model``), "pd" (SPEC 3.5 baseline: ``pd_kp``, ``pd_kd``) or "none".
-    ``vibration_gains``: K_f as 2 × n_flex row-major, empty = off (SPEC 3.1).
+    ``vibration_gains``: K_f as 2 × n_flex row-major over the controller model's
+    flexible rates, empty = off; only the acceleration laws ("nonadaptive",
+    "adaptive") use it, any other kind refuses it.
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
     (resolved by the core), a :class:`Plant` otherwise.
     """
 
-    kind: str = "nonadaptive"
-    kp: float = 800.0
-    kd: float = 60.0
-    ka: float = 1.0
-    kc1: float = 800.0
-    kc2: float = 60.0
-    pd_kp: float = 20.0
-    pd_kd: float = 2.0
-    vibration_gains: list[float] = field(default_factory=list)
-    friction_compensation: bool = True
-    model: Optional[Plant] = None
+    kind: str = _d("controller.kind")
+    kp: float = _d("controller.kp")
+    kd: float = _d("controller.kd")
+    ka: float = _d("controller.ka")
+    kc1: float = _d("controller.kc1")
+    kc2: float = _d("controller.kc2")
+    pd_kp: float = _d("controller.pd_kp")
+    pd_kd: float = _d("controller.pd_kd")
+    vibration_gains: list[float] = _d("controller.vibration_gains")
+    friction_compensation: bool = _d("controller.friction_compensation")
+    model: Optional[Plant] = _d("controller.model")
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)
 
@@ -327,11 +359,11 @@ class Disturbance(_Node):
     π/20 N m means ~600 rad/s² and the paper's loop cannot hold the set-point.
     """
 
-    kind: str = "none"
-    entry: str = "acceleration"
-    w0: tuple[float, float] = (math.pi / 20, -math.pi / 20)
-    sigma_times: list[float] = field(default_factory=lambda: [7.0])
-    sigma_values: list[float] = field(default_factory=lambda: [1.0, 2.0])
+    kind: str = _d("disturbance.kind")
+    entry: str = _d("disturbance.entry")
+    w0: tuple[float, float] = _d("disturbance.w0")
+    sigma_times: list[float] = _d("disturbance.sigma_times")
+    sigma_values: list[float] = _d("disturbance.sigma_values")
 
 
 @dataclass
@@ -343,21 +375,21 @@ class Scenario(_Node):
     divergence bound ``state_bound`` on max|x| (a run past either ends with a status).
     """
 
-    name: str = "custom"
+    name: str = _d("name")
     plant: Plant = field(default_factory=Plant)
     payload: PayloadSchedule = field(default_factory=PayloadSchedule)
     controller: Controller = field(default_factory=Controller)
     reference: Reference = field(default_factory=Reference)
     disturbance: Disturbance = field(default_factory=Disturbance)
-    t_end: float = 10.0
-    dt_out: float = 0.001
-    q0: Optional[list[float]] = None
-    qd0: Optional[list[float]] = None
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    method: str = "dopri5"
-    max_steps: int = 2_000_000
-    state_bound: float = 1e8
+    t_end: float = _d("t_end")
+    dt_out: float = _d("dt_out")
+    q0: Optional[list[float]] = _d("q0")
+    qd0: Optional[list[float]] = _d("qd0")
+    rtol: float = _d("rtol")
+    atol: float = _d("atol")
+    method: str = _d("method")
+    max_steps: int = _d("max_steps")
+    state_bound: float = _d("state_bound")
 
     def to_toml(self, path) -> None:
         """Write as TOML (``tomli_w``); ``None`` fields are left out."""
@@ -389,7 +421,7 @@ def nonadaptive() -> Scenario:
     return Scenario(
         name="nonadaptive",
         plant=Plant(coulomb_friction=0.07),
-        payload=PayloadSchedule(),
+        payload=PayloadSchedule.paper(),
         controller=Controller(kind="nonadaptive", kp=800.0, kd=60.0, ka=1.0),
         reference=Reference(kind="step", target=(math.pi / 2, -math.pi / 2)),
         disturbance=Disturbance(kind="none"),
@@ -414,11 +446,11 @@ def adaptive_case1() -> Scenario:
     [interp] The payload is held constant at the nominal 0.2 kg: the paper's adaptive
     runs use the Table I model and say nothing of the tip-mass schedule, which belongs
     to the non-adaptive robustness test (Fig. 3). Switch it on with
-    ``with_values({"payload": PayloadSchedule()})``.
-    [interp] Kc1, Kc2 = (50, 10) are a stable, untuned pair; the paper does not print
-    its BB-BC-optimised values (``flexarm.optimize.tune`` recomputes them), and the
-    non-adaptive gains (800, 60) make this loop unstable with the g = 10 observer (the
-    nominal characteristic polynomial fails the Routh test).
+    ``with_values({"payload": PayloadSchedule.paper()})``.
+    [interp] Kc1, Kc2 = (50, 10) (the core defaults) are a stable, untuned pair; the
+    paper does not print its BB-BC-optimised values (``flexarm.optimize.tune``
+    recomputes them), and the non-adaptive gains (800, 60) make this loop unstable with
+    the g = 10 observer (the nominal characteristic polynomial fails the Routh test).
     """
     return Scenario(
         name="adaptive-case1",

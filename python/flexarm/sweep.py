@@ -108,6 +108,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from .closed_loop import failed_result
 from .scenarios import Scenario
 
 __all__ = [
@@ -374,13 +375,13 @@ def _perf_registry() -> dict:
 
 
 _INFO = {
-    "t_fail": (lambda r, w: r.t_fail if r.t_fail is not None else math.nan, "time the run stopped early [s] (NaN: ok)"),
-    "wall_time": (lambda r, w: w, "wall time of the batch's simulate_many call / runs in that call [s]"),
-    "steps": (lambda r, w: r.stats.get("steps"), "integrator steps"),
-    "rejected": (lambda r, w: r.stats.get("rejected"), "rejected steps"),
-    "rhs_evals": (lambda r, w: r.stats.get("rhs_evals"), "right-hand-side evaluations"),
-    "within_envelope": (lambda r, w: bool(r.validity.get("within_envelope")), "stayed in the small-deflection envelope"),
-    "worker": (lambda r, w: f"{socket.gethostname()}:{os.getpid()}", "host:pid of the process that ran it"),
+    "t_fail": (lambda r: r.t_fail if r.t_fail is not None else math.nan, "time the run stopped early [s] (NaN: ok)"),
+    "wall_time": (lambda r: r.wall_time, "seconds the core spent integrating the run [s]"),
+    "steps": (lambda r: r.stats.get("steps"), "integrator steps"),
+    "rejected": (lambda r: r.stats.get("rejected"), "rejected steps"),
+    "rhs_evals": (lambda r: r.stats.get("rhs_evals"), "right-hand-side evaluations"),
+    "within_envelope": (lambda r: bool(r.validity.get("within_envelope")), "stayed in the small-deflection envelope"),
+    "worker": (lambda r: f"{socket.gethostname()}:{os.getpid()}", "host:pid of the process that ran it"),
 }
 
 _PERF = None
@@ -431,7 +432,7 @@ def _resolve_metrics(metrics) -> list:
     return out
 
 
-def _metric_row(r, metrics: list, wall: float) -> tuple[dict, list]:
+def _metric_row(r, metrics: list) -> tuple[dict, list]:
     row, notes = {}, []
     ok = r.status == "ok"
     perf = _perf()
@@ -449,7 +450,7 @@ def _metric_row(r, metrics: list, wall: float) -> tuple[dict, list]:
             else:
                 row[getattr(m, "__name__", "metric")] = _plain_value(v)
         elif m in _INFO:
-            row[m] = _INFO[m][0](r, wall)
+            row[m] = _INFO[m][0](r)
         else:
             v = math.nan
             if ok:
@@ -463,32 +464,6 @@ def _metric_row(r, metrics: list, wall: float) -> tuple[dict, list]:
 
 # --------------------------------------------------------------------------------------
 # the worker side
-
-
-def _simulate_isolating(scenarios: list, threads):
-    """``simulate_many`` on the list; if the core raises (one bad scenario fails the
-    whole call), bisect so that every other scenario still runs in parallel.
-    Returns ``[(result | None, exception | None, wall_per_run)]`` in order."""
-    from .closed_loop import simulate_many
-
-    if not scenarios:
-        return []
-    t0 = time.perf_counter()
-    try:
-        res = simulate_many(scenarios, threads=threads)
-    except Exception as e:
-        if len(scenarios) == 1:
-            return [(None, e, math.nan)]
-        mid = len(scenarios) // 2
-        return _simulate_isolating(scenarios[:mid], threads) + _simulate_isolating(scenarios[mid:], threads)
-    wall = (time.perf_counter() - t0) / len(scenarios)
-    return [(r, None, wall) for r in res]
-
-
-def _status_of(exc: BaseException) -> str:
-    from .errors import ParameterError
-
-    return "invalid" if isinstance(exc, (ParameterError, ValueError, TypeError, KeyError)) else "error"
 
 
 _MISMATCH = object()
@@ -541,17 +516,23 @@ def _rebuild(dicts: Sequence) -> list:
     return out
 
 
-def _outcomes(dicts: Sequence[Mapping], threads):
-    """Scenarios rebuilt from dicts and run: ``[(scenario|None, result|None, exc|None, wall)]``."""
-    scenarios, outcome = [], [None] * len(dicts)
+def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0) -> list:
+    """Scenarios rebuilt from dicts and run: ``[(scenario | None, Result)]`` in order;
+    messages name the run number ``start + i``. A dict that does not make a Scenario
+    gives a Result with status "invalid"; the core gives its own "invalid"/"error"
+    Results (:func:`flexarm.simulate_many`)."""
+    from .closed_loop import _simulate_many
+
+    outcome, runnable = [], []
     for i, s in enumerate(_rebuild(dicts)):
         if isinstance(s, Exception):
-            outcome[i] = (None, None, s, math.nan)
+            outcome.append((None, failed_result(None, _status_of(s), f"{type(s).__name__}: scenario {start + i}: {s}")))
         else:
-            scenarios.append((i, s))
-    ran = _simulate_isolating([s for _, s in scenarios], threads)
-    for (i, s), (r, e, w) in zip(scenarios, ran):
-        outcome[i] = (s, r, e, w)
+            outcome.append((s, None))
+            runnable.append(i)
+    results = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable])
+    for i, r in zip(runnable, results):
+        outcome[i] = (outcome[i][0], r)
     return outcome
 
 
@@ -582,7 +563,7 @@ def _write_batch(path: Path, start: int, entries: list) -> None:
             m.update(t_fail=r.t_fail, stats=_jsonable(r.stats), validity=_jsonable(r.validity),
                      coordinate_names=list(r.coordinate_names),
                      controller_state_names=list(r.controller_state_names),
-                     reduction=r.reduction, controller=r.controller, wall_time=_jsonable(row.get("_wall")))
+                     reduction=r.reduction, controller=r.controller, wall_time=_jsonable(r.wall_time))
             for name in ARRAYS:
                 a = getattr(r, name)
                 if a is not None:
@@ -606,26 +587,27 @@ def _run_batch(dicts: Sequence[Mapping], batch: int = 0, start: int = 0, *, metr
     With ``keep="trajectories"`` the batch's trajectories go to
     ``out_dir/batch_{batch:05d}.npz`` (format in the module docstring).
     """
-    return _batch_rows(dicts, _outcomes(dicts, threads), batch, start, metrics=metrics, keep=keep, out_dir=out_dir)
+    return _batch_rows(dicts, _outcomes(dicts, threads, start), batch, start, metrics=metrics, keep=keep, out_dir=out_dir)
 
 
 def _batch_rows(dicts, outcomes, batch, start, *, metrics, keep, out_dir) -> list:
     """Rows (and the trajectory file) of a batch from its :func:`_outcomes`."""
     metrics = _resolve_metrics(metrics)
     rows, entries = [], []
-    for k, (s, r, e, wall) in enumerate(outcomes):
+    for k, (s, r) in enumerate(outcomes):
         row = {"run": start + k, "batch": batch}
-        if r is None:
-            row.update(status=_status_of(e), message=f"{type(e).__name__}: {e}")
+        if r.message is not None:  # could not run: no trajectory, no metrics
+            row.update(status=r.status, message=r.message)
             for m in metrics:
                 if not callable(m) and m not in ("worker",):
                     row[m] = math.nan
+            r = None
         else:
-            values, notes = _metric_row(r, metrics, wall)
+            values, notes = _metric_row(r, metrics)
             row.update(status=r.status, message="; ".join(notes))
             row.update(values)
         rows.append(row)
-        entries.append((s, r, dict(row, _wall=wall), dicts[k]))
+        entries.append((s, r, row, dicts[k]))
     if keep == "trajectories":
         if out_dir is None:
             raise ValueError("out_dir: needed with keep='trajectories'")
@@ -916,10 +898,10 @@ def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progre
     bar = _bar(len(starts), progress)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
         batches = [scenarios[st:st + bs] for st in starts]
-        pending = pool.submit(_outcomes, batches[0], threads) if batches else None
+        pending = pool.submit(_outcomes, batches[0], threads, starts[0]) if batches else None
         for b, st in enumerate(starts):
             outcomes = pending.result()
-            pending = pool.submit(_outcomes, batches[b + 1], threads) if b + 1 < len(batches) else None
+            pending = pool.submit(_outcomes, batches[b + 1], threads, starts[b + 1]) if b + 1 < len(batches) else None
             out.append(_batch_rows(batches[b], outcomes, b, st, metrics=metrics, keep=keep, out_dir=out_dir))
             if bar is not None:
                 bar.update(1)
@@ -989,28 +971,11 @@ def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, ret
 # population evaluation for the BB-BC tuner
 
 
-def _failed_result(scenario, status: str, message: str):
-    """A Result with no samples, for a scenario that could not run."""
-    from .closed_loop import Result
-
-    e2 = np.empty((0, 2))
-    return Result(scenario=scenario, t=np.empty(0), q=e2, qd=e2, tip=e2,
-                  energy=np.empty(0), theta_ref=e2, tau=e2, tau_net=e2, tau_d=e2, sigma=np.empty(0),
-                  payload=np.empty(0), theta_ddot=e2, controller_state=np.empty((0, 0)), adapted_frequency=None,
-                  status=status, t_fail=None, stats={"error": message}, validity={"within_envelope": False},
-                  coordinate_names=(), controller_state_names=(), reduction="", controller="")
-
-
 def _evaluate_batch(dicts, threads=None, arrays=None) -> list:
     """Worker side of :func:`population_evaluator`: Results in order, never raises."""
     out = []
-    for s, r, e, wall in _outcomes(dicts, threads):
-        if r is None:
-            s = s if s is not None else Scenario()
-            out.append(_failed_result(s, _status_of(e), f"{type(e).__name__}: {e}"))
-            continue
-        r.wall_time = wall
-        if arrays is not None:
+    for s, r in _outcomes(dicts, threads):
+        if r.message is None and arrays is not None:
             for name in ("q", "qd", "tip", "energy", "theta_ref", "tau", "tau_net", "tau_d", "sigma", "payload",
                          "theta_ddot", "controller_state", "adapted_frequency"):
                 if name not in arrays:
@@ -1038,7 +1003,7 @@ def population_evaluator(client=None, threads: Optional[int] = None, batch_size:
     ordinary ``Result`` objects with ``status`` and ``t``; a run that diverged has its
     core status and a partial record; a scenario the core rejected (e.g. a gain out
     of range) is a ``Result`` with status "invalid" (other exceptions: "error"), no
-    samples and the message in ``stats["error"]`` when ``invalid="result"``; with
+    samples and the exception in ``message`` when ``invalid="result"``; with
     ``invalid="raise"`` (default) the evaluator raises instead
     (:class:`flexarm.ParameterError` for "invalid", :class:`flexarm.FlexarmError`
     otherwise), as ``simulate_many`` does — ``optimize.cost`` only knows the four core
@@ -1047,7 +1012,7 @@ def population_evaluator(client=None, threads: Optional[int] = None, batch_size:
     what Dask ships back: ``arrays=("q", "theta_ref", "tau")`` is all that
     ``optimize.cost``/``tune`` read (with ``status`` and ``t_fail``), e.g.
     ``optimize.tune(s, evaluator=sweep.population_evaluator(client, arrays=("q",
-    "theta_ref", "tau")))``. ``wall_time`` is the batch's wall time per run.
+    "theta_ref", "tau")))``. ``wall_time`` is the core's integration time of each run.
     """
     if invalid not in ("raise", "result"):
         raise ValueError(f"invalid: expected 'raise' or 'result', got {invalid!r}")
@@ -1061,7 +1026,7 @@ def population_evaluator(client=None, threads: Optional[int] = None, batch_size:
                     from .errors import FlexarmError, ParameterError
 
                     cls = ParameterError if r.status == "invalid" else FlexarmError
-                    raise cls(f"scenario {i} of the population: {r.stats.get('error')}")
+                    raise cls(f"scenario {i} of the population: {r.message}")
         return out
 
     def evaluate(scenarios) -> list:
@@ -1085,7 +1050,7 @@ def population_evaluator(client=None, threads: Optional[int] = None, batch_size:
                 try:
                     out.extend(fut.result())
                 except Exception as e:
-                    out.extend(_failed_result(s, "lost", f"batch lost on the cluster: {type(e).__name__}: {e}")
+                    out.extend(failed_result(s, "lost", f"batch lost on the cluster: {type(e).__name__}: {e}")
                                for s in ss[st:st + bs])
         finally:
             for f in futures:

@@ -6,6 +6,7 @@ mod closed_loop;
 mod errors;
 mod model;
 mod optim;
+mod scenario;
 mod tuning;
 
 #[pymodule]
@@ -15,5 +16,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     closed_loop::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
+    scenario::register(m)?;
     Ok(())
 }

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use flexarm_core::basis::Reduction;
 use flexarm_core::error::check_positive;
 use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
-use flexarm_core::integrate::{IntegratorOptions, Method, Status};
+use flexarm_core::integrate::{IntegratorOptions, Status};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::params::{ArmParams, Damping};
 use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, ValidityEnvelope};
@@ -133,9 +133,7 @@ fn float_slot<'a>(p: &'a mut ArmParams, key: &str) -> Option<&'a mut f64> {
 }
 
 /// Applies the entries of `d` (ArmParams keywords) on top of `base` and validates.
-/// With `allow_reduction`, a `reduction` key (a scenario's plant section) is accepted
-/// and ignored.
-pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow_reduction: bool) -> PyResult<ArmParams> {
+pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>) -> PyResult<ArmParams> {
     let mut p = base;
     let (mut zeta, mut ab) = p.damping.parts();
     if let Some(d) = d {
@@ -151,7 +149,6 @@ pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow
                 "geometric_stiffening" => p.geometric_stiffening = bool_arg(&v, &key)?,
                 "modal_damping" => zeta = float_arg(&v, &key)?,
                 "rayleigh_damping" => ab = pair_arg(&v, &key)?,
-                "reduction" if allow_reduction => {}
                 other => {
                     return Err(PyTypeError::new_err(format!(
                         "ArmParams got an unexpected keyword argument '{other}' (valid: {})",
@@ -167,10 +164,9 @@ pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow
 }
 
 /// Parses a dict of `ArmParams` keywords (missing keys take the Rust defaults) into
-/// validated core parameters. `allow_reduction`: accept and ignore a `reduction` key
-/// (a scenario's plant section carries one).
-pub(crate) fn params_from_dict(d: &Bound<'_, PyDict>, allow_reduction: bool) -> PyResult<ArmParams> {
-    apply_params(ArmParams::default(), Some(d), allow_reduction)
+/// validated core parameters.
+pub(crate) fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ArmParams> {
+    apply_params(ArmParams::default(), Some(d))
 }
 
 fn shape_str(shape: &[usize]) -> String {
@@ -275,13 +271,13 @@ impl PyArmParams {
     #[new]
     #[pyo3(signature = (**kwargs))]
     fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(PyArmParams { inner: apply_params(ArmParams::default(), kwargs, false)? })
+        Ok(PyArmParams { inner: apply_params(ArmParams::default(), kwargs)? })
     }
 
     /// A copy with the given keywords changed (validated like the constructor).
     #[pyo3(signature = (**kwargs))]
     fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(PyArmParams { inner: apply_params(self.inner.clone(), kwargs, false)? })
+        Ok(PyArmParams { inner: apply_params(self.inner.clone(), kwargs)? })
     }
 
     /// Every field as a dict of plain Python values; `ArmParams(**p.to_dict()) == p`.
@@ -421,7 +417,7 @@ fn params_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<ArmParams> {
             if let Ok(p) = o.cast::<PyArmParams>() {
                 Ok(p.get().inner.clone())
             } else if let Ok(d) = o.cast::<PyDict>() {
-                params_from_dict(d, false)
+                params_from_dict(d)
             } else {
                 Err(type_error("params", "an ArmParams (or a dict of its keywords)", o))
             }

@@ -77,7 +77,7 @@ fn weights_dict<'py>(py: Python<'py>, w: &CostWeights) -> PyResult<Bound<'py, Py
 #[allow(clippy::too_many_arguments)]
 fn tune_scenario<'py>(
     py: Python<'py>,
-    scenario: &Bound<'py, PyDict>,
+    scenario: &Bound<'py, PyAny>,
     params: Vec<String>,
     lower: Vec<f64>,
     upper: Vec<f64>,
