@@ -166,3 +166,7 @@ def test_core_batch_error_entries():
         _core.simulate_scenarios([SHORT], threads=0)
     with pytest.raises(flexarm.ParameterError, match="threads"):
         _core.simulate_scenarios([SHORT], threads=10**5)
+    with pytest.raises(flexarm.ParameterError, match="threads"):
+        _core.simulate_scenarios([SHORT], threads=10**30)
+    with pytest.raises(TypeError, match="threads"):
+        _core.simulate_scenarios([SHORT], threads=True)

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::errors::{to_py, IntoPy};
 use crate::model::{result_common, rows_to_py, vec_to_py};
-use crate::scenario::scenario_from_py;
+use crate::scenario::{int_arg, scenario_from_py};
 
 /// Largest rayon thread count accepted for a batch.
 const MAX_THREADS: usize = 1024;
@@ -85,12 +85,17 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
 /// other scenarios still run. A run that fails numerically returns its status.
 #[pyfunction]
 #[pyo3(signature = (scenarios, threads=None))]
-fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyList>> {
-    if let Some(t) = threads {
-        if !(1..=MAX_THREADS).contains(&t) {
-            return Err(to_py(FlexError::param("threads", t, format!("must be in 1..={MAX_THREADS} (or None = all cores)"))));
+fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threads: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyList>> {
+    let threads = match threads.filter(|t| !t.is_none()) {
+        None => None,
+        Some(t) => {
+            let t = int_arg(&t, "threads")?;
+            if !(1..=MAX_THREADS as i64).contains(&t) {
+                return Err(to_py(FlexError::param("threads", t, format!("must be in 1..={MAX_THREADS} (or None = all cores)"))));
+            }
+            Some(t as usize)
         }
-    }
+    };
     let parsed: Vec<PyResult<ClosedLoopConfig>> =
         scenarios.try_iter()?.map(|s| s.and_then(|s| config_and_spec_from_dict(&s)).map(|(cfg, _)| cfg)).collect();
     let valid: Vec<&ClosedLoopConfig> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();

@@ -373,6 +373,13 @@ pub(crate) fn scenario_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     Scenario::deserialize(De { obj: obj.clone(), path: Path::Root }).map_err(DeError::into_py)
 }
 
+/// An integer argument `name` by the same rules (not a bool; out of the i64 range →
+/// `ParameterError`, not `OverflowError`).
+pub(crate) fn int_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
+    let path = Path::Key(&Path::Root, name);
+    De { obj: obj.clone(), path }.integer().map_err(|e| e.at(&path).into_py())
+}
+
 /// The complete default scenario as a nested dict (`flexarm.scenarios` builds its
 /// dataclass defaults from it).
 #[pyfunction]
