@@ -99,6 +99,8 @@ def test_paper_factories_choose_their_payload():
         ({"q0": [0, 0, "a", 0, 0]}, TypeError, ["`q0[2]`", "a number"]),
         ({"controller": {"internal_model": {"K": [1]}}}, TypeError, ["`controller.internal_model.K`"]),
         ({"controller": "pd"}, TypeError, ["`controller`", "dict"]),
+        ({"reference": {"target": np.float64(0.3)}}, TypeError, ["`reference.target`", "a list of 2", "float64"]),
+        ({"payload": {"masses": 0.5}}, TypeError, ["`payload.masses`", "a list", "float"]),
         ({"method": 5}, TypeError, ["`method`", "a string"]),
         ({"max_steps": 10**30}, flexarm.ParameterError, ["max_steps", str(10**30)]),
         ({"t_end": 10**400}, flexarm.ParameterError, ["t_end", "float range"]),

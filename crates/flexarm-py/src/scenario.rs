@@ -177,7 +177,12 @@ impl<'a, 'py> De<'a, 'py> {
         let obj = if self.obj.is_instance_of::<PyList>() || self.obj.is_instance_of::<PyTuple>() {
             self.obj.clone()
         } else if !self.obj.is_instance_of::<PyString>() && self.obj.hasattr("dtype")? && self.obj.hasattr("tolist")? {
-            self.obj.call_method0("tolist")?
+            // a numpy array; a numpy scalar's tolist() is a scalar, not a sequence
+            let list = self.obj.call_method0("tolist")?;
+            if !list.is_instance_of::<PyList>() {
+                return Err(wrong(want, &self.obj));
+            }
+            list
         } else {
             return Err(wrong(want, &self.obj));
         };
