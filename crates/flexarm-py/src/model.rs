@@ -5,10 +5,10 @@
 //! * Array arguments accept anything `numpy.asarray(x, dtype=float64)` accepts. A wrong
 //!   shape raises `ShapeError` naming the argument and the expected shape; a non-finite
 //!   entry raises `ParameterError` naming the entry.
-//! * `ArmParams` keywords are the core's field names plus `modal_damping` (ζ) and
-//!   `rayleigh_damping` ((α, β)); defaults come from `ArmParams::default()` in Rust.
-//!   Unknown keyword or wrong type → `TypeError` naming it; out of range →
-//!   `ParameterError` from `ArmParams::validate` at construction.
+//! * `ArmParams` keywords are the fields of the scenario schema's plant section
+//!   (`flexarm_core::schema::Plant`) except `reduction`; defaults come from
+//!   `ArmParams::default()` in Rust. Unknown keyword or wrong type → `TypeError` naming
+//!   it; out of range → `ParameterError` from `ArmParams::validate` at construction.
 //! * `simulate_open_loop` runs with the GIL released.
 
 use std::sync::Arc;
@@ -18,7 +18,8 @@ use flexarm_core::error::check_positive;
 use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
 use flexarm_core::integrate::{IntegratorOptions, Status};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
-use flexarm_core::params::{ArmParams, Damping};
+use flexarm_core::params::ArmParams;
+use flexarm_core::schema::Plant;
 use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, ValidityEnvelope};
 use flexarm_core::FlexError;
 use nalgebra::DMatrix;
@@ -26,31 +27,10 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
 
 use crate::errors::{to_py, IntoPy};
-
-/// Keyword names of `ArmParams`, in the order of `to_dict()`.
-pub(crate) const PARAM_KEYS: [&str; 18] = [
-    "link_lengths",
-    "youngs_modulus",
-    "density",
-    "area",
-    "area_moment",
-    "hub_inertia",
-    "payload_mass",
-    "payload_inertia",
-    "joint2_mass",
-    "joint2_stator_inertia",
-    "joint2_rotor_inertia",
-    "viscous_friction",
-    "coulomb_friction",
-    "friction_epsilon",
-    "elements",
-    "geometric_stiffening",
-    "modal_damping",
-    "rayleigh_damping",
-];
+use crate::scenario::from_py;
 
 // ---------------------------------------------------------------------------------
 // argument conversion
@@ -78,89 +58,38 @@ fn pair_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; 2]> {
     Ok([float_arg(&items[0], &format!("{field}[0]"))?, float_arg(&items[1], &format!("{field}[1]"))?])
 }
 
-fn int_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<i64> {
-    if v.is_instance_of::<PyBool>() {
-        return Err(type_error(field, "an integer", v));
-    }
-    v.extract::<i64>().map_err(|_| type_error(field, "an integer", v))
+/// The schema form of `p` without the scenario-only `reduction` key: the `ArmParams`
+/// keywords with their values, in the order of `to_dict()`.
+fn params_dict<'py>(py: Python<'py>, p: &ArmParams) -> PyResult<Bound<'py, PyDict>> {
+    let d = pythonize::pythonize(py, &Plant::from_params(p, Reduction::Paper))?.cast_into::<PyDict>()?;
+    d.del_item("reduction")?;
+    Ok(d)
 }
 
-fn elements_arg(v: &Bound<'_, PyAny>) -> PyResult<[usize; 2]> {
-    let field = "elements";
-    let raw: [i64; 2] = if v.is_instance_of::<PyString>() {
-        return Err(type_error(field, "a pair of integers", v));
-    } else if let Ok(items) = v.try_iter() {
-        let items: Vec<Bound<'_, PyAny>> = items.collect::<PyResult<_>>()?;
-        if items.len() != 2 {
-            return Err(to_py(FlexError::shape(field, format!("({},)", items.len()), "(2,)")));
+/// Applies the keywords `kw` on top of `base` and validates. The values are read by the
+/// scenario schema's rules (`crate::scenario`: wrong type → `TypeError`, wrong length →
+/// `ShapeError`, out of range → `ParameterError`, naming the keyword); an unknown
+/// keyword is a `TypeError`; a single integer `elements` applies to both links.
+pub(crate) fn apply_params(base: ArmParams, kw: Option<&Bound<'_, PyDict>>) -> PyResult<ArmParams> {
+    let Some(kw) = kw.filter(|k| !k.is_empty()) else { return Ok(base) };
+    let d = params_dict(kw.py(), &base)?;
+    for (k, v) in kw.iter() {
+        let key: String = k.extract().map_err(|_| PyTypeError::new_err("ArmParams keywords must be strings"))?;
+        if !d.contains(&key)? {
+            let valid: Vec<String> = d.keys().iter().map(|k| k.to_string()).collect();
+            return Err(PyTypeError::new_err(format!(
+                "ArmParams got an unexpected keyword argument '{key}' (valid: {})",
+                valid.join(", ")
+            )));
         }
-        [int_arg(&items[0], "elements[0]")?, int_arg(&items[1], "elements[1]")?]
-    } else {
-        // A single integer applies to both links.
-        let n = int_arg(v, field)?;
-        [n, n]
-    };
-    let mut out = [0usize; 2];
-    for k in 0..2 {
-        out[k] = usize::try_from(raw[k]).map_err(|_| {
-            to_py(FlexError::param(format!("elements[{k}]"), raw[k], "must be an integer in 1..=200"))
-        })?;
-    }
-    Ok(out)
-}
-
-fn bool_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<bool> {
-    v.extract::<bool>().map_err(|_| type_error(field, "a bool", v))
-}
-
-fn float_slot<'a>(p: &'a mut ArmParams, key: &str) -> Option<&'a mut f64> {
-    Some(match key {
-        "youngs_modulus" => &mut p.youngs_modulus,
-        "density" => &mut p.density,
-        "area" => &mut p.area,
-        "area_moment" => &mut p.area_moment,
-        "hub_inertia" => &mut p.hub_inertia,
-        "payload_mass" => &mut p.payload_mass,
-        "payload_inertia" => &mut p.payload_inertia,
-        "joint2_mass" => &mut p.joint2_mass,
-        "joint2_stator_inertia" => &mut p.joint2_stator_inertia,
-        "joint2_rotor_inertia" => &mut p.joint2_rotor_inertia,
-        "viscous_friction" => &mut p.viscous_friction,
-        "coulomb_friction" => &mut p.coulomb_friction,
-        "friction_epsilon" => &mut p.friction_epsilon,
-        _ => return None,
-    })
-}
-
-/// Applies the entries of `d` (ArmParams keywords) on top of `base` and validates.
-pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>) -> PyResult<ArmParams> {
-    let mut p = base;
-    let (mut zeta, mut ab) = p.damping.parts();
-    if let Some(d) = d {
-        for (k, v) in d.iter() {
-            let key: String = k.extract().map_err(|_| PyTypeError::new_err("ArmParams keywords must be strings"))?;
-            if let Some(slot) = float_slot(&mut p, &key) {
-                *slot = float_arg(&v, &key)?;
-                continue;
-            }
-            match key.as_str() {
-                "link_lengths" => p.link_lengths = pair_arg(&v, &key)?,
-                "elements" => p.elements = elements_arg(&v)?,
-                "geometric_stiffening" => p.geometric_stiffening = bool_arg(&v, &key)?,
-                "modal_damping" => zeta = float_arg(&v, &key)?,
-                "rayleigh_damping" => ab = pair_arg(&v, &key)?,
-                other => {
-                    return Err(PyTypeError::new_err(format!(
-                        "ArmParams got an unexpected keyword argument '{other}' (valid: {})",
-                        PARAM_KEYS.join(", ")
-                    )))
-                }
-            }
+        let single_int = key == "elements" && v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>();
+        if single_int {
+            d.set_item(key, (&v, &v))?;
+        } else {
+            d.set_item(key, v)?;
         }
     }
-    p.damping = Damping::from_parts(zeta, ab, "").py_err()?;
-    p.validate().py_err()?;
-    Ok(p)
+    from_py::<Plant>(&d)?.params("").py_err()
 }
 
 /// Parses a dict of `ArmParams` keywords (missing keys take the Rust defaults) into
@@ -241,28 +170,7 @@ pub(crate) struct PyArmParams {
 
 impl PyArmParams {
     fn dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.inner;
-        let (zeta, ab) = p.damping.parts();
-        let d = PyDict::new(py);
-        d.set_item("link_lengths", (p.link_lengths[0], p.link_lengths[1]))?;
-        d.set_item("youngs_modulus", p.youngs_modulus)?;
-        d.set_item("density", p.density)?;
-        d.set_item("area", p.area)?;
-        d.set_item("area_moment", p.area_moment)?;
-        d.set_item("hub_inertia", p.hub_inertia)?;
-        d.set_item("payload_mass", p.payload_mass)?;
-        d.set_item("payload_inertia", p.payload_inertia)?;
-        d.set_item("joint2_mass", p.joint2_mass)?;
-        d.set_item("joint2_stator_inertia", p.joint2_stator_inertia)?;
-        d.set_item("joint2_rotor_inertia", p.joint2_rotor_inertia)?;
-        d.set_item("viscous_friction", p.viscous_friction)?;
-        d.set_item("coulomb_friction", p.coulomb_friction)?;
-        d.set_item("friction_epsilon", p.friction_epsilon)?;
-        d.set_item("elements", (p.elements[0], p.elements[1]))?;
-        d.set_item("geometric_stiffening", p.geometric_stiffening)?;
-        d.set_item("modal_damping", zeta)?;
-        d.set_item("rayleigh_damping", (ab[0], ab[1]))?;
-        Ok(d)
+        params_dict(py, &self.inner)
     }
 }
 
@@ -295,9 +203,8 @@ impl PyArmParams {
         let mine = self.dict(py)?;
         let defaults = PyArmParams { inner: ArmParams::default() }.dict(py)?;
         let mut parts = Vec::new();
-        for key in PARAM_KEYS {
-            let v = mine.get_item(key)?.expect("every key is set");
-            let dv = defaults.get_item(key)?.expect("every key is set");
+        for (key, v) in mine.iter() {
+            let dv = defaults.get_item(&key)?.expect("every key is set");
             if !v.eq(&dv)? {
                 parts.push(format!("{key}={}", v.repr()?));
             }

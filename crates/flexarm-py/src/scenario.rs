@@ -83,7 +83,7 @@ impl DeError {
         let path = self.path.filter(|p| !p.is_empty()).unwrap_or_else(|| "scenario".into());
         match self.kind {
             Kind::Type(want, got) => PyTypeError::new_err(format!("`{path}` must be {want}, got {got}")),
-            Kind::Shape(got, want) => to_py(FlexError::shape(path, format!("length {got}"), format!("length {want}"))),
+            Kind::Shape(got, want) => to_py(FlexError::shape(path, format!("({got},)"), format!("({want},)"))),
             Kind::Value(value, allowed) => to_py(FlexError::param(path, value, allowed)),
             Kind::Python(e) => e,
             Kind::Other(msg) => to_py(FlexError::param(path, "?", msg)),
@@ -128,6 +128,16 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
 }
 
+/// A number's text, shortened when it has hundreds of digits.
+fn short(v: &Bound<'_, PyAny>) -> String {
+    let text = v.to_string();
+    if text.len() <= 24 {
+        text
+    } else {
+        format!("{}… ({} digits)", &text[..12], text.trim_start_matches('-').len())
+    }
+}
+
 fn wrong(want: &str, obj: &Bound<'_, PyAny>) -> DeError {
     DeError::new(Kind::Type(want.into(), type_name(obj)))
 }
@@ -161,7 +171,7 @@ impl<'a, 'py> De<'a, 'py> {
             return Err(wrong("a number", &v));
         }
         v.extract::<f64>()
-            .map_err(|_| DeError::new(Kind::Value(v.to_string(), "must be a number within the float range (|x| < 1.8e308)".into())))
+            .map_err(|_| DeError::new(Kind::Value(short(&v), "must be a number within the float range (|x| < 1.8e308)".into())))
     }
 
     fn integer(&self) -> Res<i64> {
@@ -169,7 +179,7 @@ impl<'a, 'py> De<'a, 'py> {
         if v.is_instance_of::<PyBool>() || !v.is_instance_of::<PyInt>() {
             return Err(wrong("an integer", &v));
         }
-        v.extract::<i64>().map_err(|_| DeError::new(Kind::Value(v.to_string(), "must be an integer in -2^63..2^63".into())))
+        v.extract::<i64>().map_err(|_| DeError::new(Kind::Value(short(&v), "must be an integer in -2^63..2^63".into())))
     }
 
     /// The items of a list, tuple or numpy array.
@@ -372,10 +382,14 @@ impl<'de> de::MapAccess<'de> for Map<'_, '_, '_> {
     }
 }
 
-/// A scenario dict (nested plain Python, e.g. `Scenario.to_dict()` or a TOML table)
-/// as the core schema; missing keys take the core defaults.
+/// A schema struct from nested plain Python; missing keys take the core defaults.
+pub(crate) fn from_py<'de, T: Deserialize<'de>>(obj: &Bound<'_, PyAny>) -> PyResult<T> {
+    T::deserialize(De { obj: obj.clone(), path: Path::Root }).map_err(DeError::into_py)
+}
+
+/// A scenario dict (e.g. `Scenario.to_dict()` or a TOML table) as the core schema.
 pub(crate) fn scenario_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
-    Scenario::deserialize(De { obj: obj.clone(), path: Path::Root }).map_err(DeError::into_py)
+    from_py(obj)
 }
 
 /// An integer argument `name` by the same rules (not a bool; out of the i64 range →
