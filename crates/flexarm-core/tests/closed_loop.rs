@@ -108,7 +108,7 @@ fn pd_baseline_reaches_the_set_point() {
 #[test]
 fn payload_events_happen_exactly_at_their_times() {
     let mut cfg = config(ArmParams::default(), "paper", nonadaptive(), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 3.0);
-    cfg.payload = PiecewiseConstant::default_payload();
+    cfg.payload = PiecewiseConstant::paper_payload();
     cfg.integrator.rtol = 1e-8;
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);

@@ -55,9 +55,10 @@ impl PiecewiseConstant {
         Self::new(Vec::new(), vec![value])
     }
 
-    /// The default payload schedule of SPEC 1.6 **\[interp\]** (switch times not in
-    /// the paper): 0.2 kg on [0, 1) s, 1.2 kg on [1, 2) s, 0.5 kg after.
-    pub fn default_payload() -> Self {
+    /// The paper's payload schedule of SPEC 1.6 **\[interp\]** (switch times not in
+    /// the paper): 0.2 kg on [0, 1) s, 1.2 kg on [1, 2) s, 0.5 kg after. Not a scenario
+    /// default: a scenario without a schedule keeps `plant.payload_mass` (`schema`).
+    pub fn paper_payload() -> Self {
         Self { times: vec![1.0, 2.0], values: vec![0.2, 1.2, 0.5] }
     }
 
@@ -132,8 +133,8 @@ mod tests {
     }
 
     #[test]
-    fn default_payload_segments_and_times() {
-        let p = PiecewiseConstant::default_payload();
+    fn paper_payload_segments_and_times() {
+        let p = PiecewiseConstant::paper_payload();
         assert_eq!(p.switch_times(), &[1.0, 2.0]);
         assert_eq!(p.n_segments(), 3);
         assert_eq!(p.value_at_segment(0), 0.2);
