@@ -1,5 +1,6 @@
 //! Closed-loop checks (SPEC 2–4): exact identities of the control laws, events,
 //! divergence, baselines.
+#![allow(clippy::needless_range_loop)] // per-joint index loops mirror the formulas
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
