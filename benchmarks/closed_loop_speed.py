@@ -1,0 +1,87 @@
+"""Closed-loop speed, side by side in one run: flexarm against a numpy + SciPy loop.
+
+Issue 11 goal 1. The E3-type run (non-adaptive loop, quintic reference over 1.5 s,
+payload schedule 0.2/1.2/0.5 kg, Coulomb + viscous friction, 4 s, rtol 1e-8) through
+``flexarm.simulate`` and through ``benchmarks/scipy_reference.py`` (the same model in
+numpy, RK45 of ``solve_ivp``), plus adaptive case 1 at its defaults. Medians of
+repeated runs; the SciPy loop runs fewer times (it takes seconds). The two
+trajectories are compared on the 1 ms output grid.
+
+    python benchmarks/closed_loop_speed.py [--repeat 15] [--scipy-repeat 3]
+
+Writes benchmarks/results/closed_loop_speed.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+import flexarm as fa
+from machine import cpu_model
+from scipy_reference import check_against_flexarm, run as scipy_run
+
+OUT = Path(__file__).parent / "results" / "closed_loop_speed.md"
+
+
+def timed(fn, repeat):
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def e3_scenario():
+    return fa.scenarios.nonadaptive_smooth().replace(t_end=4.0)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--scipy-repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+
+    model_gap = check_against_flexarm()
+    s = e3_scenario()
+    t_fa, r = timed(lambda: fa.simulate(s), args.repeat)
+    t_sp, (t, x, nfev) = timed(scipy_run, args.scipy_repeat)
+    if r.t.shape != t.shape or np.max(np.abs(r.t - t)) > 1e-12:
+        raise SystemExit("output grids differ")
+    gap = float(np.max(np.abs(r.theta - x[:, :2])))
+    case1 = fa.scenarios.adaptive_case1()
+    t_c1, r1 = timed(lambda: fa.simulate(case1), args.repeat)
+
+    lines = [
+        "# Closed-loop speed: flexarm vs a numpy + SciPy loop",
+        "",
+        f"{date.today()}, {cpu_model()}, {os.cpu_count()} cores; "
+        f"`python benchmarks/closed_loop_speed.py --repeat {args.repeat} --scipy-repeat {args.scipy_repeat}`; medians.",
+        "",
+        f"The numpy model equals flexarm's: max relative difference of M(q), h(q, q̇), K over random states {model_gap:.1e}.",
+        "",
+        "| run | wall time | steps | RHS evaluations | note |",
+        "|---|---|---|---|---|",
+        f"| E3-type, flexarm (`{r.stats.get('method', s.method)}`, rtol {s.rtol:g}) | {t_fa * 1e3:.1f} ms | "
+        f"{r.stats['steps']} | {r.stats['rhs_evals']} | status {r.status} |",
+        f"| E3-type, numpy + `solve_ivp` RK45 (rtol {s.rtol:g}) | {t_sp:.2f} s | – | {nfev} | "
+        f"max abs θ difference to flexarm {gap:.1e} rad |",
+        f"| adaptive case 1 defaults, flexarm | {t_c1 * 1e3:.1f} ms | {r1.stats['steps']} | "
+        f"{r1.stats['rhs_evals']} | status {r1.status} |",
+        "",
+        f"Ratio SciPy / flexarm on E3: **{t_sp / t_fa:.0f}×**.",
+        "",
+    ]
+    OUT.write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
