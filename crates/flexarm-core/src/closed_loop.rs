@@ -371,6 +371,10 @@ struct ClosedLoop<'a> {
     proj: [DMatrix<f64>; 2],
     /// True when the controller uses the plant's own basis (no projection needed).
     same_basis: bool,
+    /// True when the controller's model is the plant's up to payload and friction: the
+    /// plant's M and h are then the controller's plus the payload difference
+    /// ([`ArmModel::add_payload_mass`]), so the links are evaluated once per RHS.
+    shared_links: bool,
     qc: Vec<f64>,
     qcd: Vec<f64>,
     events: Vec<(f64, Event)>,
@@ -384,7 +388,6 @@ struct ClosedLoop<'a> {
 #[derive(Debug, Clone, Copy, Default)]
 struct Outputs {
     tau: [f64; 2],
-    tau_net: [f64; 2],
     tau_d: [f64; 2],
     theta_ddot: [f64; 2],
     reference: [f64; 2],
@@ -404,6 +407,14 @@ impl<'a> ClosedLoop<'a> {
             events.push((t, Event::Adapt));
         }
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let shared_links = same_basis && {
+            let (mut pp, cp) = (cfg.plant.params().clone(), cfg.controller_model.params());
+            pp.payload_mass = cp.payload_mass;
+            pp.viscous_friction = cp.viscous_friction;
+            pp.coulomb_friction = cp.coulomb_friction;
+            pp.friction_epsilon = cp.friction_epsilon;
+            pp == *cp
+        };
         let nc = cfg.controller_model.ndof();
         let mut plant_data = cfg.plant.data();
         plant_data.payload_mass = cfg.payload.value_at_segment(0);
@@ -413,6 +424,7 @@ impl<'a> ClosedLoop<'a> {
             ctrl_data: cfg.controller_model.data(),
             proj,
             same_basis,
+            shared_links,
             qc: vec![0.0; nc],
             qcd: vec![0.0; nc],
             events,
@@ -463,10 +475,21 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
-    /// The joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
-    fn torque_affine(&mut self, m: &Measurement, xc: &[f64]) -> Result<(Vector2<f64>, Matrix2<f64>)> {
+    /// Plant M and h from the controller's (just computed, same coordinates): copy,
+    /// then add the payload difference.
+    fn share_links(&mut self) {
+        let (c, p) = (&self.ctrl_data, &mut self.plant_data);
+        p.mass.copy_from(&c.mass);
+        p.bias.copy_from(&c.bias);
+        let dm = p.payload_mass - c.payload_mass;
+        self.cfg.plant.add_payload_mass(p, &self.qc, &self.qcd, dm);
+    }
+
+    /// The joint torque as an affine function of θ̈: τ = τ0 + A θ̈; the flag says
+    /// whether the plant's M and h were filled on the way ([`Self::share_links`]).
+    fn torque_affine(&mut self, m: &Measurement, xc: &[f64]) -> Result<(Vector2<f64>, Matrix2<f64>, bool)> {
         match self.cfg.controller.command(m, xc) {
-            Command::Torque(tau) => Ok((Vector2::new(tau[0], tau[1]), Matrix2::zeros())),
+            Command::Torque(tau) => Ok((Vector2::new(tau[0], tau[1]), Matrix2::zeros(), false)),
             Command::Acceleration { mut nu0, ka } => {
                 let ctrl = &self.cfg.controller_model;
                 if self.cfg.vibration.n_f > 0 {
@@ -476,7 +499,11 @@ impl<'a> ClosedLoop<'a> {
                     nu0[1] -= vf[1];
                 }
                 // â_r and D̂_r from the controller's model (SPEC 2).
-                ctrl.accel_and_input_gain_into(&mut self.ctrl_data, &self.qc, &self.qcd, [0.0; 2], false)?;
+                ctrl.compute_dynamics(&mut self.ctrl_data, &self.qc, &self.qcd);
+                if self.shared_links {
+                    self.share_links();
+                }
+                ctrl.accel_and_input_gain_from_dynamics(&mut self.ctrl_data, &self.qc, &self.qcd, [0.0; 2], false)?;
                 let d = &self.ctrl_data;
                 let a_r = Vector2::new(d.rhs[0], d.rhs[1]);
                 let d_r = Matrix2::new(d.input_gain[(0, 0)], d.input_gain[(0, 1)], d.input_gain[(1, 0)], d.input_gain[(1, 1)]);
@@ -490,7 +517,7 @@ impl<'a> ClosedLoop<'a> {
                     tau0[0] += joint_friction(p, m.theta_dot[0]);
                     tau0[1] += joint_friction(p, m.theta_dot[1]);
                 }
-                Ok((tau0, -ka * d_inv))
+                Ok((tau0, -ka * d_inv, self.shared_links))
             }
         }
     }
@@ -504,11 +531,15 @@ impl<'a> ClosedLoop<'a> {
         let (xc, w) = rest.split_at(nc);
         let m = self.measurement(t, x);
         self.project(q, qd);
-        let (tau0, a) = self.torque_affine(&m, xc)?;
+        let (tau0, a, shared) = self.torque_affine(&m, xc)?;
         // Plant: q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
         let plant = &self.cfg.plant;
-        plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)?;
+        if shared {
+            plant.accel_and_input_gain_from_dynamics(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)?;
+        } else {
+            plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)?;
+        }
         let pd = &self.plant_data;
         let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
@@ -541,10 +572,8 @@ impl<'a> ClosedLoop<'a> {
             dx[2 * n + nc..2 * n + nc + 2].copy_from_slice(&dw);
         }
         let tau = [tau0[0] + dtau[0], tau0[1] + dtau[1]];
-        let p = plant.params();
         self.last = Outputs {
             tau,
-            tau_net: [tau[0] - joint_friction(p, qd[0]), tau[1] - joint_friction(p, qd[1])],
             tau_d: [tau_d[0], tau_d[1]],
             theta_ddot: [theta_ddot[0], theta_ddot[1]],
             reference: m.reference.pos,
@@ -654,7 +683,9 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         let o = s.last;
         out.theta_ref.extend_from_slice(&o.reference);
         out.tau.extend_from_slice(&o.tau);
-        out.tau_net.extend_from_slice(&o.tau_net);
+        // τ − f(θ̇) only at the samples (the RHS does not need it).
+        let (pp, qd) = (plant.params(), &x[n..n + 2]);
+        out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));

@@ -34,6 +34,28 @@ use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
 use crate::params::{joint_friction, ArmParams, Damping};
 use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
 
+/// Calls `$f(args…, n)` with `n` a literal for the small model sizes 2..=12 (so an
+/// `#[inline(always)]` kernel is compiled once per size, its short loops unrolled) and
+/// with the run-time `n` otherwise.
+macro_rules! small_n {
+    ($n:expr, $f:path, $($arg:expr),*) => {
+        match $n {
+            2 => $f($($arg),*, 2),
+            3 => $f($($arg),*, 3),
+            4 => $f($($arg),*, 4),
+            5 => $f($($arg),*, 5),
+            6 => $f($($arg),*, 6),
+            7 => $f($($arg),*, 7),
+            8 => $f($($arg),*, 8),
+            9 => $f($($arg),*, 9),
+            10 => $f($($arg),*, 10),
+            11 => $f($($arg),*, 11),
+            12 => $f($($arg),*, 12),
+            n => $f($($arg),*, n),
+        }
+    };
+}
+
 /// Quadrature data of one link in its reduced coordinates η_k (r_k of them).
 #[derive(Debug, Clone)]
 struct LinkPoints {
@@ -127,6 +149,15 @@ struct PointKin {
     sd: f64,
     /// s̈ at q̈ = 0: −η̇ᵀGη̇.
     sdd0: f64,
+}
+
+/// Rates of the link-2 frame (at α = θ1 + β) and joint 2's body-frame velocity and
+/// velocity-product acceleration expressed in it.
+struct Link2Frame {
+    alphad: f64,
+    betad: f64,
+    rv: [f64; 2],
+    ra: [f64; 2],
 }
 
 /// Validity monitor quantities of one configuration (SPEC 1.7).
@@ -358,20 +389,14 @@ impl ArmModel {
     /// Moment form without geometric stiffening, point by point with it (module doc).
     pub fn compute_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
-        d.mass.copy_from(&self.rotary_mass);
+        d.mass.as_mut_slice().copy_from_slice(self.rotary_mass.as_slice());
         d.bias.fill(0.0);
         if self.params.geometric_stiffening {
             self.dynamics_points(d, q, qd);
         } else {
             self.dynamics_moments(d, q, qd);
         }
-        // Mirror the upper triangle.
-        let m_sl = d.mass.as_mut_slice();
-        for j in 0..n {
-            for i in (j + 1)..n {
-                m_sl[i + j * n] = m_sl[j + i * n];
-            }
-        }
+        small_n!(n, mirror_upper, d.mass.as_mut_slice());
     }
 
     /// Moment form of the beam, motor and payload terms (no geometric stiffening):
@@ -387,14 +412,29 @@ impl ArmModel {
     /// M += m(E_xE_xᵀ + E_yE_yᵀ) + (W2 + x2) ccᵀ + sym(c, x1 E_y − W1 E_x + sx)
     ///    + sym(E_y, s) + S, with W1 = s·η2, W2 = η2ᵀSη2 and sym(a, b) = abᵀ + baᵀ.
     fn dynamics_moments(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
-        let n = self.ndof();
+        // Small reductions: the same kernel with the sizes known to the compiler (the
+        // loops are a few iterations long; unrolled they cost a fraction).
+        match (self.r[0], self.r[1]) {
+            (2, 1) => self.moments_kernel(d, q, qd, 2, 1),
+            (1, 1) => self.moments_kernel(d, q, qd, 1, 1),
+            (2, 2) => self.moments_kernel(d, q, qd, 2, 2),
+            (3, 3) => self.moments_kernel(d, q, qd, 3, 3),
+            (5, 3) => self.moments_kernel(d, q, qd, 5, 3),
+            (r1, r2) => self.moments_kernel(d, q, qd, r1, r2),
+        }
+    }
+
+    /// [`Self::dynamics_moments`] for link sizes r1 = `self.r[0]`, r2 = `self.r[1]`.
+    #[inline(always)]
+    fn moments_kernel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], r1: usize, r2: usize) {
+        let n = 2 + r1 + r2;
+        let (o1, o2) = (2, 2 + r1);
         let ArmData { mass, bias, jx: c, jy: g, jex: ex, jey: ey, aux: sp, gq: sq, payload_mass, .. } = d;
         let m_sl = mass.as_mut_slice();
         let h_sl = bias.as_mut_slice();
         let th1d = qd[0];
 
         // Link 1 with the joint-2 motor.
-        let (r1, o1) = (self.r[0], self.off[0]);
         let (eta1, eta1d) = (&q[o1..o1 + r1], &qd[o1..o1 + r1]);
         let mo = &self.moments[0];
         for (s, row) in sq[..r1].iter_mut().zip(mo.ss.chunks_exact(r1)) {
@@ -437,7 +477,6 @@ impl ArmModel {
         }
 
         // Link 2 with the current payload (a point at x = L2 with shape row u_tip).
-        let (r2, o2) = (self.r[1], self.off[1]);
         let (eta2, eta2d) = (&q[o2..o2 + r2], &qd[o2..o2 + r2]);
         let mo = &self.moments[1];
         let (mp, l2) = (*payload_mass, self.params.link_lengths[1]);
@@ -517,32 +556,15 @@ impl ArmModel {
         }
 
         // End of link 1 (joint 2): its Jacobian J_e and velocity V_e feed link 2.
-        let pe = self.point_kin(0, None, q, qd, gq);
-        let (ve, _) = self.link1_rows(&pe, &self.ends[0].u, gs, qd, gq, jex, jey);
-        let ae = [pe.sdd0 - th1d * pe.wd, th1d * pe.sd];
+        let (ve, ae) = self.joint2_rows(q, qd, gq, jex, jey);
         if self.params.joint2_mass > 0.0 {
             let a = [ae[0] - th1d * ve[1], ae[1] + th1d * ve[0]];
             accumulate(m_sl, h_sl, n, self.params.joint2_mass, jex, jey, a, Some((o1, r1)));
         }
 
-        // Link 2: frame at α = θ1 + β, β = θ2 + v_e.
-        let vrow = &self.ends[0].v;
-        let v_e = dot(vrow, &q[o1..o1 + r1]);
-        let v_ed = dot(vrow, &qd[o1..o1 + r1]);
-        let beta = q[1] + v_e;
-        let betad = qd[1] + v_ed;
-        let alphad = th1d + betad;
-        let (sb, cb) = beta.sin_cos();
-        let rot = |x: f64, y: f64| [cb * x + sb * y, -sb * x + cb * y];
-        let rv = rot(ve[0], ve[1]);
-        let ra = rot(ae[0], ae[1]);
-        // Rotate J_e into the link-2 frame in place.
-        for i in 0..n {
-            let [x, y] = rot(jex[i], jey[i]);
-            jex[i] = x;
-            jey[i] = y;
-        }
-        let (r2, o2) = (self.r[1], self.off[1]);
+        // Link 2 beam points and the payload, in the frame at α.
+        let frame = self.link2_frame(q, qd, ve, ae, jex, jey);
+        let r2 = self.r[1];
         let pts = &self.points[1];
         let np = pts.x.len();
         for p in 0..=np {
@@ -554,31 +576,79 @@ impl ArmModel {
             if m == 0.0 {
                 continue;
             }
-            jx.copy_from_slice(jex);
-            jy.copy_from_slice(jey);
-            // ∂α̇/∂q̇ = e_θ1 + e_θ2 + v-row of link 1.
-            for (col, c) in [(0usize, 1.0), (1usize, 1.0)] {
-                jx[col] -= pk.w * c;
-                jy[col] += pk.s * c;
-            }
-            for i in 0..r1 {
-                jx[o1 + i] -= pk.w * vrow[i];
-                jy[o1 + i] += pk.s * vrow[i];
-            }
-            for i in 0..r2 {
-                jy[o2 + i] += shape[i];
-                if gs {
-                    jx[o2 + i] -= gq[i];
-                }
-            }
-            let v = [rv[0] + pk.sd - alphad * pk.w, rv[1] + pk.wd + alphad * pk.s];
-            let vd0 = [
-                betad * rv[1] + ra[0] + pk.sdd0 - alphad * pk.wd,
-                -betad * rv[0] + ra[1] + alphad * pk.sd,
-            ];
-            let a = [vd0[0] - alphad * v[1], vd0[1] + alphad * v[0]];
+            let a = self.link2_point_rows(&frame, &pk, shape, gq, jex, jey, jx, jy);
             accumulate(m_sl, h_sl, n, m, jx, jy, a, None);
         }
+    }
+
+    /// Jacobian rows (jex, jey) of joint 2 (the end of link 1) in link 1's frame, and
+    /// its body-frame velocity V_e and velocity-product acceleration.
+    fn joint2_rows(&self, q: &[f64], qd: &[f64], gq: &mut [f64], jex: &mut [f64], jey: &mut [f64]) -> ([f64; 2], [f64; 2]) {
+        let th1d = qd[0];
+        let pe = self.point_kin(0, None, q, qd, gq);
+        let (ve, _) = self.link1_rows(&pe, &self.ends[0].u, self.params.geometric_stiffening, qd, gq, jex, jey);
+        (ve, [pe.sdd0 - th1d * pe.wd, th1d * pe.sd])
+    }
+
+    /// The frame of link 2 at α = θ1 + β, β = θ2 + v_e: rotates joint 2's rows
+    /// (from [`Self::joint2_rows`]) into it in place and returns its rates.
+    fn link2_frame(&self, q: &[f64], qd: &[f64], ve: [f64; 2], ae: [f64; 2], jex: &mut [f64], jey: &mut [f64]) -> Link2Frame {
+        let (r1, o1) = (self.r[0], self.off[0]);
+        let vrow = &self.ends[0].v;
+        let beta = q[1] + dot(vrow, &q[o1..o1 + r1]);
+        let betad = qd[1] + dot(vrow, &qd[o1..o1 + r1]);
+        let (sb, cb) = beta.sin_cos();
+        let rot = |x: f64, y: f64| [cb * x + sb * y, -sb * x + cb * y];
+        for i in 0..self.ndof() {
+            [jex[i], jey[i]] = rot(jex[i], jey[i]);
+        }
+        Link2Frame { alphad: qd[0] + betad, betad, rv: rot(ve[0], ve[1]), ra: rot(ae[0], ae[1]) }
+    }
+
+    /// Jacobian rows (jx, jy) in the link-2 frame of a point on link 2 with kinematics
+    /// `pk` and shape row `shape`; returns its velocity-product acceleration.
+    #[allow(clippy::too_many_arguments)]
+    fn link2_point_rows(&self, f: &Link2Frame, pk: &PointKin, shape: &[f64], gq: &[f64], jex: &[f64], jey: &[f64], jx: &mut [f64], jy: &mut [f64]) -> [f64; 2] {
+        let (r1, o1) = (self.r[0], self.off[0]);
+        let (r2, o2) = (self.r[1], self.off[1]);
+        let vrow = &self.ends[0].v;
+        jx.copy_from_slice(jex);
+        jy.copy_from_slice(jey);
+        // ∂α̇/∂q̇ = e_θ1 + e_θ2 + v-row of link 1.
+        for col in [0, 1] {
+            jx[col] -= pk.w;
+            jy[col] += pk.s;
+        }
+        for i in 0..r1 {
+            jx[o1 + i] -= pk.w * vrow[i];
+            jy[o1 + i] += pk.s * vrow[i];
+        }
+        for i in 0..r2 {
+            jy[o2 + i] += shape[i];
+            if self.params.geometric_stiffening {
+                jx[o2 + i] -= gq[i];
+            }
+        }
+        let (rv, ra, alphad, betad) = (f.rv, f.ra, f.alphad, f.betad);
+        let v = [rv[0] + pk.sd - alphad * pk.w, rv[1] + pk.wd + alphad * pk.s];
+        let vd0 = [betad * rv[1] + ra[0] + pk.sdd0 - alphad * pk.wd, -betad * rv[0] + ra[1] + alphad * pk.sd];
+        [vd0[0] - alphad * v[1], vd0[1] + alphad * v[0]]
+    }
+
+    /// Adds `dm` × the payload point's terms to the M(q) and h(q, q̇) held in `d` (both
+    /// triangles): turns the dynamics at one payload mass into those at another
+    /// without recomputing the links (M and h are affine in m_P). Allocation-free.
+    pub fn add_payload_mass(&self, d: &mut ArmData, q: &[f64], qd: &[f64], dm: f64) {
+        if dm == 0.0 {
+            return;
+        }
+        let n = self.ndof();
+        let ArmData { mass, bias, jx, jy, jex, jey, gq, .. } = d;
+        let (ve, ae) = self.joint2_rows(q, qd, gq, jex, jey);
+        let frame = self.link2_frame(q, qd, ve, ae, jex, jey);
+        let pk = self.point_kin(1, None, q, qd, gq);
+        let a = self.link2_point_rows(&frame, &pk, &self.ends[1].u, gq, jex, jey, jx, jy);
+        small_n!(n, add_point_mass, mass.as_mut_slice(), bias.as_mut_slice(), jx, jy, a, dm);
     }
 
     /// Generalised acceleration q̈ for joint torques `tau` (before friction; friction of
@@ -596,6 +666,12 @@ impl ArmModel {
     /// loop of SPEC 3.1. `friction` includes −B f(θ̇) in F. Allocation-free.
     pub fn accel_and_input_gain_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) -> Result<()> {
         self.compute_dynamics(d, q, qd);
+        self.accel_and_input_gain_from_dynamics(d, q, qd, tau, friction)
+    }
+
+    /// [`Self::accel_and_input_gain_into`] for M and h already in `d` (from
+    /// [`Self::compute_dynamics`], possibly updated by [`Self::add_payload_mass`]).
+    pub fn accel_and_input_gain_from_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) -> Result<()> {
         self.generalized_force_into(d, q, qd, tau, friction);
         d.input_gain.fill(0.0);
         d.input_gain[(0, 0)] = 1.0;
@@ -606,26 +682,9 @@ impl ArmModel {
     /// d.rhs = B(τ − f(θ̇)) − h − K q − C q̇ (friction only if `friction`), using
     /// `d.bias` already computed.
     pub fn generalized_force_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) {
-        let n = self.ndof();
-        let has_damping = !matches!(self.params.damping, Damping::None);
-        let rhs = d.rhs.as_mut_slice();
-        for (r, b) in rhs.iter_mut().zip(d.bias.iter()) {
-            *r = -b;
-        }
-        // K and C are zero in the joint columns (column-major: one column per q_j).
-        let (k_sl, c_sl) = (self.stiffness.as_slice(), self.damping.as_slice());
-        for j in self.off[0]..n {
-            let (qj, qdj) = (q[j], qd[j]);
-            let kc = &k_sl[j * n..(j + 1) * n];
-            for (r, &k) in rhs.iter_mut().zip(kc) {
-                *r -= k * qj;
-            }
-            if has_damping {
-                for (r, &c) in rhs.iter_mut().zip(&c_sl[j * n..(j + 1) * n]) {
-                    *r -= c * qdj;
-                }
-            }
-        }
+        let damping = (!matches!(self.params.damping, Damping::None)).then(|| self.damping.as_slice());
+        let (rhs, bias) = (d.rhs.as_mut_slice(), d.bias.as_slice());
+        small_n!(self.ndof(), elastic_force, rhs, bias, self.stiffness.as_slice(), damping, q, qd);
         d.rhs[0] += tau[0];
         d.rhs[1] += tau[1];
         if friction {
@@ -836,60 +895,131 @@ fn accumulate(mass: &mut [f64], bias: &mut [f64], n: usize, m: f64, jx: &[f64], 
 }
 
 /// Solves M x = b in place (b ← x), and M X = B for an optional second right-hand
-/// side, by an in-place Cholesky factorisation M = LLᵀ (column-major, right-looking,
-/// contiguous column updates). Allocation-free; afterwards `mass` holds L (lower
-/// triangle, zeros above). Fails when M is not positive definite (or not finite).
+/// side, by an in-place Cholesky factorisation M = LLᵀ (column-major, right-looking).
+/// Allocation-free; afterwards `mass` holds L below the diagonal and 1/L_kk on it
+/// (zeros above), so the substitutions only multiply. Fails when M is not positive
+/// definite (or not finite).
+///
+/// The reduced models are small (n = 5 for `paper`), where loop overhead dominates the
+/// arithmetic: sizes up to 12 get a copy of the kernel specialised to their n (fully
+/// unrolled by the compiler), larger ones the same kernel with a run-time n.
 pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut DMatrix<f64>>) -> Result<()> {
     let n = mass.nrows();
-    let a = mass.as_mut_slice();
+    let (a, x) = (mass.as_mut_slice(), b.as_mut_slice());
+    let extra = b2.map(|m| m.as_mut_slice());
+    let ok = small_n!(n, factor_solve, a, x, extra);
+    if ok {
+        Ok(())
+    } else {
+        a.fill(0.0);
+        Err(FlexError::Numerical { context: "mass matrix".into(), detail: "not positive definite".into() })
+    }
+}
+
+/// The kernel of [`solve_spd`] (inlined into each size-specialised arm): factor `a`
+/// (n × n, column-major), then solve for `x` and each n-column of `extra`. False when
+/// a pivot is not positive and finite.
+#[inline(always)]
+fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usize) -> bool {
+    let a = &mut a[..n * n];
     for k in 0..n {
         let d = a[k + k * n];
         if !(d > 0.0 && d.is_finite()) {
-            a.fill(0.0);
-            return Err(FlexError::Numerical { context: "mass matrix".into(), detail: "not positive definite".into() });
+            return false;
         }
-        let l = d.sqrt();
-        a[k + k * n] = l;
-        let inv = 1.0 / l;
-        a[k * n + k + 1..(k + 1) * n].iter_mut().for_each(|v| *v *= inv);
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let lk = &head[k * n..(k + 1) * n];
-        for (jj, col) in tail.chunks_exact_mut(n).enumerate() {
-            let j = k + 1 + jj;
-            let ljk = lk[j];
-            if ljk != 0.0 {
-                for (v, &lik) in col[j..].iter_mut().zip(&lk[j..]) {
-                    *v -= lik * ljk;
-                }
+        let inv = 1.0 / d.sqrt();
+        a[k + k * n] = inv;
+        for i in k + 1..n {
+            a[i + k * n] *= inv;
+        }
+        for j in k + 1..n {
+            let ljk = a[j + k * n];
+            for i in j..n {
+                a[i + j * n] -= a[i + k * n] * ljk;
             }
         }
     }
     for j in 1..n {
-        a[(j * n)..(j * n + j)].fill(0.0);
+        for i in 0..j {
+            a[i + j * n] = 0.0;
+        }
     }
     let a: &[f64] = a;
-    chol_solve(a, n, b.as_mut_slice());
-    if let Some(b2) = b2 {
-        for col in b2.as_mut_slice().chunks_exact_mut(n) {
-            chol_solve(a, n, col);
+    chol_solve(a, &mut x[..n], n);
+    if let Some(extra) = extra {
+        for col in extra.chunks_exact_mut(n) {
+            chol_solve(a, col, n);
         }
     }
-    Ok(())
+    true
 }
 
-/// Solves L Lᵀ x = b in place with the column-major factor L of [`solve_spd`].
-fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    // Multiplying by reciprocals keeps the divisions off the dependency chain.
-    for (j, col) in l.chunks_exact(n).enumerate() {
-        b[j] *= 1.0 / col[j];
-        let bj = b[j];
-        for (bi, &lij) in b[j + 1..].iter_mut().zip(&col[j + 1..]) {
-            *bi -= lij * bj;
+/// Solves L Lᵀ x = b in place with the factor of [`solve_spd`] (1/L_kk on the diagonal).
+#[inline(always)]
+fn chol_solve(l: &[f64], b: &mut [f64], n: usize) {
+    let b = &mut b[..n];
+    for j in 0..n {
+        let bj = b[j] * l[j + j * n];
+        b[j] = bj;
+        for i in j + 1..n {
+            b[i] -= l[i + j * n] * bj;
         }
     }
-    for (j, col) in l.chunks_exact(n).enumerate().rev() {
-        let s: f64 = b[j + 1..].iter().zip(&col[j + 1..]).map(|(x, y)| x * y).sum();
-        b[j] = (b[j] - s) * (1.0 / col[j]);
+    for j in (0..n).rev() {
+        let mut s = b[j];
+        for i in j + 1..n {
+            s -= l[i + j * n] * b[i];
+        }
+        b[j] = s * l[j + j * n];
+    }
+}
+
+/// M += m (jxᵀjx + jyᵀjy) (both triangles), h += m (jx a_x + jy a_y).
+#[inline(always)]
+fn add_point_mass(mass: &mut [f64], bias: &mut [f64], jx: &[f64], jy: &[f64], a: [f64; 2], m: f64, n: usize) {
+    let (mass, bias, jx, jy) = (&mut mass[..n * n], &mut bias[..n], &jx[..n], &jy[..n]);
+    for j in 0..n {
+        let (xj, yj) = (m * jx[j], m * jy[j]);
+        for i in 0..n {
+            mass[i + j * n] += jx[i] * xj + jy[i] * yj;
+        }
+        bias[j] += xj * a[0] + yj * a[1];
+    }
+}
+
+/// Mirrors the upper triangle of the n × n column-major `m` into the lower one.
+#[inline(always)]
+fn mirror_upper(m: &mut [f64], n: usize) {
+    let m = &mut m[..n * n];
+    for j in 0..n {
+        for i in (j + 1)..n {
+            m[i + j * n] = m[j + i * n];
+        }
+    }
+}
+
+/// rhs = −h − K q − C q̇ (`damping` = C, or None when there is none). K and C vanish in
+/// the two joint columns (column-major: one column per q_j).
+#[inline(always)]
+fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64]>, q: &[f64], qd: &[f64], n: usize) {
+    let (rhs, bias, k) = (&mut rhs[..n], &bias[..n], &k[..n * n]);
+    for i in 0..n {
+        rhs[i] = -bias[i];
+    }
+    for j in 2..n {
+        let qj = q[j];
+        for i in 0..n {
+            rhs[i] -= k[i + j * n] * qj;
+        }
+    }
+    if let Some(c) = damping {
+        let c = &c[..n * n];
+        for j in 2..n {
+            let qdj = qd[j];
+            for i in 0..n {
+                rhs[i] -= c[i + j * n] * qdj;
+            }
+        }
     }
 }
 
@@ -1127,6 +1257,32 @@ mod tests {
                 assert!((&ma - &mb).amax() < 1e-13 * mb.amax(), "{red}: M differs by {}", (&ma - &mb).amax());
                 assert!((&ha - &hb).amax() < 1e-12 * hb.amax().max(1e-3), "{red}: h differs by {}\n{ha}\n{hb}", (&ha - &hb).amax());
                 let _ = n;
+            }
+        }
+    }
+
+    /// M and h are affine in the payload mass: the dynamics at 0.2 kg plus
+    /// `add_payload_mass(1.0)` (point formulas) equal those computed at 1.2 kg (moment
+    /// form without stiffening, point form with it).
+    #[test]
+    fn payload_mass_update_equals_direct_evaluation() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for red in REDUCTIONS {
+            for gs in [false, true] {
+                let m = model(red, |p| {
+                    p.joint2_mass = 0.3;
+                    p.geometric_stiffening = gs;
+                });
+                let (q, qd) = random_state(&m, &mut rng);
+                let mut a = m.data();
+                a.payload_mass = 0.2;
+                m.compute_dynamics(&mut a, &q, &qd);
+                m.add_payload_mass(&mut a, &q, &qd, 1.0);
+                let mut b = m.data();
+                b.payload_mass = 1.2;
+                m.compute_dynamics(&mut b, &q, &qd);
+                assert!((&a.mass - &b.mass).amax() < 1e-13 * b.mass.amax(), "{red} gs={gs}: M differs by {}", (&a.mass - &b.mass).amax());
+                assert!((&a.bias - &b.bias).amax() < 1e-12 * b.bias.amax().max(1e-3), "{red} gs={gs}: h differs by {}", (&a.bias - &b.bias).amax());
             }
         }
     }
