@@ -12,6 +12,8 @@ pub mod params;
 pub mod quadrature;
 pub mod simulate;
 pub mod integrate;
+pub mod kinematics;
+pub mod metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;

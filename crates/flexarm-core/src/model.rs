@@ -30,6 +30,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::basis::{link_bases, LinkBasis, Reduction};
 use crate::error::{FlexError, Result};
+use crate::kinematics::LinkFrames;
 use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
 use crate::params::{joint_friction, ArmParams, Damping};
 use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
@@ -680,13 +681,12 @@ impl ArmModel {
         Ok(self.energy_with(&mut self.data(), q, qd))
     }
 
-    /// World position of the end of link 1 (joint 2) and of the tip of link 2 (SPEC 1.3).
+    /// World position of the end of link 1 (joint 2) and of the tip of link 2 (SPEC 1.3),
+    /// through the link frames of [`crate::kinematics`] from the model's end rows.
     pub fn joint_and_tip_position(&self, q: &[f64]) -> ([f64; 2], [f64; 2]) {
-        let end = |k: usize| -> (f64, f64, f64) {
+        let end = |k: usize| -> [f64; 3] {
             let r = self.r[k];
             let eta = &q[self.off[k]..self.off[k] + r];
-            let u = dot(&self.ends[k].u, eta);
-            let v = dot(&self.ends[k].v, eta);
             let g = &self.ends[k].g;
             let mut s = self.params.link_lengths[k];
             if !g.is_empty() {
@@ -694,14 +694,11 @@ impl ArmModel {
                     s -= 0.5 * eta[i] * dot(&g[i * r..(i + 1) * r], eta);
                 }
             }
-            (s, u, v)
+            [s, dot(&self.ends[k].u, eta), dot(&self.ends[k].v, eta)]
         };
-        let (s1, u1, v1) = end(0);
-        let (s2, u2, _) = end(1);
-        let (a1s, a1c) = q[0].sin_cos();
-        let pe = [a1c * s1 - a1s * u1, a1s * s1 + a1c * u1];
-        let (a2s, a2c) = (q[0] + q[1] + v1).sin_cos();
-        (pe, [pe[0] + a2c * s2 - a2s * u2, pe[1] + a2s * s2 + a2c * u2])
+        let frames = LinkFrames::new([q[0], q[1]], end(0));
+        let [s2, u2, _] = end(1);
+        (frames.origin[1], frames.to_world(1, s2, u2))
     }
 
     /// World position of the tip of link 2.
@@ -959,7 +956,7 @@ fn end_rows(link: &LinkFem, basis: &LinkBasis, gs: bool) -> EndRows {
 }
 
 /// Row Σ_a N_a T[dof(e, a), :] of a field interpolated on element e.
-fn reduced_row(n: &[f64; 4], e: usize, t: &DMatrix<f64>) -> Vec<f64> {
+pub(crate) fn reduced_row(n: &[f64; 4], e: usize, t: &DMatrix<f64>) -> Vec<f64> {
     (0..t.ncols())
         .map(|c| (0..4).filter_map(|a| link_dof(e, a).map(|i| n[a] * t[(i, c)])).sum())
         .collect()
@@ -967,7 +964,7 @@ fn reduced_row(n: &[f64; 4], e: usize, t: &DMatrix<f64>) -> Vec<f64> {
 
 /// G += ∫ over element e from ξ = 0 to `xi_end` of N'ᵀN' dx (3-point Gauss, exact:
 /// the integrand has degree 4).
-fn add_slope_gram(g: &mut DMatrix<f64>, e: usize, l: f64, xi_end: f64) {
+pub(crate) fn add_slope_gram(g: &mut DMatrix<f64>, e: usize, l: f64, xi_end: f64) {
     for &(s, w) in &GAUSS3 {
         let xi = s * xi_end;
         let d = hermite_dx(xi, l);
@@ -983,7 +980,7 @@ fn add_slope_gram(g: &mut DMatrix<f64>, e: usize, l: f64, xi_end: f64) {
 }
 
 /// Tᵀ G T as a row-major Vec.
-fn reduce_square(g: &DMatrix<f64>, t: &DMatrix<f64>) -> Vec<f64> {
+pub(crate) fn reduce_square(g: &DMatrix<f64>, t: &DMatrix<f64>) -> Vec<f64> {
     let red = t.transpose() * g * t;
     let r = t.ncols();
     (0..r * r).map(|k| red[(k / r, k % r)]).collect()

@@ -13,7 +13,8 @@
 //! OS   = Σ_j 100 · max(0, max_t s_j (θ_j(t) − θ*_j)) / |θ*_j − θ_j(t_0)|   [%]
 //! ```
 //!
-//! Integrals are trapezoid sums over the retained output samples (no interpolation
+//! The terms are computed by [`crate::metrics`] (`itae`, `control_energy`, `overshoot`):
+//! integrals are trapezoid sums over the retained output samples (no interpolation
 //! at the horizon). θ* is the reference target, read as the last retained sample of
 //! θ_r (the step target; the quintic's end point once its move is over), and
 //! s_j = sign(θ*_j − θ_j(t_0)): the overshoot is the excursion past the target in the
@@ -55,6 +56,7 @@ use crate::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord}
 use crate::closed_loop::{simulate_closed_loop, simulate_many, ClosedLoopConfig, ClosedLoopResult, ControllerSpec};
 use crate::error::{check_nonneg, check_positive};
 use crate::integrate::Status;
+use crate::metrics;
 use crate::{FlexError, Result};
 
 /// Weights of the tuning cost (see the module doc for the functional and the defaults).
@@ -143,25 +145,30 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
             return failed(r.t[i], t0);
         }
     }
-    let mut itae = 0.0;
-    let mut energy = 0.0;
-    let f_itae = |i: usize| (r.t[i] - t0) * ((theta(i, 0) - r.theta_ref[2 * i]).abs() + (theta(i, 1) - r.theta_ref[2 * i + 1]).abs());
-    let f_u = |i: usize| r.tau[2 * i] * r.tau[2 * i] + r.tau[2 * i + 1] * r.tau[2 * i + 1];
-    for i in 1..m {
-        let dt = r.t[i] - r.t[i - 1];
-        itae += 0.5 * dt * (f_itae(i - 1) + f_itae(i));
-        energy += 0.5 * dt * (f_u(i - 1) + f_u(i));
-    }
+    // Joint errors and torques of the retained samples (M × 2), scored by crate::metrics.
+    let t = &r.t[..m];
+    let e: Vec<f64> = (0..m).flat_map(|i| [theta(i, 0) - r.theta_ref[2 * i], theta(i, 1) - r.theta_ref[2 * i + 1]]).collect();
+    let (itae, energy) = if m < 2 {
+        (0.0, 0.0)
+    } else {
+        let itae = metrics::itae(t, &e, 2, t0).map(|v| v[0] + v[1]);
+        let energy = metrics::control_energy(t, &r.tau[..2 * m], 2);
+        match (itae, energy) {
+            (Ok(a), Ok(b)) => (a, b),
+            _ => return failed(r.t[m - 1], t0),
+        }
+    };
     let mut overshoot = 0.0;
     for j in 0..2 {
         let target = r.theta_ref[2 * (m - 1) + j];
-        let delta = target - theta(0, j);
-        if delta.abs() < 1e-12 {
+        if (target - theta(0, j)).abs() < 1e-12 {
             continue;
         }
-        let s = delta.signum();
-        let peak = (0..m).map(|i| s * (theta(i, j) - target)).fold(0.0f64, f64::max);
-        overshoot += 100.0 * peak / delta.abs();
+        let col: Vec<f64> = (0..m).map(|i| theta(i, j)).collect();
+        match metrics::overshoot(&col, 1, &[target], &[theta(0, j)]) {
+            Ok(v) => overshoot += v[0],
+            Err(_) => return failed(r.t[m - 1], t0),
+        }
     }
     let total = w.itae * itae + w.control_energy * energy + w.overshoot * overshoot;
     if !total.is_finite() {

@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod closed_loop;
 mod errors;
+mod kinematics;
 mod model;
 mod optim;
 mod tuning;
@@ -15,5 +16,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     closed_loop::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }

@@ -17,6 +17,7 @@ use flexarm_core::basis::Reduction;
 use flexarm_core::error::check_positive;
 use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
+use flexarm_core::kinematics::{ArmKinematics, LinkField};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::params::{ArmParams, Damping};
 use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, ValidityEnvelope};
@@ -199,7 +200,7 @@ pub(crate) fn params_from_dict(d: &Bound<'_, PyDict>, allow_reduction: bool) -> 
     apply_params(ArmParams::default(), Some(d), allow_reduction)
 }
 
-fn shape_str(shape: &[usize]) -> String {
+pub(crate) fn shape_str(shape: &[usize]) -> String {
     match shape {
         [n] => format!("({n},)"),
         s => format!("({})", s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")),
@@ -207,7 +208,7 @@ fn shape_str(shape: &[usize]) -> String {
 }
 
 /// `numpy.ascontiguousarray(obj, dtype=float64)`; failure → TypeError naming `name`.
-fn as_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub(crate) fn as_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let py = obj.py();
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", "float64")?;
@@ -603,22 +604,13 @@ impl PyArmModel {
         let out = PyDict::new(py);
         out.set_item("max_deflection_ratio", vec_to_py(py, dfl.max_deflection_ratio.to_vec()))?;
         out.set_item("max_slope", vec_to_py(py, dfl.max_slope.to_vec()))?;
+        let kin = ArmKinematics::new(m, 1).py_err()?;
+        let mut field = LinkField::default();
         for k in 0..2 {
-            let t = m.basis(k);
-            let range = m.link_range(k);
-            let eta = nalgebra::DVector::from_column_slice(&q[range]);
-            let d = t * eta;
-            let fem = m.link_fem(k);
-            let x: Vec<f64> = (0..=fem.n).map(|j| j as f64 * fem.element_length()).collect();
-            let mut w = vec![0.0];
-            let mut s = vec![0.0];
-            for j in 0..fem.n {
-                w.push(d[2 * j]);
-                s.push(d[2 * j + 1]);
-            }
-            out.set_item(format!("x{}", k + 1), vec_to_py(py, x))?;
-            out.set_item(format!("w{}", k + 1), vec_to_py(py, w))?;
-            out.set_item(format!("slope{}", k + 1), vec_to_py(py, s))?;
+            kin.field_into(k, &q, &mut field);
+            out.set_item(format!("x{}", k + 1), vec_to_py(py, kin.axial(k).to_vec()))?;
+            out.set_item(format!("w{}", k + 1), vec_to_py(py, field.w.clone()))?;
+            out.set_item(format!("slope{}", k + 1), vec_to_py(py, field.slope.clone()))?;
         }
         Ok(out)
     }
