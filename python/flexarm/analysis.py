@@ -1,16 +1,18 @@
 """Performance metrics for closed-loop runs (SPEC 4.1 outputs, SPEC 5 cost, SPEC 6 claims).
 
-Every function works on plain numpy arrays and needs neither the compiled core nor
-any other part of the package:
+Every function works on plain numpy arrays. The numbers come from the Rust core
+(``flexarm-core/src/metrics.rs``), the same implementation the tuning cost and the sweep
+metrics use; this module checks the arguments and arranges columns:
 
 * ``t`` is the time grid, shape ``(N,)``, finite and strictly increasing, ``N >= 2``;
 * a signal is shape ``(N,)`` or ``(N, k)``; a 2-D signal is treated column by column.
   A 1-D signal gives a Python ``float``, a 2-D one a ``numpy`` array of shape ``(k,)``.
   Per-column parameters (``target``, ``start``) may be scalars or length-``k`` sequences.
 
-Integrals use the trapezoid rule on the given grid, so they are as accurate as the
-output grid is fine (error O(dt^2)). Threshold crossings are located by linear
-interpolation between samples.
+Integrals use the trapezoid rule on the given samples (no interpolation beyond the
+record), so they are as accurate as the output grid is fine (error O(dt^2); exact for
+trigonometric polynomials over whole periods on a uniform grid). Threshold crossings are
+located by linear interpolation between samples.
 
 Bad input (mismatched shapes, non-finite values, non-increasing ``t``, out-of-range
 options) raises ``ValueError`` naming the offending argument.
@@ -20,6 +22,8 @@ from __future__ import annotations
 
 from collections import namedtuple
 import numpy as np
+
+from . import _core
 
 __all__ = [
     "overshoot",
@@ -92,12 +96,6 @@ def _out(values: np.ndarray, was_1d: bool):
     return float(values[0]) if was_1d else values
 
 
-def _trapz(t: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Trapezoid integral of each column of ``f`` (N, k) over ``t``."""
-    dt = np.diff(t)[:, None]
-    return np.sum(0.5 * (f[1:] + f[:-1]) * dt, axis=0)
-
-
 def _step(t, y, target, start, names=("y", "target", "start")):
     t = _check_time(t)
     y2, was_1d = _check_signal(names[0], y, t.size)
@@ -108,34 +106,6 @@ def _step(t, y, target, start, names=("y", "target", "start")):
     if np.any(size == 0):
         raise ValueError(f"{names[1]}: equals start, the step size is zero")
     return t, y2, was_1d, tgt, st, size
-
-
-def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float:
-    """First time the (normalised, increasing-direction) signal ``x`` reaches ``level``."""
-    idx = np.flatnonzero(x >= level)
-    if idx.size == 0:
-        return np.nan
-    i = idx[0]
-    if i == 0:
-        return float(t[0])
-    x0, x1 = x[i - 1], x[i]
-    return float(t[i - 1] + (level - x0) / (x1 - x0) * (t[i] - t[i - 1]))
-
-
-def _entry_time(t: np.ndarray, dev: np.ndarray, bound: float) -> float:
-    """Earliest time after which ``dev <= bound`` holds up to the end of ``t``.
-
-    ``nan`` if the last sample is outside the bound, ``t[0]`` if every sample is inside.
-    The entry between the last outside sample and the next one is interpolated.
-    """
-    outside = np.flatnonzero(dev > bound)
-    if outside.size == 0:
-        return float(t[0])
-    i = outside[-1]
-    if i == t.size - 1:
-        return np.nan
-    d0, d1 = dev[i], dev[i + 1]
-    return float(t[i] + (d0 - bound) / (d0 - d1) * (t[i + 1] - t[i]))
 
 
 def _window_mask(name: str, t: np.ndarray, window) -> np.ndarray:
@@ -165,8 +135,7 @@ def overshoot(t, y, target, start=None):
     step size. ``start`` defaults to ``y[0]``. Returns 0 if ``y`` never passes the target.
     """
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    past = (y2 - tgt) * np.sign(size)
-    return _out(100.0 * np.maximum(past.max(axis=0), 0.0) / np.abs(size), was_1d)
+    return _out(_core.metric_overshoot(y2, tgt, st), was_1d)
 
 
 def rise_time(t, y, target, start=None, lo=0.1, hi=0.9):
@@ -179,11 +148,7 @@ def rise_time(t, y, target, start=None, lo=0.1, hi=0.9):
     if not (0.0 <= lo < hi <= 1.0):
         raise ValueError(f"lo, hi: need 0 <= lo < hi <= 1, got lo={lo}, hi={hi}")
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    res = np.empty(y2.shape[1])
-    for j in range(y2.shape[1]):
-        x = (y2[:, j] - st[j]) / size[j]  # normalised: 0 at start, 1 at target
-        res[j] = _first_crossing(t, x, hi) - _first_crossing(t, x, lo)
-    return _out(res, was_1d)
+    return _out(_core.metric_rise_time(t, y2, tgt, st, lo, hi), was_1d)
 
 
 def settling_time(t, y, target, band=0.02, start=None):
@@ -199,10 +164,7 @@ def settling_time(t, y, target, band=0.02, start=None):
     """
     band = _positive("band", band)
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    res = np.empty(y2.shape[1])
-    for j in range(y2.shape[1]):
-        res[j] = _entry_time(t, np.abs(y2[:, j] - tgt[j]), band * abs(size[j])) - t[0]
-    return _out(res, was_1d)
+    return _out(_core.metric_settling_time(t, y2, tgt, st, band), was_1d)
 
 
 def steady_state_error(t, y, target, window=1.0):
@@ -215,12 +177,7 @@ def steady_state_error(t, y, target, window=1.0):
     t = _check_time(t)
     y2, was_1d = _check_signal("y", y, t.size)
     tgt = _per_column("target", target, y2.shape[1])
-    mask = t >= t[-1] - window
-    err = np.abs(y2[mask] - tgt)
-    tw = t[mask]
-    if tw.size < 2:
-        return _out(err[-1], was_1d)
-    return _out(_trapz(tw, err) / (tw[-1] - tw[0]), was_1d)
+    return _out(_core.metric_steady_state_error(t, y2, tgt, window), was_1d)
 
 
 # --------------------------------------------------------------------------------------
@@ -231,7 +188,7 @@ def ise(t, e):
     """Integral of squared error, ``∫ e² dt`` over the record (trapezoid), per column."""
     t = _check_time(t)
     e2, was_1d = _check_signal("e", e, t.size)
-    return _out(_trapz(t, e2 * e2), was_1d)
+    return _out(_core.metric_ise(t, e2), was_1d)
 
 
 def itae(t, e, t0=None):
@@ -246,15 +203,14 @@ def itae(t, e, t0=None):
         t0 = t[0]
     elif not np.isfinite(float(t0)):
         raise ValueError(f"t0: must be finite, got {t0!r}")
-    w = (t - float(t0))[:, None]
-    return _out(_trapz(t, w * np.abs(e2)), was_1d)
+    return _out(_core.metric_itae(t, e2, float(t0)), was_1d)
 
 
 def control_energy(t, tau):
     """Control effort ``∫ Σ_i τ_i² dt`` (trapezoid), summed over the columns of ``tau``."""
     t = _check_time(t)
     tau2, _ = _check_signal("tau", tau, t.size)
-    return float(np.sum(_trapz(t, tau2 * tau2)))
+    return float(_core.metric_control_energy(t, tau2))
 
 
 def peak_torque(tau):
@@ -266,7 +222,7 @@ def peak_torque(tau):
         raise ValueError("tau: contains non-finite values")
     was_1d = tau.ndim == 1
     tau2 = tau[:, None] if was_1d else tau
-    return _out(np.abs(tau2).max(axis=0), was_1d)
+    return _out(_core.metric_peak_abs(tau2), was_1d)
 
 
 # --------------------------------------------------------------------------------------
@@ -282,8 +238,7 @@ def residual_vibration_half_p2p(t, q_flex, window=None):
     t = _check_time(t)
     q2, was_1d = _check_signal("q_flex", q_flex, t.size)
     m = _window_mask("window", t, window)
-    qw = q2[m]
-    return _out(0.5 * (qw.max(axis=0) - qw.min(axis=0)), was_1d)
+    return _out(_core.metric_half_peak_to_peak(q2[m]), was_1d)
 
 
 def residual_vibration_rms(t, q_flex, window=None):
@@ -296,10 +251,7 @@ def residual_vibration_rms(t, q_flex, window=None):
     t = _check_time(t)
     q2, was_1d = _check_signal("q_flex", q_flex, t.size)
     m = _window_mask("window", t, window)
-    tw, qw = t[m], q2[m]
-    span = tw[-1] - tw[0]
-    mean = _trapz(tw, qw) / span
-    return _out(np.sqrt(_trapz(tw, (qw - mean) ** 2) / span), was_1d)
+    return _out(_core.metric_rms_about_mean(t[m], q2[m]), was_1d)
 
 
 def residual_vibration(t, q_flex, window=None, measure="half_p2p"):
@@ -456,7 +408,7 @@ def adaptation_time(t, freq, sigma_schedule, tol=0.05, t_adapt=None):
         band = tol * abs(sigma[n])
         for j in range(f2.shape[1]):
             dev = np.abs(f2[seg, j] - sigma[n])
-            entry = _entry_time(ts, dev, band)
+            entry = _core.metric_entry_time(ts, dev, band)
             if np.isfinite(entry) and np.all(dev <= band):
                 entry = te  # inside from the event on
             delays[n, j] = entry - te

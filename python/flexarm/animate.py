@@ -1,11 +1,14 @@
 """Animation of the deformed arm: ``flexarm.animate(result, "arm.gif")``.
 
-Both links are drawn from the physical deflection field of the plant's reduction:
-for link k the nodal DOFs are ``d_k = T_k η_k`` (``ArmModel.basis(k)``), node j sits
-at axial coordinate ``x_j = j·L_k/n_k`` with deflection ``w_j = d_k[2(j−1)]``, and the
-world positions follow SPEC 1.3: ``p1(x) = R(θ1)[x, w1(x)]``, joint 2 at
-``p_e = R(θ1)[L1, u_e]``, ``p2(x) = p_e + R(θ1 + v_e + θ2)[x, w2(x)]``. Between nodes
-the cubic Hermite interpolant (nodal slopes included) is drawn.
+Both links are drawn from the deflection field of the plant's own model, computed in
+Rust for every frame at once (:func:`flexarm.kinematics.arm_kinematics`, SPEC 1.3):
+``points_per_element`` points per finite element of the cubic Hermite field, with the
+foreshortened axial coordinate when the plant has geometric stiffening, so the
+animation shows exactly the arm that was simulated.
+
+Rendering blits: the static part of the figure (axes, set-point, legend, title) is
+drawn once, each frame restores it and draws only the moving artists, and the frames
+are mapped onto one 64-colour palette and written as one GIF by Pillow.
 """
 
 from __future__ import annotations
@@ -14,69 +17,26 @@ from typing import Optional
 
 import numpy as np
 
+from .kinematics import arm_model
+
 __all__ = ["animate", "arm_shape", "draw_frame"]
 
 
-def _hermite(x_nodes, w, s, n_sub):
-    """Cubic Hermite interpolation of deflection ``w`` and slope ``s`` at the nodes."""
-    xs, ws = [x_nodes[:1]], [w[:1]]
-    for j in range(len(x_nodes) - 1):
-        h = x_nodes[j + 1] - x_nodes[j]
-        u = np.linspace(0.0, 1.0, n_sub + 1)[1:]
-        h00 = 2 * u**3 - 3 * u**2 + 1
-        h10 = u**3 - 2 * u**2 + u
-        h01 = -2 * u**3 + 3 * u**2
-        h11 = u**3 - u**2
-        xs.append(x_nodes[j] + u * h)
-        ws.append(h00 * w[j] + h10 * h * s[j] + h01 * w[j + 1] + h11 * h * s[j + 1])
-    return np.concatenate(xs), np.concatenate(ws)
+def _kinematics(result, index, scale: float, points_per_element: int, model=None) -> dict:
+    """Kinematics of the samples ``index`` with the flexible coordinates magnified
+    ``scale`` times (the drawn deflection; 1 = true scale)."""
+    q = np.array(result.q[index], dtype=float)
+    q[..., 2:] *= scale
+    from .kinematics import arm_kinematics
+
+    return arm_kinematics(model or arm_model(result.scenario), q, points_per_element)
 
 
-def _rot(phi):
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s], [s, c]])
-
-
-class _Shape:
-    """Precomputed bases and node coordinates for one plant."""
-
-    def __init__(self, scenario, model=None):
-        from .plots import arm_model
-
-        self.model = model or arm_model(scenario)
-        self.T = [np.asarray(self.model.basis(1)), np.asarray(self.model.basis(2))]
-        self.r1 = self.T[0].shape[1]
-        L = scenario.plant.link_lengths
-        n = scenario.plant.elements
-        self.L = (float(L[0]), float(L[1]))
-        self.x = [np.arange(n[k] + 1) * self.L[k] / n[k] for k in range(2)]
-
-    def nodal(self, q):
-        eta = (q[2:2 + self.r1], q[2 + self.r1:2 + self.r1 + self.T[1].shape[1]])
-        out = []
-        for k in range(2):
-            d = self.T[k] @ eta[k]
-            out.append((np.concatenate([[0.0], d[0::2]]), np.concatenate([[0.0], d[1::2]])))
-        return out
-
-    def world(self, q, n_sub=6, scale=1.0):
-        """World coordinates of both links (and the undeformed rigid links) at state q."""
-        (w1, s1), (w2, s2) = self.nodal(q)
-        w1, s1, w2, s2 = scale * w1, scale * s1, scale * w2, scale * s2
-        th1, th2 = float(q[0]), float(q[1])
-        x1, y1 = _hermite(self.x[0], w1, s1, n_sub)
-        p1 = _rot(th1) @ np.vstack([x1, y1])
-        pe = _rot(th1) @ np.array([self.L[0], w1[-1]])
-        x2, y2 = _hermite(self.x[1], w2, s2, n_sub)
-        p2 = pe[:, None] + _rot(th1 + s1[-1] + th2) @ np.vstack([x2, y2])
-        rigid_e = _rot(th1) @ np.array([self.L[0], 0.0])
-        rigid_t = rigid_e + _rot(th1 + th2) @ np.array([self.L[1], 0.0])
-        return p1, p2, np.vstack([[0.0, 0.0], rigid_e, rigid_t]).T
-
-
-def arm_shape(result, index: int, scale: float = 1.0, model=None):
-    """``(link1_xy, link2_xy, rigid_xy)`` in world coordinates [m] at sample ``index``."""
-    return _Shape(result.scenario, model).world(result.q[index], scale=scale)
+def arm_shape(result, index: int, scale: float = 1.0, model=None, points_per_element: int = 6):
+    """``(link1_xy, link2_xy, rigid_xy)`` in world coordinates [m] at sample ``index``,
+    shapes (2, P1), (2, P2), (2, 3). ``scale`` magnifies the flexible coordinates."""
+    k = _kinematics(result, index, scale, points_per_element, model)
+    return k["link1"].T, k["link2"].T, k["rigid"].T
 
 
 def _setup(ax, L, result):
@@ -87,22 +47,24 @@ def _setup(ax, L, result):
     ax.grid(alpha=0.3)
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
-    tr = result.theta_ref[-1]
-    c = np.array([0.0, 0.0])
-    e = _rot(tr[0]) @ np.array([L[0], 0.0])
-    t = e + _rot(tr[0] + tr[1]) @ np.array([L[1], 0.0])
-    ax.plot([c[0], e[0], t[0]], [c[1], e[1], t[1]], color="0.6", ls=":", lw=1.2, label="set-point (rigid)")
+    from .kinematics import rigid_joint_positions
+
+    sp = rigid_joint_positions(tuple(L), result.theta_ref[-1])
+    ax.plot(sp[:, 0], sp[:, 1], color="0.6", ls=":", lw=1.2, label="set-point (rigid)")
 
 
-def draw_frame(result, index: int, path=None, scale: float = 1.0, title: Optional[str] = None):
-    """One frame as a Figure (saved to ``path`` if given) — for checking the animation."""
+def draw_frame(result, index: int, path=None, scale: float = 1.0, title: Optional[str] = None, ax=None):
+    """One frame of the animation, drawn into ``ax`` (a new Figure when None; saved to
+    ``path`` if given). Returns the Axes' Figure."""
     from matplotlib.figure import Figure
 
-    sh = _Shape(result.scenario)
-    fig = Figure(figsize=(5.2, 5.2), layout="constrained")
-    ax = fig.subplots()
-    _setup(ax, sh.L, result)
-    p1, p2, rg = sh.world(result.q[index], scale=scale)
+    if ax is None:
+        fig = Figure(figsize=(5.2, 5.2), layout="constrained")
+        ax = fig.subplots()
+    fig = ax.figure
+    L = tuple(result.scenario.plant.link_lengths)
+    _setup(ax, L, result)
+    p1, p2, rg = arm_shape(result, index, scale=scale)
     ax.plot(rg[0], rg[1], color="0.5", ls="--", lw=1.0, label="undeformed links")
     ax.plot(p1[0], p1[1], color="tab:blue", lw=3, label="link 1")
     ax.plot(p2[0], p2[1], color="tab:orange", lw=3, label="link 2")
@@ -118,36 +80,49 @@ def draw_frame(result, index: int, path=None, scale: float = 1.0, title: Optiona
     return fig
 
 
-def animate(result, path, fps: int = 15, every: int = 50, scale: float = 1.0, dpi: int = 80,
-            title: Optional[str] = None, max_frames: Optional[int] = None):
-    """Writes a GIF of the deformed arm moving (matplotlib FuncAnimation + PillowWriter).
-
-    ``every``: use every ``every``-th output sample as a frame; ``fps`` frames per
-    second of the GIF; ``scale`` magnifies the deflections (1 = true scale);
-    ``max_frames`` caps the frame count (samples are then spread evenly). Returns
-    the path. A run outside the small-deflection envelope (SPEC 1.7) is labelled so.
-    """
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    from matplotlib.figure import Figure
-
-    sh = _Shape(result.scenario)
-    idx = np.arange(0, result.t.size, max(1, int(every)))
+def frame_indices(n_samples: int, every: int = 50, max_frames: Optional[int] = None) -> np.ndarray:
+    """Sample indices of the frames: every ``every``-th sample, spread evenly over the
+    record when that gives more than ``max_frames``."""
+    idx = np.arange(0, n_samples, max(1, int(every)))
     if max_frames is not None and idx.size > max_frames:
-        idx = np.unique(np.linspace(0, result.t.size - 1, int(max_frames)).round().astype(int))
-    fig = Figure(figsize=(5.0, 5.0), layout="constrained")
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+        idx = np.unique(np.linspace(0, n_samples - 1, int(max_frames)).round().astype(int))
+    return idx
 
-    FigureCanvasAgg(fig)
+
+def animate(result, path, fps: int = 15, every: int = 50, scale: float = 1.0, dpi: int = 80,
+            title: Optional[str] = None, max_frames: Optional[int] = 150, points_per_element: int = 4):
+    """Writes a GIF of the deformed arm moving.
+
+    ``every``: use every ``every``-th output sample as a frame; ``max_frames`` caps the
+    frame count (samples are then spread evenly; None: no cap); ``fps`` frames per second
+    of the GIF; ``scale`` magnifies the deflections (1 = true scale); ``dpi`` of the
+    frames (5 × 5 inch figure); ``points_per_element`` sample points per finite element
+    of the drawn links. Returns the path. A run outside the small-deflection envelope
+    (SPEC 1.7) is labelled so.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    idx = frame_indices(result.t.size, every, max_frames)
+    kin = _kinematics(result, idx, scale, points_per_element)
+    p1, p2, rigid = kin["link1"], kin["link2"], kin["rigid"]
+    tips = p2[:, -1, :]
+
+    fig = Figure(figsize=(5.0, 5.0), dpi=dpi, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
     ax = fig.subplots()
-    _setup(ax, sh.L, result)
-    (rigid,) = ax.plot([], [], color="0.5", ls="--", lw=1.0, label="undeformed links")
-    (l1,) = ax.plot([], [], color="tab:blue", lw=3, label="link 1")
-    (l2,) = ax.plot([], [], color="tab:orange", lw=3, label="link 2")
-    (tip,) = ax.plot([], [], "o", color="tab:red", ms=6, label="payload")
-    (trace,) = ax.plot([], [], color="tab:red", lw=0.6, alpha=0.5)
+    _setup(ax, tuple(result.scenario.plant.link_lengths), result)
+    moving = dict(
+        rigid=ax.plot([], [], color="0.5", ls="--", lw=1.0, label="undeformed links")[0],
+        l1=ax.plot([], [], color="tab:blue", lw=3, label="link 1")[0],
+        l2=ax.plot([], [], color="tab:orange", lw=3, label="link 2")[0],
+        tip=ax.plot([], [], "o", color="tab:red", ms=6, label="payload")[0],
+        trace=ax.plot([], [], color="tab:red", lw=0.6, alpha=0.5)[0],
+        label=ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9),
+    )
     ax.plot([0], [0], "ks", ms=8)
     ax.legend(loc="lower left", fontsize=7)
-    label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9)
     base = title or result.scenario.name
     if scale != 1:
         base += f" (deflection ×{scale:g})"
@@ -155,21 +130,27 @@ def animate(result, path, fps: int = 15, every: int = 50, scale: float = 1.0, dp
     if not result.within_envelope:
         ax.text(0.98, 0.02, "outside small-deflection\nenvelope (SPEC 1.7)", transform=ax.transAxes, ha="right",
                 va="bottom", fontsize=7, color="tab:red")
-    hist = []
+    for a in moving.values():
+        a.set_animated(True)
+    canvas.draw()  # the layout is fixed from here on; the static background is cached
+    fig.set_layout_engine("none")
+    background = canvas.copy_from_bbox(fig.bbox)
 
-    def update(k):
-        i = idx[k]
-        p1, p2, rg = sh.world(result.q[i], scale=scale)
-        rigid.set_data(rg[0], rg[1])
-        l1.set_data(p1[0], p1[1])
-        l2.set_data(p2[0], p2[1])
-        tip.set_data([p2[0, -1]], [p2[1, -1]])
-        hist.append(p2[:, -1])
-        h = np.array(hist)
-        trace.set_data(h[:, 0], h[:, 1])
-        label.set_text(f"t = {result.t[i]:5.2f} s   m₂ = {result.payload[i]:.2f} kg   σ = {result.sigma[i]:.3g}")
-        return rigid, l1, l2, tip, trace, label
-
-    anim = FuncAnimation(fig, update, frames=idx.size, blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
+    frames = []
+    for k, i in enumerate(idx):
+        moving["rigid"].set_data(rigid[k, :, 0], rigid[k, :, 1])
+        moving["l1"].set_data(p1[k, :, 0], p1[k, :, 1])
+        moving["l2"].set_data(p2[k, :, 0], p2[k, :, 1])
+        moving["tip"].set_data(tips[k:k + 1, 0], tips[k:k + 1, 1])
+        moving["trace"].set_data(tips[:k + 1, 0], tips[:k + 1, 1])
+        moving["label"].set_text(f"t = {result.t[i]:5.2f} s   m₂ = {result.payload[i]:.2f} kg   "
+                                 f"σ = {result.sigma[i]:.3g}")
+        canvas.restore_region(background)
+        for a in moving.values():
+            ax.draw_artist(a)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        if not frames:  # one palette for the whole GIF, from the first frame (every artist is in it)
+            palette = rgb.quantize(colors=64, method=Image.Quantize.FASTOCTREE)
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+    frames[0].save(str(path), save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)), loop=0)
     return path

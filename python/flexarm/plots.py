@@ -21,6 +21,8 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from .kinematics import arm_model, of_result
+
 __all__ = [
     "payload_schedule",
     "joint_angle",
@@ -112,34 +114,11 @@ def _robust_limits(y, q=99.0, pad=0.15):
     return lo - pad * span, hi + pad * span
 
 
-def arm_model(scenario, reduction: Optional[str] = None):
-    """The plant's :class:`flexarm.ArmModel` of a scenario (same parameters and basis)."""
-    from . import ArmModel, ArmParams
-
-    p = scenario.plant
-    kw = {name: getattr(p, name) for name in (
-        "link_lengths", "youngs_modulus", "density", "area", "area_moment", "hub_inertia", "payload_mass",
-        "payload_inertia", "joint2_mass", "joint2_stator_inertia", "joint2_rotor_inertia", "viscous_friction",
-        "coulomb_friction", "friction_epsilon", "elements", "geometric_stiffening")}
-    kw["link_lengths"] = tuple(kw["link_lengths"])
-    kw["elements"] = tuple(int(n) for n in kw["elements"])
-    if p.modal_damping:
-        kw["modal_damping"] = p.modal_damping
-    if any(p.rayleigh_damping):
-        kw["rayleigh_damping"] = tuple(p.rayleigh_damping)
-    return ArmModel(ArmParams(**kw), reduction or p.reduction)
-
-
 def tip_deflection(result, model=None) -> np.ndarray:
-    """Physical end deflections (M, 2) [m]: u_e = w1(L1) and w2(L2), from the bases
-    ``T_k`` of the plant (``d_k = T_k η_k``; the last node's deflection is row
-    2 n_k − 2 of ``T_k``)."""
-    model = model or arm_model(result.scenario)
-    T1, T2 = np.asarray(model.basis(1)), np.asarray(model.basis(2))
-    r1 = T1.shape[1]
-    eta1 = result.q[:, 2:2 + r1]
-    eta2 = result.q[:, 2 + r1:2 + r1 + T2.shape[1]]
-    return np.column_stack([eta1 @ T1[-2], eta2 @ T2[-2]])
+    """Physical end deflections (M, 2) [m]: u_e = w1(L1) and w2(L2) in the link frames,
+    from :func:`flexarm.kinematics.arm_kinematics` on the plant's model."""
+    k = of_result(result, model=model)
+    return np.column_stack([k["w1"][:, -1], k["w2"][:, -1]])
 
 
 # --------------------------------------------------------------------------------------

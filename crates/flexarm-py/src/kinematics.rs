@@ -179,14 +179,18 @@ fn metric_rms_about_mean(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult
 }
 
 /// Earliest time after which dev ≤ bound holds to the end (t[0]: throughout; NaN: the
-/// last sample is outside), dev (N,).
+/// last sample is outside), dev (N,), N >= 1.
 #[pyfunction]
 fn metric_entry_time(t: &Bound<'_, PyAny>, dev: &Bound<'_, PyAny>, bound: f64) -> PyResult<f64> {
     let (t, dev, k) = series(t, dev, "dev")?;
     if k != 1 {
         return Err(to_py(FlexError::shape("dev", format!("({}, {k})", t.len()), format!("({},)", t.len()))));
     }
-    metrics::check_grid(&t).py_err()?;
+    match t.len() {
+        0 => return Err(to_py(FlexError::shape("t", "(0,)", "(N,) with N >= 1"))),
+        1 => {}
+        _ => metrics::check_grid(&t).py_err()?,
+    }
     Ok(metrics::entry_time(&t, |i| dev[i], bound))
 }
 
