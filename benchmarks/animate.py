@@ -24,7 +24,7 @@ from flexarm import animate as new_animate
 from flexarm import scenarios
 from machine import cpu_model  # benchmarks/machine.py (the script's folder is on sys.path)
 
-REPEATS = 3
+REPEATS = {"current": 3, "previous": 1}  # the previous one takes ~10x longer on a shared machine
 OUT = Path(__file__).resolve().parent / "results" / "animate.md"
 
 
@@ -39,7 +39,7 @@ def _load_old(path: str):
 def _time(fn, result, tmp: Path, tag: str) -> tuple[list[float], int]:
     times = []
     path = tmp / f"{tag}.gif"
-    for _ in range(REPEATS):
+    for _ in range(REPEATS[tag]):
         t0 = time.perf_counter()
         fn(result, path, fps=10, every=100, title="adaptive case 1")
         times.append(time.perf_counter() - t0)
@@ -69,7 +69,7 @@ def main() -> None:
         "",
         "`benchmarks/animate.py`: `flexarm.animate` of adaptive case 1 (12 s, 1 ms output grid, 12 001 samples) "
         f"with reproduce's full-mode settings (every 100th sample, fps 10, dpi 80): {frames} frames; "
-        f"{REPEATS} repeats each.",
+        f"repeats: {REPEATS}.",
         "",
         f"Machine: {cpu_model()}, nproc = {os.cpu_count()}, Python {platform.python_version()}, flexarm "
         f"{flexarm.__version__}. Load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in load_before)}; "

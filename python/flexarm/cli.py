@@ -4,8 +4,8 @@ Subcommands:
 
 * ``flexarm reproduce [--out DIR] [--quick] [--seed N] [--jobs N]`` — the paper's
   figures, claims table and report (:mod:`flexarm.reproduce`);
-* ``flexarm simulate SCENARIO.toml [--out result.npz] [--plot PNG]`` — one closed-loop
-  run of a scenario file (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status
+* ``flexarm simulate SCENARIO.toml [--out result.npz] [--plot PNG [--quantities
+  theta,tau,tip,flex] [--joint 1|2]]`` — one closed-loop run of a scenario file (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status
   and key metrics;
 * ``flexarm tune SCENARIO.toml [--params kc1,kc2] [--population N] [--iterations N]
   [--seed N] [--out tuned.toml]`` — BB-BC gain tuning (:func:`flexarm.optimize.tune`).
@@ -88,10 +88,22 @@ def _cmd_simulate(args) -> int:
     if args.plot:
         from . import plots
 
-        fig = plots.joint_angle(r, 2 if args.joint == 2 else 1, title=f"{s.name}: Θ{args.joint}")
+        joints = (1, 2) if args.joint is None else (args.joint,)
+        fig = plots.overview(r, args.plot_quantities, joints=joints, title=s.name)
         fig.savefig(args.plot, dpi=110)
         print(f"plot written to {args.plot}")
     return 0 if r.status == "ok" else 1
+
+
+def _quantities(text: str) -> list:
+    """``--quantities``: comma-separated names of plots.OVERVIEW_QUANTITIES."""
+    from .plots import OVERVIEW_QUANTITIES
+
+    qs = [q.strip() for q in text.split(",") if q.strip()]
+    bad = [q for q in qs if q not in OVERVIEW_QUANTITIES]
+    if bad or not qs:
+        raise argparse.ArgumentTypeError(f"expected some of {','.join(OVERVIEW_QUANTITIES)}, got {text!r}")
+    return qs
 
 
 def _cmd_tune(args) -> int:
@@ -146,8 +158,12 @@ def build_parser() -> argparse.ArgumentParser:
                                    "its status and key metrics. Exit status 1 if the run did not finish ok.")
     s.add_argument("scenario", help="scenario TOML file")
     s.add_argument("--out", help="write the result as .npz (flexarm.load reads it)")
-    s.add_argument("--plot", help="write a PNG of one joint angle")
-    s.add_argument("--joint", type=int, choices=(1, 2), default=2, help="joint for --plot (default 2)")
+    s.add_argument("--plot", help="write a PNG of the run's signals (see --quantities)")
+    s.add_argument("--quantities", dest="plot_quantities", type=_quantities, default=["theta"],
+                   help="comma-separated panels for --plot: theta (joint angles and references), tau (torques), "
+                        "tip (tip x, y and the rigid arm's), flex (end deflections); default theta")
+    s.add_argument("--joint", type=int, choices=(1, 2), default=None,
+                   help="only this joint in the theta and tau panels (default both)")
     s.set_defaults(func=_cmd_simulate)
 
     t = sub.add_parser("tune", help="tune controller gains of a scenario with BB-BC",

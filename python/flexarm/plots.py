@@ -1,13 +1,22 @@
 """Figures of closed-loop runs (the paper's Figs. 3-13 and the reproduction's extras).
 
-Every public function takes results (or plain arrays) and returns a
-:class:`matplotlib.figure.Figure`. Figures are built with the object-oriented API
-(``matplotlib.figure.Figure``, no ``pyplot`` state), so they work without a display
-(the Agg canvas is attached on ``savefig``) and are garbage-collected normally::
+Every public plot function takes results (or plain arrays) and an ``ax=`` argument
+(the matplotlib convention): ``ax=None`` creates a new
+:class:`matplotlib.figure.Figure` (object-oriented API, no ``pyplot`` state, so it
+works without a display and is garbage-collected normally); otherwise the function
+draws into the given Axes — one :class:`~matplotlib.axes.Axes` for a one-panel figure,
+a sequence (or array) of as many Axes as the figure has panels otherwise (the count is
+in each docstring). **Every plot function returns the Figure it drew into** (the new
+one, or ``ax``'s figure). The caption goes to the figure's suptitle when the function
+created the figure, and to the first given Axes' title otherwise::
 
     from flexarm import plots, simulate
     r = simulate("adaptive-case1")
     plots.joint_angle(r, 1, title="Fig. 6. Θ1 – Adaptive Case 1").savefig("fig6.png")
+
+    import matplotlib.pyplot as plt
+    fig, axs = plt.subplots(2, 2, sharex=True)
+    plots.joint_angle(r, 1, ax=axs[:, 0]); plots.joint_angle(r, 2, ax=axs[:, 1])
 
 Runs that left the small-deflection envelope of SPEC 1.7 are marked on the figure
 ("outside the small-deflection envelope"), so a figure cannot be read without that
@@ -33,6 +42,8 @@ __all__ = [
     "payload_sweep",
     "basin_map",
     "comparison",
+    "side_by_side",
+    "overview",
     "event_times",
     "arm_model",
     "tip_deflection",
@@ -46,10 +57,24 @@ _EVENT_STYLE = {
 }
 
 
-def _figure(width=7.0, height=4.0, nrows=1, ncols=1, sharex=False, **kw):
-    fig = Figure(figsize=(width, height), layout="constrained")
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, **kw)
-    return fig, axes
+def _axes(ax, width=7.0, height=4.0, nrows=1, ncols=1, sharex=False, **kw):
+    """``(fig, axes (nrows, ncols), own)``: a new constrained-layout Figure when ``ax`` is
+    None (``own`` True), otherwise ``ax`` (one Axes or nrows·ncols of them) and its Figure."""
+    if ax is None:
+        fig = Figure(figsize=(width, height), layout="constrained")
+        return fig, fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, **kw), True
+    axes = np.asarray(ax, dtype=object).reshape(-1)
+    if axes.size != nrows * ncols:
+        raise ValueError(f"ax: this figure has {nrows * ncols} panel(s), got {axes.size} Axes")
+    return axes[0].figure, axes.reshape(nrows, ncols), False
+
+
+def _caption(fig, axes, own, title):
+    """The figure's caption: its suptitle on an own figure, else the first Axes' title."""
+    if own:
+        fig.suptitle(title)
+    else:
+        axes.flat[0].set_title(title, fontsize=9)
 
 
 # --------------------------------------------------------------------------------------
@@ -84,16 +109,19 @@ def _mark_events(ax, result, labels=True):
                         color=_EVENT_STYLE[kind]["color"], rotation=90)
 
 
-def _envelope_note(fig, result, ax=None):
-    """Red note under the caption when the run left the small-deflection envelope;
-    call after the caption was set as the figure's suptitle."""
+def _envelope_note(axes, own, result):
+    """Red note when the run left the small-deflection envelope: the first Axes' title
+    under the suptitle of an own figure, else a boxed note inside the last Axes."""
     if result.within_envelope:
         return
     v = result.validity
     text = (f"{_ENVELOPE_NOTE}: peak slope {np.max(v['peak_slope']):.2f} rad, "
             f"peak |w|/L {np.max(v['peak_deflection_ratio']):.2f}")
-    ax = ax if ax is not None else fig.axes[0]
-    ax.set_title(text, fontsize=7, color="tab:red")
+    if own:
+        axes.flat[0].set_title(text, fontsize=7, color="tab:red")
+    else:
+        axes.flat[-1].text(0.99, 0.98, text, transform=axes.flat[-1].transAxes, ha="right", va="top", fontsize=6,
+                           color="tab:red", bbox=dict(facecolor="white", alpha=0.8, lw=0))
 
 
 def _status_note(ax, result):
@@ -125,10 +153,10 @@ def tip_deflection(result, model=None) -> np.ndarray:
 # the paper's figures
 
 
-def payload_schedule(result, title="Fig. 3. Tip Mass Variation"):
-    """Payload mass in force vs time (paper Fig. 3)."""
-    fig, ax = _figure(6.5, 3.2)
-    ax = ax[0, 0]
+def payload_schedule(result, title="Fig. 3. Tip Mass Variation", ax=None):
+    """Payload mass in force vs time (paper Fig. 3). One panel."""
+    fig, axes, own = _axes(ax, 6.5, 3.2)
+    ax = axes[0, 0]
     ax.step(result.t, result.payload, where="post", color="tab:blue", lw=1.8, label="tip mass $m_2(t)$")
     _mark_events(ax, result)
     ax.set_xlabel("time t [s]")
@@ -136,23 +164,24 @@ def payload_schedule(result, title="Fig. 3. Tip Mass Variation"):
     ax.set_ylim(0.0, max(1.0, 1.15 * float(np.max(result.payload))))
     ax.set_xlim(result.t[0], result.t[-1])
     ax.grid(alpha=0.3)
-    ax.set_title(title)
+    ax.set_title(title, fontsize=None if own else 9)
     ax.legend(loc="lower right", fontsize=8)
     return fig
 
 
-def joint_angle(result, joint: int, title: Optional[str] = None, *, show_error_inset: bool = True):
+def joint_angle(result, joint: int, title: Optional[str] = None, *, show_error_inset: bool = True, ax=None):
     """Joint angle θ_joint vs time with the reference dashed and the switch times
     (payload, σ, adaptation) as labelled vertical lines (paper Figs. 4, 6, 7, 10, 11).
 
-    A second panel shows the tracking error θ − θ_r on a symmetric-log scale so the
-    residual (often 1e-3 rad or less) can be read beside the π/2 step."""
+    A second panel shows the tracking error θ − θ_r on a log scale so the residual
+    (often 1e-3 rad or less) can be read beside the π/2 step. Two panels (one without
+    the error panel)."""
     j = int(joint) - 1
     if j not in (0, 1):
         raise ValueError(f"joint: expected 1 or 2, got {joint!r}")
     nrows = 2 if show_error_inset else 1
-    fig, axes = _figure(7.0, 5.0 if show_error_inset else 3.6, nrows=nrows, sharex=True,
-                        gridspec_kw={"height_ratios": [2.2, 1.0]} if show_error_inset else None)
+    fig, axes, own = _axes(ax, 7.0, 5.0 if show_error_inset else 3.6, nrows=nrows, sharex=True,
+                           gridspec_kw={"height_ratios": [2.2, 1.0]} if show_error_inset else None)
     ax = axes[0, 0]
     ax.plot(result.t, result.theta[:, j], color="tab:blue", lw=1.4, label=f"$\\theta_{j + 1}$")
     ax.plot(result.t, result.theta_ref[:, j], color="k", ls="--", lw=1.0, label="set-point / reference")
@@ -160,7 +189,7 @@ def joint_angle(result, joint: int, title: Optional[str] = None, *, show_error_i
     ax.set_ylabel(f"$\\theta_{j + 1}$ [rad]")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.85)
-    fig.suptitle(title or f"Θ{j + 1} – {result.scenario.name}")
+    _caption(fig, axes, own, title or f"Θ{j + 1} – {result.scenario.name}")
     _status_note(ax, result)
     if show_error_inset:
         ex = axes[1, 0]
@@ -176,16 +205,16 @@ def joint_angle(result, joint: int, title: Optional[str] = None, *, show_error_i
     else:
         ax.set_xlabel("time t [s]")
     axes[-1, 0].set_xlim(result.t[0], result.t[-1])
-    _envelope_note(fig, result)
+    _envelope_note(axes, own, result)
     return fig
 
 
-def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_after: Optional[float] = None):
+def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_after: Optional[float] = None, ax=None):
     """Commanded joint torque τ_joint vs time (paper Figs. 5, 8, 9, 12, 13).
 
     Top: the whole record. Bottom: the same signal after the initial transient
     (``zoom_after`` seconds, default 10 % of the record but at least 0.5 s), with its own
-    y-range, because the step's first-instant torque otherwise hides the rest."""
+    y-range, because the step's first-instant torque otherwise hides the rest. Two panels."""
     j = int(joint) - 1
     if j not in (0, 1):
         raise ValueError(f"joint: expected 1 or 2, got {joint!r}")
@@ -193,7 +222,7 @@ def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_afte
     tau = result.tau[:, j]
     if zoom_after is None:
         zoom_after = max(0.5, 0.1 * float(t[-1] - t[0]))
-    fig, axes = _figure(7.0, 5.0, nrows=2)
+    fig, axes, own = _axes(ax, 7.0, 5.0, nrows=2)
     ax = axes[0, 0]
     ax.plot(t, tau, color="tab:orange", lw=1.0, label=f"$\\tau_{j + 1}$ commanded")
     if np.any(result.tau_d[:, j] != 0):
@@ -205,7 +234,7 @@ def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_afte
     ipk = int(np.argmax(np.abs(tau))) if tau.size else 0
     ax.legend(loc="upper right", fontsize=8, framealpha=0.85,
               title=f"peak |τ| = {abs(tau[ipk]):.3g} N m at t = {t[ipk]:.3g} s", title_fontsize=7)
-    fig.suptitle(title or f"Control on Θ{j + 1} – {result.scenario.name}")
+    _caption(fig, axes, own, title or f"Control on Θ{j + 1} – {result.scenario.name}")
     _status_note(ax, result)
     zx = axes[1, 0]
     m = t >= t[0] + zoom_after
@@ -220,7 +249,7 @@ def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_afte
     zx.set_xlabel("time t [s]")
     zx.set_ylabel(f"$\\tau_{j + 1}$ [N m]")
     zx.grid(alpha=0.3)
-    _envelope_note(fig, result)
+    _envelope_note(axes, own, result)
     return fig
 
 
@@ -228,12 +257,12 @@ def control_torque(result, joint: int, title: Optional[str] = None, *, zoom_afte
 # extras
 
 
-def flexible_coordinates(result, title: Optional[str] = None, model=None):
+def flexible_coordinates(result, title: Optional[str] = None, model=None, ax=None):
     """Flexible coordinates (one panel each) and the physical end deflections
-    u_e = w1(L1), w2(L2) of both links [m]."""
+    u_e = w1(L1), w2(L2) of both links [m]: n − 2 + 1 panels for n coordinates."""
     names = list(result.coordinate_names[2:])
     n = len(names)
-    fig, axes = _figure(7.5, 1.5 * (n + 1) + 1.0, nrows=n + 1, sharex=True)
+    fig, axes, own = _axes(ax, 7.5, 1.5 * (n + 1) + 1.0, nrows=n + 1, sharex=True)
     for i, name in enumerate(names):
         ax = axes[i, 0]
         ax.plot(result.t, result.q_flex[:, i], lw=0.8, color=f"C{i}")
@@ -252,15 +281,15 @@ def flexible_coordinates(result, title: Optional[str] = None, model=None):
     ax.set_ylabel("deflection [m]", fontsize=8)
     ax.set_xlabel("time t [s]")
     ax.grid(alpha=0.3)
-    fig.suptitle(title or f"Flexible coordinates and end deflections – {result.scenario.name}")
-    _envelope_note(fig, result)
+    _caption(fig, axes, own, title or f"Flexible coordinates and end deflections – {result.scenario.name}")
+    _envelope_note(axes, own, result)
     return fig
 
 
-def adapted_frequency(result, title: Optional[str] = None):
+def adapted_frequency(result, title: Optional[str] = None, ax=None):
     """Frequencies of the internal model F + GΨ̂(t) (lower pair vs σ(t), upper pair vs
-    10σ(t), the structure Φ(σ) of Table II) for both joints."""
-    fig, axes = _figure(7.0, 5.0, nrows=2, sharex=True)
+    10σ(t), the structure Φ(σ) of Table II) for both joints. Two panels."""
+    fig, axes, own = _axes(ax, 7.0, 5.0, nrows=2, sharex=True)
     af = result.adapted_frequency
     for k, (lab, mult) in enumerate((("low", 1.0), ("high", 10.0))):
         ax = axes[k, 0]
@@ -275,8 +304,8 @@ def adapted_frequency(result, title: Optional[str] = None):
         ax.legend(loc="center right", fontsize=8, framealpha=0.85)
     axes[1, 0].set_xlabel("time t [s]")
     axes[1, 0].set_xlim(result.t[0], result.t[-1])
-    fig.suptitle(title or f"Adapted internal-model frequency vs σ – {result.scenario.name}")
-    _envelope_note(fig, result)
+    _caption(fig, axes, own, title or f"Adapted internal-model frequency vs σ – {result.scenario.name}")
+    _envelope_note(axes, own, result)
     if af is None:
         axes[0, 0].text(0.5, 0.5, "no internal model in this run", transform=axes[0, 0].transAxes, ha="center")
     return fig
@@ -288,11 +317,11 @@ def _history(tr):
     return {k: np.asarray(get(k), float) for k in ("best_f", "spread", "centre", "best_x")}
 
 
-def bbbc_convergence(tune_result, title="BB-BC convergence of the stabiliser gains", labels=None):
+def bbbc_convergence(tune_result, title="BB-BC convergence of the stabiliser gains", labels=None, ax=None):
     """Best cost, spread and best gains per BB-BC iteration. ``tune_result`` is one
-    ``TuneResult`` or a dict ``{label: TuneResult}`` (overlaid)."""
+    ``TuneResult`` or a dict ``{label: TuneResult}`` (overlaid). Three panels."""
     items = tune_result if isinstance(tune_result, Mapping) else {"": tune_result}
-    fig, axes = _figure(10.0, 3.6, ncols=3)
+    fig, axes, own = _axes(ax, 10.0, 3.6, ncols=3)
     for i, (lab, tr) in enumerate(items.items()):
         h = _history(tr)
         it = np.arange(1, h["best_f"].size + 1)
@@ -318,20 +347,21 @@ def bbbc_convergence(tune_result, title="BB-BC convergence of the stabiliser gai
         ax.grid(alpha=0.3, which="both")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
-    fig.suptitle(title)
+    if own:
+        fig.suptitle(title)
     return fig
 
 
 def payload_sweep(masses, overshoot, settling, title="Payload robustness of the non-adaptive controller",
-                  nominal: float = 0.2, note: Optional[str] = None):
+                  nominal: float = 0.2, note: Optional[str] = None, ax=None):
     """Overshoot [%] and 2 % settling time [s] per joint vs the (constant) plant
     payload; the controller keeps its nominal model. ``overshoot``/``settling`` are
     (N, 2) arrays or dicts ``{label: (N, 2)}`` for several readings; NaN settling
-    (never settled within the record) is drawn as a cross at the top."""
+    (never settled within the record) is drawn as a cross at the top. Two panels."""
     masses = np.asarray(masses, float)
     ov = overshoot if isinstance(overshoot, Mapping) else {"": overshoot}
     st = settling if isinstance(settling, Mapping) else {"": settling}
-    fig, axes = _figure(10.0, 3.8, ncols=2)
+    fig, axes, own = _axes(ax, 10.0, 3.8, ncols=2)
     marks = ["o-", "s--", "^-.", "d:"]
     for i, lab in enumerate(ov):
         o = np.asarray(ov[lab], float)
@@ -358,27 +388,28 @@ def payload_sweep(masses, overshoot, settling, title="Payload robustness of the 
     else:
         axes[0, 0].set_ylabel("overshoot [%]")
     axes[0, 1].set_ylabel("2 % settling time [s] (× = not settled)")
-    fig.suptitle(title)
+    if own:
+        fig.suptitle(title)
     if note:
         axes[0, 0].set_title(note, fontsize=7, color="tab:red", loc="left")
     return fig
 
 
 def basin_map(A_grid, outcome, title="Basin of attraction over the exosystem initial state w(0)",
-              metric=None, threshold: Optional[float] = None, marks=(np.pi / 20, np.pi / 3)):
+              metric=None, threshold: Optional[float] = None, marks=(np.pi / 20, np.pi / 3), ax=None):
     """Outcome over a grid w1(0) = A_grid[i], w2(0) = A_grid[j].
 
     ``outcome`` (n, n) bool (True = converged); optional ``metric`` (n, n), e.g. the
     final-window max |e| [rad], is drawn as log-coloured cells with non-converged cells
     hatched. The squares ±π/20 (Table II) and ±π/3 (the paper's claimed boundary) are
-    outlined."""
+    outlined. One panel (plus its colorbar)."""
     A = np.asarray(A_grid, float)
     out = np.asarray(outcome, bool)
     if out.shape != (A.size, A.size):
         raise ValueError(f"outcome: expected shape {(A.size, A.size)}, got {out.shape}")
     edges = np.concatenate([[A[0] - 0.5 * (A[1] - A[0])], 0.5 * (A[1:] + A[:-1]), [A[-1] + 0.5 * (A[-1] - A[-2])]]) \
         if A.size > 1 else np.array([A[0] - 0.5, A[0] + 0.5])
-    fig, axes = _figure(6.4, 5.4)
+    fig, axes, own = _axes(ax, 6.4, 5.4)
     ax = axes[0, 0]
     from matplotlib.colors import ListedColormap, LogNorm
 
@@ -419,33 +450,149 @@ def basin_map(A_grid, outcome, title="Basin of attraction over the exosystem ini
     return fig
 
 
-def comparison(results: Mapping, joint: int, quantity: str = "theta", title: Optional[str] = None,
-               t_max: Optional[float] = None):
-    """Overlay of several runs ``{label: Result}`` for one joint; ``quantity`` is
-    "theta" (with the references dashed), "error", or "tau"."""
-    j = int(joint) - 1
-    if quantity not in ("theta", "error", "tau"):
+_QUANTITY_LABEL = {
+    "theta": "$\\theta_{j}$ [rad]",
+    "error": "error $\\theta_{j}-\\theta_r$ [rad]",
+    "tau": "$\\tau_{j}$ [N m]",
+}
+
+
+def _check_quantity(quantity):
+    if quantity not in _QUANTITY_LABEL:
         raise ValueError(f"quantity: expected 'theta', 'error' or 'tau', got {quantity!r}")
-    fig, axes = _figure(7.0, 4.0)
+
+
+def _joint_series(ax, r, j, quantity, color, label):
+    """One run's θ (with its reference dashed), error or τ of joint j+1 into ``ax``."""
+    y = {"theta": r.theta, "error": r.error, "tau": r.tau}[quantity][:, j]
+    suffix = "" if r.status == "ok" else f" [{r.status} @ {r.t_fail:.2g} s]"
+    ax.plot(r.t, y, color=color, lw=1.2, label=label + suffix)
+    if quantity == "theta":
+        ax.plot(r.t, r.theta_ref[:, j], color=color, lw=0.8, ls="--", alpha=0.7)
+
+
+def comparison(results: Mapping, joint: int, quantity: str = "theta", title: Optional[str] = None,
+               t_max: Optional[float] = None, ax=None):
+    """Overlay of several runs ``{label: Result}`` for one joint; ``quantity`` is
+    "theta" (with the references dashed), "error", or "tau". One panel; for one panel
+    per run see :func:`side_by_side`."""
+    j = int(joint) - 1
+    _check_quantity(quantity)
+    fig, axes, own = _axes(ax, 7.0, 4.0)
     ax = axes[0, 0]
     any_out = []
     for i, (lab, r) in enumerate(results.items()):
-        y = {"theta": r.theta, "error": r.error, "tau": r.tau}[quantity][:, j]
-        suffix = "" if r.status == "ok" else f" [{r.status} @ {r.t_fail:.2g} s]"
-        ax.plot(r.t, y, color=f"C{i}", lw=1.2, label=lab + suffix)
-        if quantity == "theta":
-            ax.plot(r.t, r.theta_ref[:, j], color=f"C{i}", lw=0.8, ls="--", alpha=0.7)
+        _joint_series(ax, r, j, quantity, f"C{i}", lab)
         if not r.within_envelope:
             any_out.append(lab)
-    unit = {"theta": f"$\\theta_{j + 1}$ [rad]", "error": f"error $\\theta_{j + 1}-\\theta_r$ [rad]",
-            "tau": f"$\\tau_{j + 1}$ [N m]"}[quantity]
-    ax.set_ylabel(unit)
+    ax.set_ylabel(_QUANTITY_LABEL[quantity].format(j=j + 1))
     ax.set_xlabel("time t [s]")
     if t_max is not None:
         ax.set_xlim(0, t_max)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best", framealpha=0.85)
-    fig.suptitle(title or f"comparison, joint {j + 1}")
+    _caption(fig, axes, own, title or f"comparison, joint {j + 1}")
     if any_out:
-        ax.set_title(f"{_ENVELOPE_NOTE}: {', '.join(any_out)}", fontsize=7, color="tab:red", wrap=True)
+        note = f"{_ENVELOPE_NOTE}: {', '.join(any_out)}"
+        if own:
+            ax.set_title(note, fontsize=7, color="tab:red", wrap=True)
+        else:
+            ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, color="tab:red", va="bottom", wrap=True)
+    return fig
+
+
+def side_by_side(results: Mapping, joint: int, quantities: Sequence[str] = ("theta", "tau"),
+                 title: Optional[str] = None, t_max: Optional[float] = None, ax=None):
+    """Several runs ``{label: Result}`` side by side: one column per run, one row per
+    quantity ("theta" with its reference dashed, "error", "tau") of one joint; the rows
+    share their y-range so the runs compare at a glance. len(quantities) × len(results)
+    panels. Runs outside the small-deflection envelope or not "ok" say so in their panel."""
+    j = int(joint) - 1
+    quantities = list(quantities)
+    for q in quantities:
+        _check_quantity(q)
+    if not results:
+        raise ValueError("results: need at least one run")
+    nr, nc = len(quantities), len(results)
+    fig, axes, own = _axes(ax, 3.2 * nc + 0.8, 2.4 * nr + 0.8, nrows=nr, ncols=nc, sharex=True, sharey="row")
+    for c, (lab, r) in enumerate(results.items()):
+        for row, q in enumerate(quantities):
+            ax = axes[row, c]
+            _joint_series(ax, r, j, q, f"C{c}", lab)
+            ax.grid(alpha=0.3)
+            _mark_events(ax, r, labels=False)
+            if c == 0:
+                ax.set_ylabel(_QUANTITY_LABEL[q].format(j=j + 1))
+            if row == nr - 1:
+                ax.set_xlabel("time t [s]")
+            if t_max is not None:
+                ax.set_xlim(r.t[0], t_max)
+        top = axes[0, c]
+        top.set_title(lab, fontsize=9)
+        _status_note(axes[-1, c], r)
+        if not r.within_envelope:
+            top.text(0.99, 0.98, "outside envelope", transform=top.transAxes, ha="right", va="top", fontsize=7,
+                     color="tab:red")
+    for row in range(nr):  # shared y-range per row even on Axes the caller made
+        lo = min(a.get_ylim()[0] for a in axes[row])
+        hi = max(a.get_ylim()[1] for a in axes[row])
+        for a in axes[row]:
+            a.set_ylim(lo, hi)
+    if own:
+        fig.suptitle(title or f"side by side, joint {j + 1}")
+    return fig
+
+
+#: Quantities of :func:`overview` and the command line's ``--plot``.
+OVERVIEW_QUANTITIES = ("theta", "tau", "tip", "flex")
+
+
+def overview(result, quantities: Sequence[str] = OVERVIEW_QUANTITIES, joints: Sequence[int] = (1, 2),
+             title: Optional[str] = None, model=None, ax=None):
+    """One run's signals stacked over time, one panel per quantity: "theta" (joint
+    angles of ``joints`` with their references dashed), "tau" (commanded torques),
+    "tip" (the tip's world x, y [m], with the rigid arm's tip dashed) and "flex" (the
+    end deflections w1(L1), w2(L2) [m] of the plant's deflection field).
+    len(quantities) panels."""
+    quantities = list(quantities)
+    bad = [q for q in quantities if q not in OVERVIEW_QUANTITIES]
+    if bad or not quantities:
+        raise ValueError(f"quantities: expected some of {', '.join(OVERVIEW_QUANTITIES)}, got {quantities!r}")
+    js = [int(j) - 1 for j in joints]
+    if not js or any(j not in (0, 1) for j in js):
+        raise ValueError(f"joints: expected 1 and/or 2, got {joints!r}")
+    fig, axes, own = _axes(ax, 7.0, 1.9 * len(quantities) + 1.0, nrows=len(quantities), sharex=True)
+    t = result.t
+    for ax, q in zip(axes[:, 0], quantities):
+        if q == "theta":
+            for j in js:
+                ax.plot(t, result.theta[:, j], color=f"C{j}", lw=1.2, label=f"$\\theta_{j + 1}$")
+                ax.plot(t, result.theta_ref[:, j], color=f"C{j}", lw=0.8, ls="--")
+            ax.set_ylabel("θ [rad]")
+        elif q == "tau":
+            for j in js:
+                ax.plot(t, result.tau[:, j], color=f"C{j}", lw=1.0, label=f"$\\tau_{j + 1}$")
+            ax.set_ylabel("τ [N m]")
+        elif q == "tip":
+            from .kinematics import rigid_joint_positions
+
+            rigid = rigid_joint_positions(tuple(result.scenario.plant.link_lengths), result.theta)[:, 2]
+            for c, name in enumerate("xy"):
+                ax.plot(t, result.tip[:, c], color=f"C{c + 2}", lw=1.2, label=f"tip {name}")
+                ax.plot(t, rigid[:, c], color=f"C{c + 2}", lw=0.8, ls="--", label=f"rigid tip {name}")
+            ax.set_ylabel("tip [m]")
+        else:
+            w = tip_deflection(result, model)
+            ax.plot(t, w[:, 0], lw=1.0, color="C4", label="$w_1(L_1)$")
+            ax.plot(t, w[:, 1], lw=1.0, color="C5", label="$w_2(L_2)$")
+            ax.set_ylabel("end deflection [m]")
+        _mark_events(ax, result, labels=(ax is axes[0, 0]))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.85, ncol=2)
+    axes[-1, 0].set_xlabel("time t [s]")
+    if t.size:
+        axes[-1, 0].set_xlim(t[0], t[-1])
+    _status_note(axes[-1, 0], result)
+    _caption(fig, axes, own, title or result.scenario.name)
+    _envelope_note(axes, own, result)
     return fig

@@ -610,17 +610,18 @@ def _claims(c) -> list:
 
     # 3 initial vibration, non-minimum phase
     parts, sub3 = [], []
+    from .kinematics import rigid_joint_positions
+    from .plots import tip_deflection
+
     for key in ("nonadaptive", "smooth"):
         r = res[key]
-        from .plots import tip_deflection
-
         w = tip_deflection(r)[:, 1]
         early = np.abs(w[r.t <= 1.0]).max()
         late = np.abs(w[r.t >= r.t[-1] - 1.0]).max()
         tip0 = r.tip[0]
         L1, L2 = r.scenario.plant.link_lengths
         th = r.theta_ref[-1]
-        tgt = np.array([L1 * np.cos(th[0]) + L2 * np.cos(th[0] + th[1]), L1 * np.sin(th[0]) + L2 * np.sin(th[0] + th[1])])
+        tgt = rigid_joint_positions((L1, L2), th)[2]
         d = (tgt - tip0) / np.linalg.norm(tgt - tip0)
         m = r.t <= 0.1
         wrong = max(0.0, -float(((r.tip[m] - tip0) @ d).min()))

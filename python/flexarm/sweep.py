@@ -319,9 +319,9 @@ def _target(r) -> np.ndarray:
 
 
 def _rigid_tip(r) -> np.ndarray:
-    l1, l2 = r.scenario.plant.link_lengths
-    th1, th2 = r.theta[:, 0], r.theta[:, 0] + r.theta[:, 1]
-    return np.column_stack([l1 * np.cos(th1) + l2 * np.cos(th2), l1 * np.sin(th1) + l2 * np.sin(th2)])
+    from .kinematics import rigid_joint_positions
+
+    return rigid_joint_positions(tuple(r.scenario.plant.link_lengths), r.theta)[:, 2]
 
 
 def _residual_window(r) -> np.ndarray:
