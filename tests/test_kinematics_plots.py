@@ -131,3 +131,26 @@ def test_animation_frames_and_timing(stiff_run, tmp_path):
         assert im.n_frames == 12 and im.info["duration"] == 50
     idx = frame_indices(stiff_run.t.size, every=1, max_frames=12)
     assert idx[0] == 0 and idx[-1] == stiff_run.t.size - 1 and idx.size == 12
+
+
+def test_cli_simulate_plots_the_chosen_quantities(tmp_path):
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    toml = tmp_path / "s.toml"
+    sc.nonadaptive_smooth().replace(t_end=0.3, dt_out=0.01).to_toml(toml)
+    heights = {}
+    for qs in ("theta", "theta,tau,tip,flex"):
+        png = tmp_path / f"{len(qs)}.png"
+        p = subprocess.run([sys.executable, "-m", "flexarm", "simulate", str(toml), "--plot", str(png),
+                            "--quantities", qs, "--joint", "2"], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+        with Image.open(png) as im:
+            heights[qs.count(",") + 1] = im.size[1]
+    # overview() is 1.9 in per panel + 1 in, written at 110 dpi.
+    assert heights == {1: round(2.9 * 110), 4: round(8.6 * 110)}
+    p = subprocess.run([sys.executable, "-m", "flexarm", "simulate", str(toml), "--plot", str(tmp_path / "x.png"),
+                        "--quantities", "theta,speed"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "expected some of theta,tau,tip,flex" in p.stderr

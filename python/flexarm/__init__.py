@@ -12,7 +12,7 @@ from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, Un
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
 from .linearize import linearize, to_control
-from . import analysis, scenarios, sweep
+from . import analysis, kinematics, scenarios, sweep
 from . import plots
 from .animate import animate
 
@@ -31,6 +31,7 @@ __all__ = [
     "analysis",
     "animate",
     "clamped_free_frequencies_analytic",
+    "kinematics",
     "linearize",
     "link_frequencies",
     "load",

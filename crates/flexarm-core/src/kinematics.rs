@@ -156,7 +156,7 @@ impl ArmKinematics {
     /// Kinematics of M configurations `q` (M × n row-major).
     pub fn trajectory(&self, q: &[f64]) -> Result<TrajectoryKinematics> {
         let n = self.ndof;
-        if q.len() % n != 0 {
+        if !q.len().is_multiple_of(n) {
             return Err(FlexError::shape("q", format!("{} values", q.len()), format!("(M, {n})")));
         }
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
