@@ -154,3 +154,15 @@ def test_cli_simulate_plots_the_chosen_quantities(tmp_path):
     p = subprocess.run([sys.executable, "-m", "flexarm", "simulate", str(toml), "--plot", str(tmp_path / "x.png"),
                         "--quantities", "theta,speed"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "expected some of theta,tau,tip,flex" in p.stderr
+
+
+def test_tuning_cost_and_analysis_share_one_implementation(two_runs):
+    """The core's tuning cost and flexarm.analysis compute the same numbers (bit for bit)."""
+    from flexarm import analysis as an
+    from flexarm import optimize
+
+    r = two_runs["step"]
+    terms = optimize.cost_terms(r)
+    assert terms["itae"] == float(np.sum(an.itae(r.t, r.error)))
+    assert terms["control_energy"] == an.control_energy(r.t, r.tau)
+    assert terms["overshoot"] == float(np.sum(an.overshoot(r.t, r.theta, r.theta_ref[-1], start=r.theta[0])))

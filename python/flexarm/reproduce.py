@@ -141,7 +141,7 @@ def _settling(r):
 
 
 def _peak_tau(r):
-    return np.abs(r.tau).max(axis=0) if r.t.size else np.array([np.nan, np.nan])
+    return np.asarray(an.peak_torque(r.tau)) if r.t.size else np.array([np.nan, np.nan])
 
 
 def _tv(r, t_from=0.5):
