@@ -69,7 +69,7 @@ def main() -> None:
         "",
         "`benchmarks/animate.py`: `flexarm.animate` of adaptive case 1 (12 s, 1 ms output grid, 12 001 samples) "
         f"with reproduce's full-mode settings (every 100th sample, fps 10, dpi 80): {frames} frames; "
-        f"repeats: {REPEATS}.",
+        f"{REPEATS['current']} repeats of the current implementation, {REPEATS['previous']} of the previous.",
         "",
         f"Machine: {cpu_model()}, nproc = {os.cpu_count()}, Python {platform.python_version()}, flexarm "
         f"{flexarm.__version__}. Load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in load_before)}; "
