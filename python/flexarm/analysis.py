@@ -266,42 +266,6 @@ def residual_vibration(t, q_flex, window=None, measure="half_p2p"):
     raise ValueError(f"measure: expected 'half_p2p' or 'rms', got {measure!r}")
 
 
-def _extrema(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Alternating local extrema of ``x`` refined by a parabola through 3 samples."""
-    d = np.diff(x)
-    idx = []
-    kinds = []
-    for i in range(1, x.size - 1):
-        if d[i - 1] > 0 and d[i] <= 0:
-            kind = 1
-        elif d[i - 1] < 0 and d[i] >= 0:
-            kind = -1
-        else:
-            continue
-        if kinds and kinds[-1] == kind:  # plateau/ripple: keep the more extreme one
-            if kind * x[i] > kind * x[idx[-1]]:
-                idx[-1] = i
-            continue
-        idx.append(i)
-        kinds.append(kind)
-    tp = np.empty(len(idx))
-    xp = np.empty(len(idx))
-    for n, i in enumerate(idx):
-        # parabola through (t[i-1], x[i-1]), (t[i], x[i]), (t[i+1], x[i+1])
-        h0, h1 = t[i] - t[i - 1], t[i + 1] - t[i]
-        s0, s1 = (x[i] - x[i - 1]) / h0, (x[i + 1] - x[i]) / h1
-        a = (s1 - s0) / (h0 + h1)
-        if a == 0.0:
-            tp[n], xp[n] = t[i], x[i]
-            continue
-        b = s0 - a * (t[i] + t[i - 1])  # x ≈ a τ² + b τ + c in absolute time τ
-        tv = -b / (2.0 * a)
-        tv = min(max(tv, t[i - 1]), t[i + 1])
-        tp[n] = tv
-        xp[n] = x[i] + (tv - t[i]) * (s0 + a * (tv - t[i - 1]))
-    return tp, xp
-
-
 def decay_rate(t, q_flex, window=None, min_peaks=4, tol=1e-3):
     """Exponential decay rate λ (1/s) of an oscillation, fitted from its envelope.
 
@@ -325,20 +289,7 @@ def decay_rate(t, q_flex, window=None, min_peaks=4, tol=1e-3):
         raise ValueError(f"min_peaks: need at least 3, got {min_peaks}")
     if not (np.isfinite(float(tol)) and float(tol) >= 0):
         raise ValueError(f"tol: must be finite and >= 0, got {tol!r}")
-    tw = t[m]
-    res = np.empty(q2.shape[1])
-    for j in range(q2.shape[1]):
-        tp, xp = _extrema(tw, q2[m, j])
-        amp = 0.5 * np.abs(np.diff(xp))
-        tm = 0.5 * (tp[1:] + tp[:-1])
-        ok = amp > 0
-        if tp.size < min_peaks or np.count_nonzero(ok) < 2:
-            res[j] = np.nan
-            continue
-        slope = np.polyfit(tm[ok], np.log(amp[ok]), 1)[0]
-        lam = -float(slope)
-        res[j] = 0.0 if abs(lam) <= float(tol) else lam
-    return _out(res, was_1d)
+    return _out(_core.metric_decay_rate(t[m], q2[m], min_peaks, float(tol)), was_1d)
 
 
 # --------------------------------------------------------------------------------------

@@ -234,6 +234,86 @@ pub fn rms_about_mean(t: &[f64], y: &[f64], k: usize) -> Result<Vec<f64>> {
         .collect())
 }
 
+/// Alternating local extrema of one column (x(i), i < N), each refined by the parabola
+/// through the three samples around it: (times, values).
+fn extrema(t: &[f64], x: impl Fn(usize) -> f64) -> (Vec<f64>, Vec<f64>) {
+    let mut idx: Vec<usize> = Vec::new();
+    let mut kinds: Vec<i8> = Vec::new();
+    for i in 1..t.len().saturating_sub(1) {
+        let (d0, d1) = (x(i) - x(i - 1), x(i + 1) - x(i));
+        let kind = if d0 > 0.0 && d1 <= 0.0 {
+            1
+        } else if d0 < 0.0 && d1 >= 0.0 {
+            -1
+        } else {
+            continue;
+        };
+        if kinds.last() == Some(&kind) {
+            // A plateau or ripple: keep the more extreme of the two.
+            let last = idx.len() - 1;
+            if f64::from(kind) * x(i) > f64::from(kind) * x(idx[last]) {
+                idx[last] = i;
+            }
+            continue;
+        }
+        idx.push(i);
+        kinds.push(kind);
+    }
+    idx.iter()
+        .map(|&i| {
+            // x(τ) = x_{i−1} + s0 (τ − t_{i−1}) + a (τ − t_{i−1})(τ − t_i).
+            let (h0, h1) = (t[i] - t[i - 1], t[i + 1] - t[i]);
+            let (s0, s1) = ((x(i) - x(i - 1)) / h0, (x(i + 1) - x(i)) / h1);
+            let a = (s1 - s0) / (h0 + h1);
+            if a == 0.0 {
+                return (t[i], x(i));
+            }
+            let b = s0 - a * (t[i] + t[i - 1]);
+            let tv = (-b / (2.0 * a)).clamp(t[i - 1], t[i + 1]);
+            (tv, x(i) + (tv - t[i]) * (s0 + a * (tv - t[i - 1])))
+        })
+        .unzip()
+}
+
+/// Exponential decay rate λ [1/s] of an oscillation per column, from its envelope: the
+/// alternating local extrema (each refined by a parabola through its three samples),
+/// the half peak-to-peak amplitudes A_n = |x_n − x_{n−1}|/2 of successive extrema at
+/// their midpoint times t_n, and the least-squares line ln A_n = c − λ t_n. Successive
+/// differences make it insensitive to a static offset; for a·e^{−λt}·sin(ωt + φ) it
+/// recovers λ up to sampling error. λ > 0 decays, λ < 0 grows, exactly 0 when |λ| ≤ `tol`,
+/// NaN with fewer than `min_peaks` (≥ 3) extrema or fewer than two nonzero amplitudes.
+pub fn decay_rate(t: &[f64], y: &[f64], k: usize, min_peaks: usize, tol: f64) -> Result<Vec<f64>> {
+    check_grid(t)?;
+    check_signal("q_flex", y, t.len(), k)?;
+    if min_peaks < 3 {
+        return Err(FlexError::param("min_peaks", min_peaks, "need at least 3"));
+    }
+    crate::error::check_nonneg("tol", tol)?;
+    Ok((0..k)
+        .map(|j| {
+            let (tp, xp) = extrema(t, |i| y[i * k + j]);
+            let pts: Vec<(f64, f64)> = (1..tp.len())
+                .map(|n| (0.5 * (tp[n] + tp[n - 1]), 0.5 * (xp[n] - xp[n - 1]).abs()))
+                .filter(|&(_, amp)| amp > 0.0)
+                .map(|(tm, amp)| (tm, amp.ln()))
+                .collect();
+            if tp.len() < min_peaks || pts.len() < 2 {
+                return f64::NAN;
+            }
+            let m = pts.len() as f64;
+            let (xm, ym) = (pts.iter().map(|p| p.0).sum::<f64>() / m, pts.iter().map(|p| p.1).sum::<f64>() / m);
+            let sxy: f64 = pts.iter().map(|p| (p.0 - xm) * (p.1 - ym)).sum();
+            let sxx: f64 = pts.iter().map(|p| (p.0 - xm) * (p.0 - xm)).sum();
+            let lam = -sxy / sxx;
+            if lam.abs() <= tol {
+                0.0
+            } else {
+                lam
+            }
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -327,6 +407,26 @@ mod tests {
         let sse = steady_state_error(&t, &y, 1, &[1.0], 1.0).unwrap()[0];
         let exact = tc * ((-9.0 / tc).exp() - (-10.0 / tc).exp());
         assert!((sse - exact).abs() < 1e-6 * exact, "{sse} vs {exact}");
+    }
+
+    /// a·e^{−λt}·sin(ωt + φ) + offset: the envelope fit returns λ (sampling error only);
+    /// a pure sine gives exactly 0 within `tol`, a growing one −λ, a monotone signal NaN.
+    #[test]
+    fn decay_rate_of_damped_undamped_and_growing_sines() {
+        let t = grid(6.0, 60_001);
+        let (lam, w) = (0.8, 2.0 * PI * 3.0);
+        let y: Vec<f64> = t
+            .iter()
+            .flat_map(|&s| {
+                let env = (-lam * s).exp();
+                [0.3 + 0.02 * env * (w * s + 0.4).sin(), 0.01 * (w * s).sin(), 0.01 * (lam * s).exp() * (w * s).cos(), s]
+            })
+            .collect();
+        let d = decay_rate(&t, &y, 4, 4, 1e-3).unwrap();
+        assert!((d[0] - lam).abs() < 1e-4 * lam, "{d:?}");
+        assert_eq!(d[1], 0.0, "{d:?}");
+        assert!((d[2] + lam).abs() < 1e-4 * lam, "{d:?}");
+        assert!(d[3].is_nan(), "{d:?}");
     }
 
     #[test]

@@ -178,6 +178,14 @@ fn metric_rms_about_mean(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult
     metrics::rms_about_mean(&t, &y, k).py_err()
 }
 
+/// Exponential decay rate λ [1/s] of an oscillation per column from its envelope
+/// (NaN: fewer than `min_peaks` extrema; 0: |λ| <= tol), (k,).
+#[pyfunction]
+fn metric_decay_rate(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>, min_peaks: usize, tol: f64) -> PyResult<Vec<f64>> {
+    let (t, y, k) = series(t, y, "q_flex")?;
+    metrics::decay_rate(&t, &y, k, min_peaks, tol).py_err()
+}
+
 /// Earliest time after which dev ≤ bound holds to the end (t[0]: throughout; NaN: the
 /// last sample is outside), dev (N,), N >= 1.
 #[pyfunction]
@@ -208,5 +216,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metric_half_peak_to_peak, m)?)?;
     m.add_function(wrap_pyfunction!(metric_rms_about_mean, m)?)?;
     m.add_function(wrap_pyfunction!(metric_entry_time, m)?)?;
+    m.add_function(wrap_pyfunction!(metric_decay_rate, m)?)?;
     Ok(())
 }
