@@ -166,3 +166,14 @@ def test_tuning_cost_and_analysis_share_one_implementation(two_runs):
     assert terms["itae"] == float(np.sum(an.itae(r.t, r.error)))
     assert terms["control_energy"] == an.control_energy(r.t, r.tau)
     assert terms["overshoot"] == float(np.sum(an.overshoot(r.t, r.theta, r.theta_ref[-1], start=r.theta[0])))
+
+
+def test_kinematics_bad_input_names_the_argument():
+    m = flexarm.ArmModel()
+    with pytest.raises(flexarm.ShapeError, match="`q`.*\\(5,\\) or \\(M, 5\\)"):
+        kin.arm_kinematics(m, np.zeros(3))
+    for ppe in (0, -1, 1001):
+        with pytest.raises(flexarm.ParameterError, match="points_per_element"):
+            kin.arm_kinematics(m, np.zeros(5), ppe)
+    with pytest.raises(flexarm.ParameterError, match=r"q\[1, 2\]"):
+        kin.arm_kinematics(m, [[0, 0, 0, 0, 0], [0, 0, np.nan, 0, 0]])

@@ -8,7 +8,8 @@ draws into the given Axes — one :class:`~matplotlib.axes.Axes` for a one-panel
 a sequence (or array) of as many Axes as the figure has panels otherwise (the count is
 in each docstring). **Every plot function returns the Figure it drew into** (the new
 one, or ``ax``'s figure). The caption goes to the figure's suptitle when the function
-created the figure, and to the first given Axes' title otherwise::
+created the figure, and to the first given Axes' title otherwise (figures whose panels
+carry their own titles — ``bbbc_convergence``, ``payload_sweep`` — keep those)::
 
     from flexarm import plots, simulate
     r = simulate("adaptive-case1")

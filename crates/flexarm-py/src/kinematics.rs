@@ -40,6 +40,11 @@ fn columns_arg(obj: &Bound<'_, PyAny>, name: &str, k: usize) -> PyResult<Vec<f64
     }
 }
 
+/// A non-negative count (a negative one is a ParameterError naming `field`, not an OverflowError).
+fn count_arg(field: &str, v: i64) -> PyResult<usize> {
+    usize::try_from(v).map_err(|_| to_py(FlexError::param(field, v, "must be a non-negative integer")))
+}
+
 fn array_py<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let a = ArrayD::from_shape_vec(IxDyn(shape), data).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py))
@@ -54,8 +59,9 @@ fn array_py<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<B
 /// for the rigid arm at the same joint angles.
 #[pyfunction]
 #[pyo3(signature = (model, q, points_per_element=1))]
-fn arm_kinematics<'py>(py: Python<'py>, model: &Bound<'py, PyArmModel>, q: &Bound<'py, PyAny>, points_per_element: usize) -> PyResult<Bound<'py, PyDict>> {
+fn arm_kinematics<'py>(py: Python<'py>, model: &Bound<'py, PyArmModel>, q: &Bound<'py, PyAny>, points_per_element: i64) -> PyResult<Bound<'py, PyDict>> {
     let m = model.get().inner.clone();
+    let points_per_element = count_arg("points_per_element", points_per_element)?;
     let (qv, rows, cols, one_d) = table_arg(q, "q")?;
     let (rows, cols) = if one_d { (1, rows) } else { (rows, cols) };
     if cols != m.ndof() {
@@ -181,9 +187,9 @@ fn metric_rms_about_mean(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult
 /// Exponential decay rate λ [1/s] of an oscillation per column from its envelope
 /// (NaN: fewer than `min_peaks` extrema; 0: |λ| <= tol), (k,).
 #[pyfunction]
-fn metric_decay_rate(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>, min_peaks: usize, tol: f64) -> PyResult<Vec<f64>> {
+fn metric_decay_rate(t: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>, min_peaks: i64, tol: f64) -> PyResult<Vec<f64>> {
     let (t, y, k) = series(t, y, "q_flex")?;
-    metrics::decay_rate(&t, &y, k, min_peaks, tol).py_err()
+    metrics::decay_rate(&t, &y, k, count_arg("min_peaks", min_peaks)?, tol).py_err()
 }
 
 /// Earliest time after which dev ≤ bound holds to the end (t[0]: throughout; NaN: the
