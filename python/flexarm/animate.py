@@ -105,6 +105,8 @@ def animate(result, path, fps: int = 15, every: int = 50, scale: float = 1.0, dp
     from PIL import Image
 
     idx = frame_indices(result.t.size, every, max_frames)
+    if idx.size == 0:
+        raise ValueError("result: the run has no samples to animate")
     kin = _kinematics(result, idx, scale, points_per_element)
     p1, p2, rigid = kin["link1"], kin["link2"], kin["rigid"]
     tips = p2[:, -1, :]
