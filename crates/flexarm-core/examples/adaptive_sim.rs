@@ -219,7 +219,7 @@ fn main() {
         ("w(0) = (π/6, −π/6)", Case { w0: PI / 6.0, ..case([1.0, 2.0], 20.0) }),
         ("plant hub inertia 1.5× the controller's (input gain)", Case { plant: ArmParams { hub_inertia: 1.5 * nominal().hub_inertia, ..nominal() }, ..case([1.0, 2.0], 20.0) }),
         ("plant payload 0.5 kg, controller 0.2 kg", Case { payload: PiecewiseConstant::constant(0.5).unwrap(), ..case([1.0, 2.0], 20.0) }),
-        ("payload schedule 0.2 → 1.2 → 0.5 kg (controller 0.2)", Case { payload: PiecewiseConstant::default_payload(), ..case([1.0, 2.0], 20.0) }),
+        ("payload schedule 0.2 → 1.2 → 0.5 kg (controller 0.2)", Case { payload: PiecewiseConstant::paper_payload(), ..case([1.0, 2.0], 20.0) }),
         ("plant cb(3,3), controller paper", Case { plant_reduction: "cb(3,3)", ..case([1.0, 2.0], 20.0) }),
     ];
     for (name, c) in &variants {

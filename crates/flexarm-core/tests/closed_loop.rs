@@ -1,5 +1,6 @@
 //! Closed-loop checks (SPEC 2–4): exact identities of the control laws, events,
 //! divergence, baselines.
+#![allow(clippy::needless_range_loop)] // per-joint index loops mirror the formulas
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
@@ -108,7 +109,7 @@ fn pd_baseline_reaches_the_set_point() {
 #[test]
 fn payload_events_happen_exactly_at_their_times() {
     let mut cfg = config(ArmParams::default(), "paper", nonadaptive(), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 3.0);
-    cfg.payload = PiecewiseConstant::default_payload();
+    cfg.payload = PiecewiseConstant::paper_payload();
     cfg.integrator.rtol = 1e-8;
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);
