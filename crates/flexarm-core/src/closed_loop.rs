@@ -248,9 +248,6 @@ impl Controller for SimAdaptive {
 /// turns into an `Arc<dyn Controller>`. Lets gains change per candidate (gain tuning,
 /// sweeps) without going back to the scenario parser. Custom controllers still plug
 /// into [`ClosedLoopConfig::controller`] directly.
-// A `Copy` data description built once per run or candidate: the ~0.5 kB of the SIM
-// variant's fixed-size parameters are cheaper than boxing it and losing `Copy`.
-#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[allow(clippy::large_enum_variant)] // plain Copy data built once per run; boxing would lose Copy
 pub enum ControllerSpec {

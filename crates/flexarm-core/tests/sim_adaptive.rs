@@ -232,8 +232,8 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
     for (i, xc) in lin.iter().enumerate() {
         let mut f = [0.0; 2];
         c.adapted_frequencies_into(xc, &mut f);
-        for j in 0..2 {
-            worst = worst.max((f[j] - r.adapted_frequency[4 * i + 2 * j]).abs());
+        for (j, fj) in f.iter().enumerate() {
+            worst = worst.max((fj - r.adapted_frequency[4 * i + 2 * j]).abs());
         }
     }
     assert!(worst < 1e-6, "full arm vs linear loop: max |Δf| = {worst:e}");
