@@ -165,3 +165,20 @@ def test_minimize_batch_mode_equals_pointwise():
     # Options errors come through the shared exception tree.
     with pytest.raises(flexarm.ParameterError, match="crunch"):
         minimize(f, [(-1, 1), (-1, 1)], crunch="nope", progress=False)
+
+
+def test_tune_sim_gains_with_the_adaptation_time_in_the_cost():
+    """The SIM structure's own gains live in ``controller.sim``; with
+    ``weights.adaptation`` the cost carries the time-to-5 %-of-σ of both joints, and the
+    cost tune reports is the cost of its tuned scenario run again (one functional)."""
+    w = {"adaptation": 1.0}
+    tr = tune("sim-case1", params=("k_s", "gamma"), bounds=((10.0, 40.0), (20.0, 120.0)),
+              population=4, iterations=2, seed=0, weights=w)
+    assert tr.scenario.controller.sim.k_s == tr.gains["k_s"]
+    assert tr.scenario.controller.sim.gamma == tr.gains["gamma"]
+    r = flexarm.simulate(tr.scenario)
+    c = cost_terms(r, w)
+    assert c["total"] == pytest.approx(tr.cost, rel=1e-12)
+    assert c["adaptation_time"] > 0
+    assert c["total"] == pytest.approx(c["itae"] + 1e-4 * c["control_energy"] + 0.01 * c["overshoot"]
+                                       + c["adaptation_time"], rel=1e-12)

@@ -283,8 +283,9 @@ def _weights(weights: Optional[dict]) -> dict:
 
 def cost_terms(result, weights: Optional[dict] = None) -> dict:
     """The tuning cost of one :class:`flexarm.Result` with its terms: a dict with
-    ``total``, ``itae`` [rad s²], ``control_energy`` [N² m² s], ``overshoot`` [%]
-    (NaN for a failed run) and ``failed_at`` (None, or the time the run stopped).
+    ``total``, ``itae`` [rad s²], ``control_energy`` [N² m² s], ``overshoot`` [%],
+    ``adaptation_time`` [s] (0 without an internal model; NaN for a failed run, like the
+    others) and ``failed_at`` (None, or the time the run stopped).
     Computed by the core (``flexarm_core::tuning::cost``), so it equals the cost
     :func:`tune` optimises."""
     return _core.tune_cost(
@@ -295,6 +296,9 @@ def cost_terms(result, weights: Optional[dict] = None) -> dict:
         str(result.status),
         None if result.t_fail is None else float(result.t_fail),
         weights=_weights(weights),
+        sigma=None if result.adapted_frequency is None else np.ascontiguousarray(result.sigma, dtype=float),
+        adapted_frequency=None if result.adapted_frequency is None
+        else np.ascontiguousarray(result.adapted_frequency, dtype=float),
     )
 
 
@@ -302,7 +306,7 @@ def cost(result, weights: Optional[dict] = None) -> float:
     """The tuning cost J of one :class:`flexarm.Result` (see :func:`cost_terms`):
 
     J = itae · ∫ (t − t0)(|e1| + |e2|) dt + control_energy · ∫ (τ1² + τ2²) dt
-        + overshoot · OS%,
+        + overshoot · OS% + adaptation · AT,
 
     trapezoid sums on the output grid up to ``horizon`` (None = whole run); OS% is
     the excursion past the reference target (last θ_r sample) in the direction of the
@@ -336,6 +340,11 @@ def _check_params(scenario, params) -> tuple:
 def _gain_path(kind, name):
     """The scenario field of gain ``name``: ``controller.sim.*`` for the SIM structure's own."""
     return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
+
+
+def _get_gain(scenario, name):
+    c = scenario.controller
+    return getattr(c.sim if c.kind == "sim" and name != "ka" else c, name)
 
 
 def _set_gains(scenario, names, x):
@@ -408,7 +417,7 @@ def tune(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"invalid parameter `seed` = {seed!r}: must be a non-negative integer")
     w = _weights(weights)
-    baseline_gains = {n: float(getattr(scen.controller, n)) for n in names}
+    baseline_gains = {n: float(_get_gain(scen, n)) for n in names}
 
     bar = None
     nfail_hist: list = []

@@ -140,7 +140,7 @@ fn tune_scenario<'py>(
 /// Returns a dict `total`, `itae`, `control_energy`, `overshoot` (NaN for a failed
 /// run), `failed_at` (None or the failure time).
 #[pyfunction]
-#[pyo3(signature = (t, q, theta_ref, tau, status, t_fail=None, weights=None))]
+#[pyo3(signature = (t, q, theta_ref, tau, status, t_fail=None, weights=None, sigma=None, adapted_frequency=None))]
 #[allow(clippy::too_many_arguments)]
 fn tune_cost<'py>(
     py: Python<'py>,
@@ -151,9 +151,21 @@ fn tune_cost<'py>(
     status: &str,
     t_fail: Option<f64>,
     weights: Option<Bound<'py, PyDict>>,
+    sigma: Option<PyReadonlyArray1<'py, f64>>,
+    adapted_frequency: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let w = weights_from(weights.as_ref())?;
     let m = t.len();
+    // σ(t) and the adapted frequency (M, 4) feed the adaptation-time term; both or neither.
+    let (sigma, adapted_frequency) = match (sigma, adapted_frequency) {
+        (Some(s), Some(f)) => {
+            if s.len() != m || f.shape() != [m, 4] {
+                return Err(to_py(FlexError::shape("adapted_frequency", format!("({}, {}) with sigma ({})", f.shape()[0], f.shape()[1], s.len()), format!("({m}, 4) with sigma ({m})"))));
+            }
+            (s.as_array().to_vec(), f.as_array().iter().copied().collect())
+        }
+        _ => (vec![], vec![]),
+    };
     let n = q.shape()[1];
     for (name, a, expected) in [("q", &q, "n >= 2"), ("theta_ref", &theta_ref, "2"), ("tau", &tau, "2")] {
         let sh = a.shape();
@@ -185,12 +197,12 @@ fn tune_cost<'py>(
         tau: flat(&tau),
         tau_net: vec![],
         tau_d: vec![],
-        sigma: vec![],
+        sigma,
         payload: vec![],
         theta_ddot: vec![],
         controller_state: vec![],
         controller_state_names: vec![],
-        adapted_frequency: vec![],
+        adapted_frequency,
         stability: None,
         validity: ValidityMonitor::default(),
         status: st,
