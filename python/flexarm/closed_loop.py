@@ -10,7 +10,9 @@ stored beside the arrays).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import time
+import zipfile
+from dataclasses import dataclass, field, fields
 from typing import Iterable, Optional
 
 import numpy as np
@@ -74,6 +76,24 @@ class Result:
     reduction: str
     controller: str
     wall_time: float = field(default=float("nan"))
+
+    def __repr__(self) -> str:
+        span = f"t = {self.t[0]:g} … {self.t[-1]:g} s" if self.t.size else "no samples"
+        fail = f" at t = {self.t_fail:.4g} s" if self.t_fail is not None else ""
+        return (f"Result({self.scenario.name!r}, controller {self.controller!r}, reduction {self.reduction!r}, "
+                f"status {self.status!r}{fail}, {span} ({self.t.size} samples, {len(self.coordinate_names)} "
+                f"coordinates), {'inside' if self.within_envelope else 'outside'} the envelope, "
+                f"{self.stats.get('steps')} steps, wall {self.wall_time:.3g} s)")
+
+    def __eq__(self, other) -> bool:
+        """Same scenario, arrays (bit for bit, NaN equal to NaN), status and metadata;
+        ``wall_time`` (a measurement of the machine) is not compared, so a saved and
+        loaded result, or a deterministic re-run, equals the original."""
+        if not isinstance(other, Result):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self) if f.name != "wall_time")
+
+    __hash__ = None  # mutable, compared by value
 
     @property
     def ok(self) -> bool:
@@ -153,21 +173,45 @@ class Result:
         )
 
 
+def _same(a, b) -> bool:
+    """Value equality for the fields of a result (arrays bit-exact, NaN == NaN)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)) or a.shape != b.shape:
+            return False
+        return bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, float) and isinstance(b, float) and a != a and b != b:
+        return True
+    return bool(a == b)
+
+
 def load(path) -> Result:
-    """Reads a result written by :meth:`Result.save`."""
-    with np.load(path, allow_pickle=False) as z:
-        scenario = Scenario.from_dict(json.loads(str(z["scenario"])))
-        meta = json.loads(str(z["meta"]))
-        arrays = {k: (z[k] if k in z.files else None) for k in ARRAYS}
-    validity = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in meta.pop("validity").items()}
-    return Result(
-        scenario=scenario,
-        validity=validity,
-        coordinate_names=tuple(meta.pop("coordinate_names")),
-        controller_state_names=tuple(meta.pop("controller_state_names")),
-        **meta,
-        **arrays,
-    )
+    """Reads a result written by :meth:`Result.save`.
+
+    Raises ``FileNotFoundError`` for a missing file and :class:`flexarm.errors.FormatError`
+    (a ``ValueError``) naming the file for one that is not such a result (truncated,
+    corrupt, or another ``.npz``)."""
+    from .errors import FormatError
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            scenario = Scenario.from_dict(json.loads(str(z["scenario"])))
+            meta = json.loads(str(z["meta"]))
+            arrays = {k: (z[k] if k in z.files else None) for k in ARRAYS}
+        validity = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in meta.pop("validity").items()}
+        return Result(
+            scenario=scenario,
+            validity=validity,
+            coordinate_names=tuple(meta.pop("coordinate_names")),
+            controller_state_names=tuple(meta.pop("controller_state_names")),
+            **meta,
+            **arrays,
+        )
+    except FileNotFoundError:
+        raise
+    except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as e:
+        raise FormatError(f"`{path}` is not a flexarm result file (Result.save): {type(e).__name__}: {e}") from e
 
 
 def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Result:
@@ -196,23 +240,47 @@ def _as_scenario(s) -> Scenario:
     raise TypeError(f"scenario: expected a flexarm.scenarios.Scenario or a scenario name, got {type(s).__name__}")
 
 
+def _interrupted(e: KeyboardInterrupt, scenarios: list) -> None:
+    """Turns the core's partial result dict(s) on ``e.partial`` into :class:`Result`\ s."""
+    p = getattr(e, "partial", None)
+    if isinstance(p, dict):
+        e.partial = _result(scenarios[0], p)
+    elif isinstance(p, list):
+        e.partial = [None if d is None else _result(s, d) for s, d in zip(scenarios, p)]
+
+
 def simulate(scenario) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
     "adaptive-case1"). Divergence is a status of the result, not an exception;
-    invalid values raise :class:`flexarm.ParameterError` naming the field."""
-    import time
+    invalid values raise :class:`flexarm.ParameterError` naming the field.
 
+    Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
+    its ``partial`` attribute is the :class:`Result` so far (status "interrupted")."""
     s = _as_scenario(scenario)
     t0 = time.perf_counter()
-    d = _core.simulate_scenario(s.to_dict())
+    try:
+        d = _core.simulate_scenario(s.to_dict())
+    except KeyboardInterrupt as e:
+        _interrupted(e, [s])
+        raise
     return _result(s, d, time.perf_counter() - t0)
 
 
 def simulate_many(scenarios: Iterable, threads: Optional[int] = None) -> list:
-    """Runs scenarios in parallel in Rust (``threads`` rayon threads, None = all
-    cores) with the GIL released; results in input order."""
+    """Runs scenarios in parallel in Rust (``threads`` rayon threads, 1 … 256, None =
+    all cores) with the GIL released; results in input order. ``wall_time`` of each
+    result is the batch's wall time divided by the number of runs (the runs overlap).
+
+    Ctrl-C raises ``KeyboardInterrupt`` with ``partial`` = the list of results so far
+    (status "interrupted" for the runs that were stopped)."""
     ss = [_as_scenario(s) for s in scenarios]
     if not ss:
         return []
-    out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads)
-    return [_result(s, d) for s, d in zip(ss, out)]
+    t0 = time.perf_counter()
+    try:
+        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads)
+    except KeyboardInterrupt as e:
+        _interrupted(e, ss)
+        raise
+    wall = (time.perf_counter() - t0) / len(ss)
+    return [_result(s, d, wall) for s, d in zip(ss, out)]

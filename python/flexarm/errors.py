@@ -23,3 +23,7 @@ class NumericalError(FlexarmError, ArithmeticError):
 
 class UnsupportedError(FlexarmError, ValueError):
     """The request cannot be handled as asked (e.g. an explicit method on a stiff model)."""
+
+
+class FormatError(FlexarmError, ValueError):
+    """A file is not in the format expected (e.g. a corrupt result file); the message names it."""

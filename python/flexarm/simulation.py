@@ -18,9 +18,10 @@ class OpenLoopResult:
     """One open-loop run on its output grid (M rows; M < len(t) if the run ended early).
 
     ``t`` (M,) [s]; ``q``, ``qd`` (M, n) in the model's coordinates
-    (``coordinate_names``); ``theta`` = ``q[:, :2]`` [rad]; ``tip`` (M, 2) world tip
-    position [m]; ``energy`` (M,) T + V [J]; ``status`` "ok", "diverged",
-    "step_size_too_small" or "max_steps_exceeded" with ``t_fail`` the time it stopped
+    (``coordinate_names``; joint angles [rad], flexible coordinates [m] or [rad] per
+    their shape function, rates per second); ``theta`` = ``q[:, :2]`` [rad]; ``tip``
+    (M, 2) world tip position [m]; ``energy`` (M,) T + V [J]; ``status`` "ok",
+    "diverged", "step_size_too_small", "max_steps_exceeded" or "interrupted" with ``t_fail`` the time it stopped
     (None when ok); ``stats`` integrator counters (steps, rejected, rhs_evals,
     jacobian_evals, factorizations); ``validity`` the small-deflection monitor of
     SPEC 1.7 (peak_slope (2,), peak_deflection_ratio (2,), peak_rate_ratio,
@@ -39,6 +40,12 @@ class OpenLoopResult:
     validity: dict
     coordinate_names: tuple
     reduction: str
+
+    def __repr__(self) -> str:
+        fail = f" at t = {self.t_fail:.4g} s" if self.t_fail is not None else ""
+        span = f"t = {self.t[0]:g} … {self.t[-1]:g} s" if self.t.size else "no samples"
+        return (f"OpenLoopResult(reduction {self.reduction!r}, status {self.status!r}{fail}, {span} "
+                f"({self.t.size} samples, {len(self.coordinate_names)} coordinates), {self.stats.get('steps')} steps)")
 
     @property
     def ok(self) -> bool:
@@ -89,23 +96,37 @@ def simulate_open_loop(
     for the stiff "full" model over long horizons: dopri5 is refused there with an
     ``UnsupportedError``). ``envelope`` = (max |slope| [rad], max |w|/L). The run
     releases the GIL. Divergence (non-finite state or |x| > ``state_bound``) is not
-    an error: the result has status "diverged" and the partial trajectory.
+    an error: the result has status "diverged" and the partial trajectory. At most
+    1 000 000 output samples.
+
+    Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
+    its ``partial`` attribute is the :class:`OpenLoopResult` so far (status
+    "interrupted").
     """
-    r = _core.simulate_open_loop(
-        model,
-        t,
-        tau,
-        q0=q0,
-        qd0=qd0,
-        rtol=rtol,
-        atol=atol,
-        method=method,
-        max_steps=max_steps,
-        state_bound=state_bound,
-        envelope=tuple(envelope),
-        h_max=h_max,
-        h_init=h_init,
-    )
+    try:
+        r = _core.simulate_open_loop(
+            model,
+            t,
+            tau,
+            q0=q0,
+            qd0=qd0,
+            rtol=rtol,
+            atol=atol,
+            method=method,
+            max_steps=max_steps,
+            state_bound=state_bound,
+            envelope=tuple(envelope),
+            h_max=h_max,
+            h_init=h_init,
+        )
+    except KeyboardInterrupt as e:
+        if isinstance(getattr(e, "partial", None), dict):
+            e.partial = _result(e.partial)
+        raise
+    return _result(r)
+
+
+def _result(r: dict) -> OpenLoopResult:
     q = r["q"]
     return OpenLoopResult(
         t=r["t"],

@@ -108,6 +108,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from . import _progress
 from .scenarios import Scenario
 
 __all__ = [
@@ -739,6 +740,11 @@ class SweepResult:
     executor: str = "embedded"
     _table: Any = field(default=None, repr=False)
 
+    def __repr__(self) -> str:
+        store = f", trajectories in {str(self.out_dir)!r}" if self.out_dir is not None else ""
+        return (f"SweepResult({len(self.rows)} runs in {self.n_batches} batches on {self.executor}, "
+                f"{self.wall_time:.3g} s ({self.throughput:.3g} runs/s), statuses {self.statuses}{store})")
+
     @property
     def table(self):
         if self._table is None:
@@ -819,16 +825,6 @@ def _default_batch_size(n: int, slots: int) -> int:
     return max(1, min(256, math.ceil(n / (4 * max(1, slots)))))
 
 
-def _want_progress(progress) -> bool:
-    if progress is None:
-        try:
-            import tqdm  # noqa: F401
-        except ImportError:
-            return False
-        return bool(getattr(sys.stderr, "isatty", lambda: False)())
-    return bool(progress)
-
-
 def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size: Optional[int] = None,
         threads: Optional[int] = None, out_dir=None, retries: int = 3, progress: Optional[bool] = None) -> SweepResult:
     """Runs every scenario and returns one row per scenario, in input order.
@@ -850,8 +846,12 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
         temporary directory. Must be visible to all workers and the client.
     retries : Dask retries of a batch whose task raised (a lost worker's batch is
         rescheduled by the scheduler in any case).
-    progress : tqdm progress bar over batches; None = if tqdm is installed and stderr
-        is a TTY.
+    progress : tqdm progress bar over batches on stderr; None = when tqdm is installed
+        and stderr is a terminal, True forces it, False turns it off (one rule for
+        ``run``, ``optimize.minimize`` and ``optimize.tune``).
+
+    Ctrl-C raises ``KeyboardInterrupt`` within a fraction of a second (embedded runs);
+    its ``partial`` attribute is a :class:`SweepResult` of the batches completed.
     """
     if keep not in ("metrics", "trajectories"):
         raise ValueError(f"keep: expected 'metrics' or 'trajectories', got {keep!r}")
@@ -874,8 +874,14 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
             # ~8 batches: the simulations of one overlap the metrics of the previous
             bs = int(batch_size) if batch_size else max(1, min(256, math.ceil(n / 8)))
             starts = list(range(0, n, bs))
-            batch_rows = _run_embedded(sset.scenarios, starts, bs, resolved, keep, out_dir, threads, progress)
             executor = "embedded"
+            batch_rows: list = []
+            try:
+                _run_embedded(sset.scenarios, starts, bs, resolved, keep, out_dir, threads, progress, batch_rows)
+            except KeyboardInterrupt as e:
+                done = starts[:len(batch_rows)]
+                e.partial = _sweep_result(sset, done, batch_rows, bs, None, time.perf_counter() - t0, executor)
+                raise
         else:
             slots = sum(client.nthreads().values()) or 1
             bs = int(batch_size) if batch_size else _default_batch_size(n, slots)
@@ -887,8 +893,13 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
     finally:
         if owned:
             client.close()
-    wall = time.perf_counter() - t0
+    return _sweep_result(sset, starts, batch_rows, bs, out_dir, time.perf_counter() - t0, executor)
 
+
+def _sweep_result(sset, starts, batch_rows, bs, out_dir, wall, executor) -> "SweepResult":
+    """Rows of the batches ``starts`` (their ``batch_rows``) as a :class:`SweepResult`;
+    writes the store's manifest when ``out_dir`` is given."""
+    n = len(sset)
     prow = sset.param_rows()
     rows = []
     for b, st in enumerate(starts):
@@ -907,33 +918,33 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
     return SweepResult(rows=rows, out_dir=out_dir, wall_time=wall, n_batches=len(starts), executor=executor)
 
 
-def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progress) -> list:
-    """Batches in this process. The simulations of batch b+1 (Rust, GIL released)
-    run in a helper thread while this thread computes the metrics of batch b."""
+def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progress, out: list) -> list:
+    """Batches in this process, appended to ``out`` as they complete. The simulations
+    (Rust, GIL released) run in this thread, so Ctrl-C reaches them; the metrics of
+    batch b are computed in a helper thread while batch b+1 simulates."""
     from concurrent.futures import ThreadPoolExecutor
 
-    out = []
-    bar = _bar(len(starts), progress)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
-        batches = [scenarios[st:st + bs] for st in starts]
-        pending = pool.submit(_outcomes, batches[0], threads) if batches else None
-        for b, st in enumerate(starts):
-            outcomes = pending.result()
-            pending = pool.submit(_outcomes, batches[b + 1], threads) if b + 1 < len(batches) else None
-            out.append(_batch_rows(batches[b], outcomes, b, st, metrics=metrics, keep=keep, out_dir=out_dir))
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+    bar = _progress.bar(progress, len(starts), "sweep", "batch")
+    batches = [scenarios[st:st + bs] for st in starts]
+    try:
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
+            pending = None
+            for b, st in enumerate(starts):
+                outcomes = _outcomes(batches[b], threads)
+                if pending is not None:
+                    out.append(pending.result())
+                    if bar is not None:
+                        bar.update(1)
+                pending = pool.submit(_batch_rows, batches[b], outcomes, b, st, metrics=metrics, keep=keep,
+                                      out_dir=out_dir)
+            if pending is not None:
+                out.append(pending.result())
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
     return out
-
-
-def _bar(total: int, progress):
-    if not _want_progress(progress):
-        return None
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc="sweep", unit="batch")
 
 
 def _lost_rows(st: int, count: int, b: int, exc: BaseException, metrics: list) -> list:
@@ -966,7 +977,7 @@ def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, ret
     )
     where = {f.key: b for b, f in enumerate(futures)}
     out: list = [None] * len(starts)
-    bar = _bar(len(starts), progress)
+    bar = _progress.bar(progress, len(starts), "sweep", "batch")
     try:
         for fut in as_completed(futures):
             b = where[fut.key]

@@ -26,7 +26,8 @@
 //!    median member = `(1 + eps) / eps`). If all costs are equal the weights are equal.
 //! 4. **Stop** after `max_iterations` iterations, when `max_evaluations` evaluations
 //!    have been made (the last batch is truncated so the budget is met exactly), when
-//!    the spread of the iteration falls below `tol`, or when the callback asks to.
+//!    the spread of the iteration falls below `tol`, when the callback asks to, or when
+//!    the run is cancelled ([`crate::interrupt`], checked after each evaluation batch).
 //!
 //! The *spread* of an iteration is the RMS over candidates and coordinates of
 //! `(x_ij − c_j) / (upper_j − lower_j)`, with `c` the crunch centre: the population's
@@ -47,7 +48,7 @@ use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
 use crate::error::{check_finite, check_nonneg, check_positive};
-use crate::{FlexError, Result};
+use crate::{interrupt, FlexError, Result};
 
 /// How the Big Crunch condenses a population into one centre.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -58,6 +59,11 @@ pub enum Crunch {
     /// The best member of the crunch set.
     Best,
 }
+
+/// Largest `population` accepted (each candidate is a vector held for one iteration).
+pub const MAX_POPULATION: usize = 1_000_000;
+/// Largest `population × d` accepted (400 MB of candidates), checked before allocating.
+pub const MAX_POPULATION_VALUES: usize = 50_000_000;
 
 /// Options of the BB-BC solver. `Default` gives the values documented per field.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,8 +111,8 @@ impl Default for BbbcOptions {
 impl BbbcOptions {
     /// Checks every option; the error names the offending field.
     pub fn validate(&self) -> Result<()> {
-        if self.population == 0 {
-            return Err(FlexError::param("population", self.population, "must be >= 1"));
+        if !(1..=MAX_POPULATION).contains(&self.population) {
+            return Err(FlexError::param("population", self.population, format!("must be between 1 and {MAX_POPULATION}")));
         }
         check_positive("alpha", self.alpha)?;
         if self.max_iterations == 0 {
@@ -135,16 +141,21 @@ pub enum StopReason {
     Tolerance,
     /// The `on_iteration` callback returned `ControlFlow::Break`.
     Callback,
+    /// Cancelled from outside ([`crate::interrupt`]); the result holds the completed
+    /// iterations (the interrupted one is discarded).
+    Interrupted,
 }
 
 impl StopReason {
-    /// Short lower-case name (`"max_iterations"`, `"max_evaluations"`, `"tolerance"`, `"callback"`).
+    /// Short lower-case name (`"max_iterations"`, `"max_evaluations"`, `"tolerance"`,
+    /// `"callback"`, `"interrupted"`).
     pub fn as_str(&self) -> &'static str {
         match self {
             StopReason::MaxIterations => "max_iterations",
             StopReason::MaxEvaluations => "max_evaluations",
             StopReason::Tolerance => "tolerance",
             StopReason::Callback => "callback",
+            StopReason::Interrupted => "interrupted",
         }
     }
 }
@@ -208,7 +219,7 @@ where
     let eval = |batch: &[Vec<f64>]| -> Vec<f64> {
         batch
             .par_iter()
-            .map(|x| catch_unwind(AssertUnwindSafe(|| f(x))).unwrap_or(f64::NAN))
+            .map(interrupt::inherit(|x: &Vec<f64>| catch_unwind(AssertUnwindSafe(|| f(x))).unwrap_or(f64::NAN)))
             .collect()
     };
     minimize_batch_with(eval, lower, upper, opts, on_iteration)
@@ -239,6 +250,7 @@ where
     opts.validate()?;
     check_bounds(lower, upper)?;
     let d = lower.len();
+    check_population_size(opts.population, d)?;
     let width: Vec<f64> = lower.iter().zip(upper).map(|(l, u)| u - l).collect();
 
     let mut best_x: Vec<f64> = Vec::new();
@@ -273,6 +285,10 @@ where
             .collect();
 
         let raw = eval(&points);
+        if interrupt::requested() {
+            stop_reason = StopReason::Interrupted;
+            break;
+        }
         if raw.len() != n {
             return Err(FlexError::shape("batch evaluator output", raw.len(), n));
         }
@@ -362,6 +378,18 @@ where
         history,
         stop_reason,
     })
+}
+
+/// `population × d` must not exceed [`MAX_POPULATION_VALUES`].
+fn check_population_size(population: usize, d: usize) -> Result<()> {
+    if population.saturating_mul(d) > MAX_POPULATION_VALUES {
+        return Err(FlexError::param(
+            "population",
+            population,
+            format!("population × dimension must be at most {MAX_POPULATION_VALUES} (dimension {d})"),
+        ));
+    }
+    Ok(())
 }
 
 fn check_bounds(lower: &[f64], upper: &[f64]) -> Result<()> {
@@ -681,6 +709,8 @@ mod tests {
         let msg = |o: &BbbcOptions, lo: &[f64], hi: &[f64]| minimize(sphere, lo, hi, o).unwrap_err().to_string();
         let cases: Vec<(BbbcOptions, Vec<f64>, Vec<f64>, &str)> = vec![
             (BbbcOptions { population: 0, ..ok.clone() }, vec![0.0], vec![1.0], "`population`"),
+            (BbbcOptions { population: MAX_POPULATION + 1, ..ok.clone() }, vec![0.0], vec![1.0], "`population`"),
+            (BbbcOptions { population: MAX_POPULATION, ..ok.clone() }, vec![0.0; 51], vec![1.0; 51], "`population`"),
             (BbbcOptions { alpha: 0.0, ..ok.clone() }, vec![0.0], vec![1.0], "`alpha`"),
             (BbbcOptions { alpha: -1.0, ..ok.clone() }, vec![0.0], vec![1.0], "`alpha`"),
             (BbbcOptions { alpha: f64::NAN, ..ok.clone() }, vec![0.0], vec![1.0], "`alpha`"),

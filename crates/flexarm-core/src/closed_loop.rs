@@ -680,5 +680,5 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
 /// Runs many configurations in parallel (rayon), results in input order. Each
 /// entry is the run's own `Result`, so one bad configuration does not lose the batch.
 pub fn simulate_many(cfgs: &[ClosedLoopConfig]) -> Vec<Result<ClosedLoopResult>> {
-    cfgs.par_iter().map(simulate_closed_loop).collect()
+    cfgs.par_iter().map(crate::interrupt::inherit(simulate_closed_loop)).collect()
 }

@@ -12,6 +12,7 @@ pub mod params;
 pub mod quadrature;
 pub mod simulate;
 pub mod integrate;
+pub mod interrupt;
 
 pub use error::{FlexError, Result};
 pub mod basis;

@@ -129,7 +129,10 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
     }
     match r.status {
         Status::Ok => {}
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => return failed(t, t0),
+        Status::Diverged { t }
+        | Status::StepSizeTooSmall { t }
+        | Status::MaxStepsExceeded { t }
+        | Status::Interrupted { t } => return failed(t, t0),
     }
     let m = match w.horizon {
         None => m_all,
@@ -285,7 +288,8 @@ where
     for (h, f) in res.history.iter_mut().zip(&failed_per_iteration) {
         h.failed_evaluations = *f;
     }
-    res.failed_evaluations = failed.get();
+    // The completed iterations' count (an interrupted iteration is discarded).
+    res.failed_evaluations = failed_per_iteration.last().copied().unwrap_or(0);
     let best_spec = spec_with(spec, names, &res.best_x)?;
     Ok(TuneOutcome {
         names: names.iter().map(|s| s.to_string()).collect(),
@@ -293,7 +297,7 @@ where
         best_cost: res.best_f,
         best_spec,
         baseline_cost,
-        failed_runs: failed.get(),
+        failed_runs: res.failed_evaluations,
         bbbc: res,
     })
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use flexarm_core::basis::Reduction;
 use flexarm_core::closed_loop::{
-    simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Controller, ControllerSpec, DisturbanceEntry, ObserverInit,
+    simulate_closed_loop, simulate_many, ClosedLoopConfig, ClosedLoopResult, Controller, ControllerSpec, DisturbanceEntry, ObserverInit,
 };
 use flexarm_core::control::{
     AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModel, InternalModelParams, NonAdaptiveGains,
@@ -18,9 +18,9 @@ use flexarm_core::FlexError;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 
 use crate::errors::{to_py, IntoPy};
+use crate::guard;
 use crate::model::{params_from_dict, parse_method, result_common, rows_to_py, vec_to_py};
 
 /// A typed entry of a scenario section; missing → `None`. Type errors name the dotted path.
@@ -187,9 +187,7 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
     flexarm_core::error::check_positive("t_end", t_end).py_err()?;
     flexarm_core::error::check_positive("dt_out", dt_out).py_err()?;
     let n_out = (t_end / dt_out).round();
-    if !(1.0..=5e7).contains(&n_out) {
-        return Err(to_py(FlexError::param("dt_out", dt_out, format!("must give between 1 and 5e7 output intervals over t_end = {t_end}"))));
-    }
+    guard::check_samples("dt_out", dt_out, n_out + 1.0).py_err()?;
     let n_out = n_out as usize;
     let t_out: Vec<f64> = (0..=n_out).map(|i| (i as f64 * dt_out).min(t_end)).collect();
     let defaults = IntegratorOptions::default();
@@ -248,8 +246,12 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
 #[pyfunction]
 fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
     let cfg = config_from_dict(scenario)?;
-    let r = py.detach(|| simulate_closed_loop(&cfg)).py_err()?;
-    result_to_dict(py, &cfg, r)
+    let (r, raised) = guard::run(py, || simulate_closed_loop(&cfg));
+    match (r, raised) {
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r)?)),
+        (_, Some(e)) => Err(e),
+        (r, None) => result_to_dict(py, &cfg, r.py_err()?),
+    }
 }
 
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores), with
@@ -258,20 +260,20 @@ fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>) -> PyR
 #[pyfunction]
 #[pyo3(signature = (scenarios, threads=None))]
 fn simulate_scenarios<'py>(py: Python<'py>, scenarios: Vec<Bound<'py, PyDict>>, threads: Option<usize>) -> PyResult<Bound<'py, PyList>> {
+    guard::check_threads(threads).py_err()?;
     let cfgs = scenarios.iter().map(config_from_dict).collect::<PyResult<Vec<_>>>()?;
-    let results = py.detach(|| -> Result<Vec<_>, FlexError> {
-        let run = || cfgs.par_iter().map(simulate_closed_loop).collect::<Vec<_>>();
-        match threads {
-            None => Ok(run()),
-            Some(t) => {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t.max(1))
-                    .build()
-                    .map_err(|e| FlexError::param("threads", t, format!("could not build a thread pool: {e}")))?;
-                Ok(pool.install(run))
-            }
+    let (results, raised) = guard::run(py, || guard::with_threads(threads, || simulate_many(&cfgs)));
+    if let Some(e) = raised {
+        // The runs that had started hold partial trajectories (status "interrupted").
+        let partial = PyList::empty(py);
+        for (cfg, r) in cfgs.iter().zip(results.into_iter().flatten()) {
+            partial.append(match r {
+                Ok(r) => result_to_dict(py, cfg, r)?.into_any(),
+                Err(_) => py.None().into_bound(py),
+            })?;
         }
-    });
+        return Err(guard::attach_partial(py, e, partial));
+    }
     let out = PyList::empty(py);
     for (cfg, r) in cfgs.iter().zip(results.py_err()?) {
         out.append(result_to_dict(py, cfg, r.py_err()?)?)?;

@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod closed_loop;
 mod errors;
+mod guard;
 mod model;
 mod optim;
 mod tuning;

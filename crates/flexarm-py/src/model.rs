@@ -29,6 +29,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use crate::errors::{to_py, IntoPy};
+use crate::guard;
 
 /// Keyword names of `ArmParams`, in the order of `to_dict()`.
 pub(crate) const PARAM_KEYS: [&str; 18] = [
@@ -709,6 +710,7 @@ fn simulate_open_loop<'py>(
     if t_arr.ndim() != 1 {
         return Err(to_py(FlexError::shape("t", shape_str(t_arr.shape()), "(N,)")));
     }
+    guard::check_samples("t", format!("an array of {} samples", t_arr.len()), t_arr.len() as f64).py_err()?;
     let t_vec = t_arr.readonly().as_slice()?.to_vec();
     let nt = t_vec.len();
     let tau_arr = as_array(tau, "tau")?;
@@ -741,10 +743,15 @@ fn simulate_open_loop<'py>(
         state_bound,
     };
 
-    let traj = py
-        .detach(|| core_simulate_open_loop(&model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope))
-        .py_err()?;
-
+    let (traj, raised) =
+        guard::run(py, || core_simulate_open_loop(&model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope));
+    if let Some(e) = raised {
+        return Err(match traj {
+            Ok(tr) => guard::attach_partial(py, e, result_common(py, &model, tr.t, tr.q, tr.qd, tr.tip, tr.energy, tr.status, tr.stats, tr.validity)?),
+            Err(_) => e,
+        });
+    }
+    let traj = traj.py_err()?;
     result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
 }
 
@@ -773,7 +780,7 @@ pub(crate) fn result_common<'py>(
     out.set_item("status", status.as_str())?;
     let t_fail = match status {
         Status::Ok => None,
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => Some(t),
+        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } | Status::Interrupted { t } => Some(t),
     };
     out.set_item("t_fail", t_fail)?;
     let stats = PyDict::new(py);

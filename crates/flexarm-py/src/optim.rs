@@ -15,6 +15,9 @@
 //! * `callback(record)` is called after each iteration with a dict (see
 //!   [`record_dict`]); a truthy return value stops the run (`stop_reason =
 //!   "callback"`), an exception propagates like one from `fun`.
+//! * Ctrl-C stops the run after the current evaluation (see [`crate::guard`]): the
+//!   `KeyboardInterrupt` carries the completed iterations as `partial` (a result dict
+//!   with `stop_reason = "interrupted"`).
 //! * Invalid options or bounds raise the `flexarm.errors` exception of the core's
 //!   error (`ParameterError`/`ShapeError`, both `ValueError`s), whose message names
 //!   the offending field. A batch result of the wrong length is a `ShapeError`.
@@ -23,6 +26,7 @@ use std::ops::ControlFlow;
 use std::sync::Mutex;
 
 use flexarm_core::bbbc::{self, BbbcOptions, BbbcResult, Crunch, IterationRecord};
+use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
@@ -30,6 +34,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::to_py;
+use crate::guard;
 
 pub(crate) fn parse_crunch(s: &str) -> Result<Crunch, FlexError> {
     match s {
@@ -123,9 +128,9 @@ fn run(
 ) -> PyResult<BbbcResult> {
     // First Python error raised by `fun` or `callback`; once set, nothing more is called.
     let error = PyErrorSlot::new();
-    let result = py.detach(|| {
+    let (result, raised) = guard::run(py, || {
         let eval = |points: &[Vec<f64>]| -> Vec<f64> {
-            if error.is_set() {
+            if error.is_set() || interrupt::requested() {
                 return vec![f64::NAN; points.len()];
             }
             if batch {
@@ -140,7 +145,7 @@ fn run(
             points
                 .iter()
                 .map(|x| {
-                    if error.is_set() {
+                    if error.is_set() || interrupt::requested() {
                         return f64::NAN;
                     }
                     Python::attach(|py| {
@@ -158,6 +163,12 @@ fn run(
         };
         bbbc::minimize_batch_with(eval, lower, upper, opts, python_callback(callback, &error))
     });
+    if let Some(e) = raised {
+        return Err(match result {
+            Ok(r) => guard::attach_partial(py, e, result_dict(py, &r)?),
+            Err(_) => e,
+        });
+    }
     if let Some(e) = error.take() {
         return Err(e);
     }

@@ -23,6 +23,7 @@ use pyo3::types::PyDict;
 
 use crate::closed_loop::config_and_spec_from_dict;
 use crate::errors::{to_py, IntoPy};
+use crate::guard;
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
 
 const WEIGHT_KEYS: [&str; 5] = ["itae", "control_energy", "overshoot", "horizon", "diverged_penalty"];
@@ -105,22 +106,28 @@ fn tune_scenario<'py>(
         ..Default::default()
     };
     let names: Vec<&str> = params.iter().map(String::as_str).collect();
+    guard::check_threads(threads).py_err()?;
     let error = PyErrorSlot::new();
-    let outcome = py.detach(|| -> Result<_, FlexError> {
-        let go = || tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error));
-        match threads {
-            None => go(),
-            Some(t) => rayon::ThreadPoolBuilder::new()
-                .num_threads(t.max(1))
-                .build()
-                .map_err(|e| FlexError::param("threads", t, format!("could not build a thread pool: {e}")))?
-                .install(go),
-        }
+    let (outcome, raised) = guard::run(py, || {
+        guard::with_threads(threads, || {
+            tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error))
+        })
+        .and_then(|r| r)
     });
+    if let Some(e) = raised {
+        return Err(match outcome {
+            Ok(o) => guard::attach_partial(py, e, outcome_dict(py, &o, &w)?),
+            Err(_) => e,
+        });
+    }
     if let Some(e) = error.take() {
         return Err(e);
     }
-    let o = outcome.py_err()?;
+    outcome_dict(py, &outcome.py_err()?, &w)
+}
+
+/// The result dict of [`tune_scenario`].
+fn outcome_dict<'py>(py: Python<'py>, o: &tuning::TuneOutcome, w: &CostWeights) -> PyResult<Bound<'py, PyDict>> {
     let out = result_dict(py, &o.bbbc)?;
     out.set_item("params", &o.names)?;
     let gains = PyDict::new(py);
@@ -129,7 +136,7 @@ fn tune_scenario<'py>(
     }
     out.set_item("gains", gains)?;
     out.set_item("baseline_cost", o.baseline_cost)?;
-    out.set_item("weights", weights_dict(py, &w)?)?;
+    out.set_item("weights", weights_dict(py, w)?)?;
     Ok(out)
 }
 
@@ -166,8 +173,9 @@ fn tune_cost<'py>(
         "diverged" => Status::Diverged { t: tf },
         "step_size_too_small" => Status::StepSizeTooSmall { t: tf },
         "max_steps_exceeded" => Status::MaxStepsExceeded { t: tf },
+        "interrupted" => Status::Interrupted { t: tf },
         other => {
-            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\"")))
+            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\", \"interrupted\"")))
         }
     };
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };

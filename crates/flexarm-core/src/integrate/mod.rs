@@ -148,16 +148,20 @@ pub enum Status {
     StepSizeTooSmall { t: f64 },
     /// `max_steps` step attempts were used up.
     MaxStepsExceeded { t: f64 },
+    /// Cancelled from outside ([`crate::interrupt`]).
+    Interrupted { t: f64 },
 }
 
 impl Status {
-    /// Stable lower-case name ("ok", "diverged", "step_size_too_small", "max_steps_exceeded").
+    /// Stable lower-case name ("ok", "diverged", "step_size_too_small", "max_steps_exceeded",
+    /// "interrupted").
     pub fn as_str(&self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::Diverged { .. } => "diverged",
             Status::StepSizeTooSmall { .. } => "step_size_too_small",
             Status::MaxStepsExceeded { .. } => "max_steps_exceeded",
+            Status::Interrupted { .. } => "interrupted",
         }
     }
 }
@@ -424,6 +428,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
             if stats.steps + stats.rejected >= opts.max_steps {
                 return (Status::MaxStepsExceeded { t }, stats);
             }
+            if crate::interrupt::requested() { return (Status::Interrupted { t }, stats); }
             h = h.min(opts.h_max);
             let last = t + 1.01 * h >= tb;
             if last {
