@@ -10,6 +10,7 @@ import pytest
 
 import flexarm
 from flexarm import scenarios
+from flexarm.errors import FailedCostWarning, FlatCostWarning
 from flexarm.optimize import DEFAULT_WEIGHTS, TuneResult, cost, cost_terms, minimize, tune
 
 KW = dict(population=6, iterations=3, seed=5, progress=False, threads=2)
@@ -82,7 +83,9 @@ def test_rust_path_equals_evaluator_path(case, tuned):
 
 def test_unstable_gains_are_penalised_and_counted(case):
     # 800/60 with g = 10 is Routh-unstable: those runs diverge and cost ~1e6.
-    r = tune(case, ("kc1", "kc2"), ((600.0, 900.0), (40.0, 80.0)), population=3, iterations=1, seed=0, progress=False)
+    with pytest.warns(FailedCostWarning, match="the best of 3 candidate runs failed"):
+        r = tune(case, ("kc1", "kc2"), ((600.0, 900.0), (40.0, 80.0)), population=3, iterations=1, seed=0,
+                 progress=False)
     assert r.nfail == 3 and r.history.nfail.tolist() == [3]
     assert 1e6 < r.cost <= 2e6
     res = flexarm.simulate(r.scenario)
@@ -145,23 +148,46 @@ def test_progress_callback_sees_every_iteration(case, capsys):
         flexarm._core.tune_scenario(case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=5, callback=lambda rec: 1 / 0)
 
 
-def test_minimize_batch_mode_equals_pointwise():
+def test_minimize_vectorized_mode_equals_pointwise():
     f = lambda x: float((x[0] - 0.3) ** 2 + 2 * (x[1] + 0.4) ** 2)  # noqa: E731
     sizes = []
 
-    def fb(X):
+    def fb(X):  # SciPy's vectorized layout: X is (d, S)
         sizes.append(X.shape)
-        return np.array([f(x) for x in X])
+        return np.array([f(x) for x in X.T])
 
-    a = minimize(f, [(-1, 1), (-1, 1)], population=7, iterations=20, seed=3, progress=False)
-    b = minimize(fb, [(-1, 1), (-1, 1)], population=7, iterations=20, seed=3, progress=False, batch=True)
-    assert sizes == [(7, 2)] * 20
+    a = minimize(f, bounds=[(-1, 1), (-1, 1)], population=7, iterations=20, seed=3, progress=False)
+    b = minimize(fb, bounds=[(-1, 1), (-1, 1)], population=7, iterations=20, seed=3, progress=False, vectorized=True)
+    assert sizes == [(2, 7)] * 20
     assert a.fun == b.fun and a.x.tolist() == b.x.tolist()
     np.testing.assert_array_equal(a.history.centre, b.history.centre)
     with pytest.raises(flexarm.ShapeError, match="batch evaluator output"):
-        minimize(lambda X: [1.0], [(0, 1)], population=3, iterations=2, progress=False, batch=True)
+        minimize(lambda X: [1.0], bounds=[(0, 1)], population=3, iterations=2, progress=False, vectorized=True)
     with pytest.raises(RuntimeError, match="boom"):
-        minimize(lambda X: (_ for _ in ()).throw(RuntimeError("boom")), [(0, 1)], population=3, iterations=2, progress=False, batch=True)
+        minimize(lambda X: (_ for _ in ()).throw(RuntimeError("boom")), bounds=[(0, 1)], population=3, iterations=2,
+                 progress=False, vectorized=True)
     # Options errors come through the shared exception tree.
     with pytest.raises(flexarm.ParameterError, match="crunch"):
-        minimize(f, [(-1, 1), (-1, 1)], crunch="nope", progress=False)
+        minimize(f, bounds=[(-1, 1), (-1, 1)], crunch="nope", progress=False)
+
+
+@pytest.mark.parametrize("optimizer, module", [("cma", "cma"), ("de", "scipy")])
+def test_other_optimizers_tune_through_the_same_cost(case, optimizer, module):
+    pytest.importorskip(module)
+    r = tune(case, ("kc1", "kc2"), BOUNDS, optimizer=optimizer, **KW)
+    assert r.optimizer == optimizer and 0 < r.nfev <= 6 * 3
+    # The reported cost is the cost of a fresh run of the tuned scenario.
+    assert r.cost == cost(flexarm.simulate(r.scenario.replace(max_steps=100_000)))
+    assert r.history.best_f[-1] == r.cost and r.history.nfev[-1] == r.nfev
+    with pytest.raises(flexarm.ParameterError, match="`optimizer`"):
+        tune(case, ("kc1", "kc2"), BOUNDS, optimizer="pso", **KW)
+
+
+def test_flat_cost_warns(case):
+    # A PD arm at rest on a zero reference with no disturbance never moves: every gain
+    # costs exactly 0, the flat cost the warning is for.
+    still = case.with_values({"controller.kind": "pd", "reference.target": [0.0, 0.0], "disturbance.kind": "none",
+                              "t_end": 0.2})
+    with pytest.warns(FlatCostWarning, match="equals the baseline cost"):
+        r = tune(still, ("pd_kp",), ((1.0, 50.0),), **KW)
+    assert r.cost == r.baseline_cost == 0.0

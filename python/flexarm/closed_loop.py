@@ -241,7 +241,7 @@ def _as_scenario(s) -> Scenario:
 
 
 def _interrupted(e: KeyboardInterrupt, scenarios: list) -> None:
-    """Turns the core's partial result dict(s) on ``e.partial`` into :class:`Result`\ s."""
+    """Turns the core's partial result dict(s) on ``e.partial`` into :class:`Result` objects."""
     p = getattr(e, "partial", None)
     if isinstance(p, dict):
         e.partial = _result(scenarios[0], p)

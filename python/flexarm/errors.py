@@ -27,3 +27,16 @@ class UnsupportedError(FlexarmError, ValueError):
 
 class FormatError(FlexarmError, ValueError):
     """A file is not in the format expected (e.g. a corrupt result file); the message names it."""
+
+
+class CostWarning(UserWarning):
+    """Root of the warnings about an optimisation's cost."""
+
+
+class FlatCostWarning(CostWarning):
+    """Tuning left the cost unchanged (tuned and baseline equal to 5 significant digits):
+    the cost is flat in the chosen gains and bounds, or the budget is too small."""
+
+
+class FailedCostWarning(CostWarning):
+    """The best cost found is a failed (penalised) evaluation: no candidate run succeeded."""

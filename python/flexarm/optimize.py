@@ -1,36 +1,50 @@
-"""Global optimisation with Big Bang - Big Crunch (SPEC 5, Erol & Eksin 2006).
+"""Global optimisation: Big Bang - Big Crunch (SPEC 5, Erol & Eksin 2006) and, through
+the same interface, CMA-ES (pycma) and SciPy's differential evolution.
 
-``minimize(fun, bounds, ...)`` minimises an arbitrary Python callable over a box.
-The algorithm runs in the Rust core (``flexarm._core.bbbc_minimize``); ``fun`` is
-called once per candidate, serially, with the GIL taken for each evaluation.
+``minimize(fun, x0=None, args=(), bounds=..., ...)`` follows ``scipy.optimize``
+conventions and returns an :class:`OptimizeResult` (``scipy.optimize.OptimizeResult``
+when SciPy is installed: ``x, fun, success, status, message, nit, nfev`` plus BB-BC's
+``nfail``, ``stop_reason`` and ``history``). BB-BC runs in the Rust core.
 
-* ``fun(x)`` receives a 1-d float64 array and returns a float. ``nan``/``inf`` results
-  are *failed evaluations*: they get the cost ``penalty``, are counted in ``nfail``
-  and never stop the run.
-* An exception raised by ``fun`` (or by ``callback``) is not swallowed: the run stops
-  and the exception propagates. Catch it in ``fun`` and return ``nan`` to penalise.
+* ``fun(x, *args)`` receives a 1-d float64 array (d,) and returns a float.
+  ``vectorized=True``: ``fun(X, *args)`` receives the whole population of an
+  iteration as X of shape (d, S) — SciPy's layout — and returns S costs.
+  ``workers``: 1 = serial; an int > 1 (or -1 = all cores) evaluates each population
+  in a process pool (started with "spawn": ``fun`` must be picklable, i.e. defined at
+  module level of an importable module, as with SciPy); a map-like callable (``Pool.map``,
+  ``Executor.map``, a Dask-backed map) is used as given.
+* ``nan``/``inf`` results are *failed evaluations*: they get the cost ``penalty``,
+  are counted in ``nfail`` and never stop the run.
+* An exception raised by ``fun`` or ``callback`` is not swallowed: the run stops and
+  the exception propagates. Catch it in ``fun`` and return ``nan`` to penalise.
 * Same ``seed`` and options give bit-identical results.
-* ``minimize(..., batch=True)``: ``fun(X)`` receives the whole population of an
-  iteration, a (n, d) array, and returns n costs, so a population can be evaluated by
-  any executor (a process pool, Dask).
+* Ctrl-C raises ``KeyboardInterrupt`` within a fraction of a second; its ``partial``
+  attribute is the :class:`OptimizeResult` of the completed iterations (``status``
+  4, ``stop_reason`` "interrupted"), or None if none completed.
 
-``tune(scenario, params, bounds, ...)`` tunes controller gains of a closed-loop
-scenario with BB-BC on the cost functional of ``flexarm_core::tuning`` (``cost``):
-ITAE of the joint errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
+:class:`BBBC` is the same optimiser in ask/tell form (as pycma's
+``CMAEvolutionStrategy``). :func:`tune` tunes controller gains of a closed-loop
+scenario with ``optimizer="bbbc"`` (default, the paper's), ``"cma"`` or ``"de"`` on
+the cost functional of ``flexarm_core::tuning`` (:func:`cost`): ITAE of the joint
+errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
 """
 
 from __future__ import annotations
 
 import math
-import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from . import _core
+from . import _core, _progress
+from .errors import FailedCostWarning, FlatCostWarning, ParameterError
 
-__all__ = ["OptimizeHistory", "OptimizeResult", "TuneResult", "cost", "cost_terms", "minimize", "tune"]
+__all__ = ["BBBC", "OptimizeHistory", "OptimizeResult", "TuneResult", "cost", "cost_terms", "minimize", "tune"]
+
+#: Optimisers of :func:`minimize` / :func:`tune` and the extra each needs.
+METHODS = {"bbbc": None, "cma": "cma", "de": "scipy"}
 
 
 @dataclass(frozen=True)
@@ -38,9 +52,10 @@ class OptimizeHistory:
     """Per-iteration history; one row per iteration.
 
     ``best_f``/``best_x`` are the best found so far, ``iteration_best_f`` the best of
-    that iteration's candidates, ``centre`` the Big Crunch centre, ``spread`` the RMS
-    distance of the candidates to the centre as a fraction of the box width, ``nfev``
-    and ``nfail`` cumulative evaluation and failure counts.
+    that iteration's candidates, ``centre`` the Big Crunch centre (CMA-ES: the mean;
+    DE: the population mean), ``spread`` the RMS distance of the candidates to the
+    centre as a fraction of the box width, ``nfev`` and ``nfail`` cumulative
+    evaluation and failure counts.
     """
 
     iteration: np.ndarray
@@ -52,23 +67,85 @@ class OptimizeHistory:
     best_x: np.ndarray  # (nit, d)
     centre: np.ndarray  # (nit, d)
 
+    def __repr__(self) -> str:
+        n = len(self.iteration)
+        last = f", best_f {self.best_f[0]:.4g} → {self.best_f[-1]:.4g}" if n else ""
+        return f"OptimizeHistory({n} iterations{last}, nfev {int(self.nfev[-1]) if n else 0})"
 
-@dataclass(frozen=True)
-class OptimizeResult:
-    """Outcome of :func:`minimize`."""
 
-    x: np.ndarray
-    fun: float
-    nfev: int
-    nfail: int
-    nit: int
-    stop_reason: str  # "max_iterations", "max_evaluations", "tolerance" or "callback"
-    history: OptimizeHistory
+try:
+    from scipy.optimize import OptimizeResult as _ResultBase
+except ImportError:  # a compatible stand-in: a dict with attribute access
+
+    class _ResultBase(dict):  # type: ignore[no-redef]
+        def __getattr__(self, name):
+            try:
+                return self[name]
+            except KeyError:
+                raise AttributeError(name) from None
+
+        __setattr__ = dict.__setitem__  # type: ignore[assignment]
+        __delattr__ = dict.__delitem__  # type: ignore[assignment]
+
+        def __dir__(self):
+            return list(self.keys())
+
+
+class OptimizeResult(_ResultBase):
+    """Outcome of :func:`minimize` (``scipy.optimize.OptimizeResult`` when SciPy is
+    installed, else a dict with attribute access): ``x``, ``fun``, ``success``,
+    ``status`` (0 budget used, 1 tolerance reached, 2 stopped by the callback, 3 every
+    evaluation failed, 4 interrupted), ``message``, ``nit``, ``nfev``, ``nfail``,
+    ``stop_reason`` ("max_iterations", "max_evaluations", "tolerance", "callback",
+    "interrupted"), ``method`` and ``history`` (:class:`OptimizeHistory`).
+    ``success`` is True when the run ended by its budget or tolerance with at least
+    one finite evaluation."""
+
+    def __repr__(self) -> str:
+        x = np.array2string(np.asarray(self.get("x")), precision=6, threshold=8)
+        return (f"OptimizeResult({self.get('method', '?')}: {self.get('message')!r}, success={self.get('success')}, "
+                f"fun={self.get('fun'):.6g}, x={x}, nit={self.get('nit')}, nfev={self.get('nfev')}, "
+                f"nfail={self.get('nfail')})")
+
+    __str__ = __repr__
+
+
+_MESSAGES = {
+    "max_iterations": (0, "Maximum number of iterations reached."),
+    "max_evaluations": (0, "Maximum number of function evaluations reached."),
+    "tolerance": (1, "Spread of the population fell below `tol`."),
+    "callback": (2, "`callback` requested stop."),
+    "interrupted": (4, "Interrupted (KeyboardInterrupt)."),
+}
+
+
+def _make_result(method: str, x, fun: float, nit: int, nfev: int, nfail: int, stop: str,
+                 history: OptimizeHistory) -> OptimizeResult:
+    status, message = _MESSAGES[stop]
+    if nfev > 0 and nfail == nfev:
+        status, message = 3, f"Every one of the {nfev} evaluations failed (non-finite cost)."
+    return OptimizeResult(x=np.asarray(x, dtype=float), fun=float(fun), success=status in (0, 1), status=status,
+                          message=message, nit=int(nit), nfev=int(nfev), nfail=int(nfail), stop_reason=stop,
+                          method=method, history=history)
+
+
+def _history(h: dict) -> OptimizeHistory:
+    """From the core's history dict."""
+    return OptimizeHistory(iteration=h["iteration"], best_f=h["best_f"], iteration_best_f=h["iteration_best_f"],
+                           spread=h["spread"], nfev=h["evaluations"], nfail=h["failed"], best_x=h["best_x"],
+                           centre=h["centre"])
+
+
+def _from_core(raw: dict) -> OptimizeResult:
+    return _make_result("bbbc", raw["best_x"], raw["best_f"], raw["iterations"], raw["evaluations"], raw["failed"],
+                        str(raw["stop_reason"]), _history(raw["history"]))
 
 
 def _split_bounds(bounds: Any) -> tuple[list[float], list[float]]:
     """Accept a sequence of (low, high) pairs, an array of shape (d, 2), or an
     object with ``lb``/``ub`` attributes (e.g. ``scipy.optimize.Bounds``)."""
+    if bounds is None:
+        raise ParameterError("`bounds` is required: (low, high) per coordinate (the optimisers search a box)")
     if hasattr(bounds, "lb") and hasattr(bounds, "ub"):
         lo = np.atleast_1d(np.asarray(bounds.lb, dtype=float))
         hi = np.atleast_1d(np.asarray(bounds.ub, dtype=float))
@@ -76,136 +153,390 @@ def _split_bounds(bounds: Any) -> tuple[list[float], list[float]]:
     try:
         b = np.asarray(bounds, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"`bounds` must be a sequence of (low, high) pairs: {e}") from None
+        raise ParameterError(f"`bounds` must be a sequence of (low, high) pairs: {e}") from None
     if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] == 0:
-        raise ValueError(f"`bounds` has shape {b.shape}, expected (d, 2) with d >= 1: (low, high) per coordinate")
+        from .errors import ShapeError
+
+        raise ShapeError(f"`bounds` has shape {b.shape}, expected (d, 2) with d >= 1: (low, high) per coordinate")
     return b[:, 0].tolist(), b[:, 1].tolist()
 
 
-def _want_progress(progress: Optional[bool]) -> bool:
-    if progress is None:
-        try:
-            import tqdm  # noqa: F401
-        except ImportError:
-            return False
-        return bool(getattr(sys.stdout, "isatty", lambda: False)())
-    return bool(progress)
+def _count(name: str, value, low: int = 1, optional: bool = False):
+    """A count option as int (bool refused); the error names the argument."""
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ParameterError(f"invalid parameter `{name}` = {value!r}: must be an integer >= {low}"
+                             + (" (or None)" if optional else ""))
+    return int(value)
+
+
+def _batch_evaluator(fun, args, workers, vectorized: bool):
+    """``(X (n, d)) -> costs (n,)`` for a population, honouring ``args``, ``workers``
+    and ``vectorized``; plus a closer for an owned pool. None when the core's serial
+    path applies (workers=1, not vectorized)."""
+    if vectorized:
+        return (lambda X: np.asarray(fun(np.ascontiguousarray(X.T), *args), dtype=float).ravel()), None
+    if callable(workers):
+        mapper, close = workers, None
+    else:
+        w = workers
+        if isinstance(w, bool) or not isinstance(w, (int, np.integer)) or (w < 1 and w != -1):
+            raise ParameterError(f"invalid parameter `workers` = {workers!r}: must be 1, an integer > 1, -1 (all "
+                                 "cores) or a map-like callable")
+        if w == 1:
+            return None, None
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # "spawn": a forked child of this multi-threaded process (rayon) could deadlock.
+        pool = ProcessPoolExecutor(max_workers=None if w == -1 else int(w), mp_context=multiprocessing.get_context("spawn"))
+        mapper, close = pool.map, pool.shutdown
+    call = _Call(fun, args)
+    return (lambda X: np.asarray(list(mapper(call, list(X))), dtype=float)), close
+
+
+class _Call:
+    """``fun(x, *args)`` as a picklable callable (for process pools)."""
+
+    def __init__(self, fun, args):
+        self.fun, self.args = fun, tuple(args)
+
+    def __call__(self, x):
+        return self.fun(np.asarray(x, dtype=float), *self.args)
+
+
+def _check_x0(x0, lower, upper):
+    if x0 is None:
+        return None
+    if isinstance(x0, bool):
+        raise ParameterError(f"invalid parameter `x0` = {x0!r}: must be an array of {len(lower)} numbers")
+    x = np.asarray(x0, dtype=float).ravel()
+    if x.ndim == 1 and x.size == 2 * len(lower) and np.ndim(x0) == 2:
+        raise ParameterError("`x0` looks like bounds: since 0.2 `minimize(fun, x0=None, args=(), bounds=...)` "
+                             "takes the box as the keyword `bounds`")
+    return x.tolist()
 
 
 def minimize(
-    fun: Callable[[np.ndarray], float],
-    bounds: Any,
+    fun: Callable[..., Any],
+    x0: Optional[Sequence[float]] = None,
+    args: tuple = (),
+    bounds: Any = None,
     *,
+    method: str = "bbbc",
     population: int = 50,
     iterations: int = 200,
-    alpha: float = 1.0,
+    max_evaluations: Optional[int] = None,
     seed: int = 0,
+    workers: Any = 1,
+    vectorized: bool = False,
+    callback: Optional[Callable[[OptimizeResult], Any]] = None,
+    progress: Optional[bool] = None,
+    alpha: float = 1.0,
     crunch: str = "centre",
     elitism: bool = True,
-    max_evaluations: Optional[int] = None,
     tol: Optional[float] = None,
     penalty: float = 1e30,
     shift_epsilon: float = 0.1,
-    callback: Optional[Callable[[dict], Any]] = None,
-    progress: Optional[bool] = None,
-    batch: bool = False,
 ) -> OptimizeResult:
-    """Minimise ``fun`` over the box ``bounds`` with Big Bang - Big Crunch.
+    """Minimise ``fun`` over the box ``bounds`` (SciPy conventions, see the module doc).
 
     Parameters
     ----------
-    fun : callable ``fun(x: ndarray) -> float``; with ``batch=True``
-        ``fun(X: ndarray (n, d)) -> n costs`` (any sequence or array), called once per
-        iteration with the whole population (n = ``population``, fewer in a last batch
-        truncated by ``max_evaluations``). A result of the wrong length raises
-        :class:`flexarm.ShapeError`.
+    fun : ``fun(x, *args) -> float`` with x of shape (d,); with ``vectorized=True``
+        ``fun(X, *args) -> (S,)`` with X of shape (d, S), S = ``population`` (fewer in
+        a last batch truncated by ``max_evaluations``). A result of the wrong length
+        raises :class:`flexarm.ShapeError`.
+    x0 : initial guess (d,), inside the box: replaces the first candidate of the first
+        population (as ``scipy.optimize.differential_evolution``); CMA-ES starts its
+        mean there. None = no guess (CMA-ES: the box centre).
+    args : extra positional arguments of ``fun``.
     bounds : (low, high) per coordinate: ``[(l0, h0), (l1, h1), ...]``, an array of
         shape (d, 2) or ``scipy.optimize.Bounds``. Finite, ``low < high``; errors name
-        ``lower[j]``/``upper[j]`` for ``bounds[j]``.
-    population : candidates per iteration.
-    iterations : iteration budget.
-    alpha : Big Bang spread factor; candidates of iteration k+1 are
-        ``centre + alpha * N(0, 1) * (high - low) / k``, clipped to the box.
+        ``lower[j]``/``upper[j]`` for ``bounds[j]``. Required.
+    method : "bbbc" (Big Bang - Big Crunch, the Rust core), "cma" (CMA-ES, needs
+        ``pip install 'flexarm[cma]'``) or "de" (``scipy.optimize.differential_evolution``,
+        needs SciPy). The same budget means the same number of evaluations:
+        ``population × iterations`` (or ``max_evaluations``).
+    population : candidates per iteration (BB-BC, CMA-ES ``popsize``; DE: the total
+        population, rounded up to a multiple of d), 1 … 1 000 000 (and population × d
+        at most 5e7).
+    iterations : iteration budget (>= 1).
+    max_evaluations : evaluation budget, met exactly by BB-BC (last batch truncated).
     seed : seed of all random draws (non-negative integer).
-    crunch : ``"centre"`` (cost-weighted centre of mass with shifted costs) or ``"best"``.
-    elitism : include the best point so far in every crunch.
-    max_evaluations : evaluation budget, met exactly (last batch truncated).
-    tol : stop when the spread (fraction of the box width) falls below ``tol``.
-    penalty : cost given to ``nan``/``inf`` results.
-    shift_epsilon : weight shift of the centre of mass; smaller makes the best
-        candidate dominate more (see ``flexarm_core::bbbc``).
-    callback : ``callback(record: dict)`` after each iteration; a truthy return stops.
-    progress : show a tqdm bar; ``None`` = when tqdm is installed and stdout is a TTY.
-    batch : evaluate whole populations with one call of ``fun`` (see ``fun``).
+    workers : 1, an int > 1 / -1 (process pool), or a map-like callable (see module doc).
+    vectorized : ``fun`` takes a (d, S) population (SciPy's layout).
+    callback : ``callback(intermediate_result)`` after each iteration with an
+        :class:`OptimizeResult` (``x``, ``fun`` = best so far, ``nit``, ``nfev``,
+        ``nfail``; BB-BC adds ``centre``, ``spread``, ``iteration_best_f``). Returning
+        True or raising ``StopIteration`` stops the run (SciPy's convention).
+    progress : tqdm bar on stderr; None = when tqdm is installed and stderr is a
+        terminal (the rule of :func:`tune` and :func:`flexarm.sweep.run` too).
+    alpha, crunch, elitism, tol, penalty, shift_epsilon : BB-BC options. ``alpha``:
+        spread factor, candidates of iteration k+1 are ``centre + alpha * N(0, 1) *
+        (high - low) / k`` clipped to the box; ``crunch``: "centre" (cost-weighted
+        centre of mass with shifted costs) or "best"; ``elitism``: include the best
+        point so far in every crunch; ``tol``: stop when the spread (fraction of the
+        box width) falls below it; ``penalty``: cost of failed evaluations (all
+        methods); ``shift_epsilon``: weight shift of the centre of mass (smaller: the
+        best candidate dominates more; see ``flexarm_core::bbbc``).
 
     Raises
     ------
-    ValueError for invalid options or bounds (message names the field); any exception
-    raised by ``fun`` or ``callback``.
+    :class:`flexarm.ParameterError` (a ``ValueError``) for invalid options or bounds
+    (the message names the argument and the allowed range); any exception raised by
+    ``fun`` or ``callback``; ``KeyboardInterrupt`` (with ``partial``) on Ctrl-C.
     """
+    if method not in METHODS:
+        raise ParameterError(f"invalid parameter `method` = {method!r}: one of {', '.join(map(repr, METHODS))}")
+    if not isinstance(args, tuple):
+        args = (args,)
     lower, upper = _split_bounds(bounds)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"invalid parameter `seed` = {seed!r}: must be a non-negative integer")
-
-    bar = None
-    cb = callback
-    if _want_progress(progress):
-        from tqdm.auto import tqdm
-
-        total = iterations
-        if max_evaluations is not None and population > 0:
-            total = min(total, math.ceil(max_evaluations / population))
-        bar = tqdm(total=total, desc="BB-BC", unit="it")
-
-        def cb(rec: dict) -> Any:
-            bar.update(1)
-            bar.set_postfix(best=f"{rec['best_f']:.4g}", spread=f"{rec['spread']:.2g}", refresh=False)
-            return callback(rec) if callback is not None else None
-
+    x0l = _check_x0(x0, lower, upper)
+    seed = _count("seed", seed, low=0)
+    population = _count("population", population)
+    iterations = _count("iterations", iterations)
+    max_evaluations = _count("max_evaluations", max_evaluations, optional=True)
+    batch, close = _batch_evaluator(fun, args, workers, bool(vectorized))
+    total = iterations if max_evaluations is None else min(iterations, math.ceil(max_evaluations / population))
+    bar = _progress.bar(progress, total, method.upper() if method != "bbbc" else "BB-BC")
     try:
-        core_fun = _core.bbbc_minimize_batch if batch else _core.bbbc_minimize
-        raw = core_fun(
-            fun,
-            lower,
-            upper,
-            population=population,
-            alpha=alpha,
-            max_iterations=iterations,
-            max_evaluations=max_evaluations,
-            crunch=crunch,
-            elitism=elitism,
-            tol=tol,
-            seed=int(seed),
-            callback=cb,
-            penalty=penalty,
-            shift_epsilon=shift_epsilon,
-        )
-    except OverflowError as e:  # negative counts cannot convert to usize
-        raise ValueError(f"invalid option (population/iterations/max_evaluations must be >= 0): {e}") from None
+        if method == "bbbc":
+            res = _minimize_bbbc(fun, args, batch, lower, upper, x0l, population, iterations, max_evaluations, seed,
+                                 callback, bar, alpha=alpha, crunch=crunch, elitism=elitism, tol=tol,
+                                 penalty=penalty, shift_epsilon=shift_epsilon)
+        else:
+            if batch is None:
+                call = _Call(fun, args)
+                batch = lambda X: np.array([call(x) for x in X])  # noqa: E731
+            budget = population * iterations if max_evaluations is None else min(population * iterations,
+                                                                                  max_evaluations)
+            run = _minimize_cma if method == "cma" else _minimize_de
+            res = run(_Tracker(batch, lower, upper, penalty, budget, callback, bar), x0l, population, iterations,
+                      seed)
     finally:
         if bar is not None:
             bar.close()
+        if close is not None:
+            close()
+    if res.nfev and res.nfail == res.nfev:
+        warnings.warn(f"minimize: {res.message}", FailedCostWarning, stacklevel=2)
+    return res
 
-    h = raw["history"]
-    history = OptimizeHistory(
-        iteration=h["iteration"],
-        best_f=h["best_f"],
-        iteration_best_f=h["iteration_best_f"],
-        spread=h["spread"],
-        nfev=h["evaluations"],
-        nfail=h["failed"],
-        best_x=h["best_x"],
-        centre=h["centre"],
-    )
-    return OptimizeResult(
-        x=raw["best_x"],
-        fun=float(raw["best_f"]),
-        nfev=int(raw["evaluations"]),
-        nfail=int(raw["failed"]),
-        nit=int(raw["iterations"]),
-        stop_reason=str(raw["stop_reason"]),
-        history=history,
-    )
+
+def _record_result(rec: dict) -> OptimizeResult:
+    """A core iteration record as the ``intermediate_result`` of a callback."""
+    return OptimizeResult(x=rec["best_x"], fun=rec["best_f"], nit=rec["iteration"], nfev=rec["evaluations"],
+                          nfail=rec["failed"], centre=rec["centre"], spread=rec["spread"],
+                          iteration_best_f=rec["iteration_best_f"], method="bbbc", message="in progress",
+                          success=None)
+
+
+def _stop_requested(callback, intermediate) -> bool:
+    if callback is None:
+        return False
+    try:
+        return bool(callback(intermediate))
+    except StopIteration:
+        return True
+
+
+def _minimize_bbbc(fun, args, batch, lower, upper, x0, population, iterations, max_evaluations, seed, callback, bar,
+                   **opts) -> OptimizeResult:
+    def cb(rec: dict) -> bool:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(best=f"{rec['best_f']:.4g}", spread=f"{rec['spread']:.2g}", refresh=False)
+        return _stop_requested(callback, _record_result(rec))
+
+    kw = dict(population=population, max_iterations=iterations, max_evaluations=max_evaluations, seed=seed,
+              callback=cb if (callback is not None or bar is not None) else None, x0=x0, **opts)
+    try:
+        if batch is None:
+            call = _Call(fun, args)
+            raw = _core.bbbc_minimize(call, lower, upper, **kw)
+        else:
+            raw = _core.bbbc_minimize_batch(batch, lower, upper, **kw)
+    except KeyboardInterrupt as e:
+        p = getattr(e, "partial", None)
+        e.partial = _from_core(p) if isinstance(p, dict) and p["iterations"] > 0 else None
+        raise
+    return _from_core(raw)
+
+
+class _Tracker:
+    """Evaluates populations for CMA-ES / DE: non-finite costs → ``penalty`` (counted),
+    the evaluation budget, the per-iteration history, the callback and the bar."""
+
+    def __init__(self, batch, lower, upper, penalty, budget, callback, bar):
+        self.batch, self.penalty, self.budget = batch, float(penalty), int(budget)
+        self.lower, self.upper = np.asarray(lower), np.asarray(upper)
+        self.callback, self.bar = callback, bar
+        self.nfev = self.nfail = 0
+        self.best_f, self.best_x = math.inf, None
+        self.rows: list = []
+        self.stopped = False
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """Costs of the rows of X (n, d); candidates beyond the budget cost ``penalty``
+        and are not evaluated (the method then stops on ``exhausted``)."""
+        X = np.asarray(X, dtype=float)
+        n = min(len(X), max(0, self.budget - self.nfev))
+        out = np.full(len(X), self.penalty)
+        if n:
+            f = np.asarray(self.batch(X[:n]), dtype=float).ravel()
+            if f.size != n:
+                from .errors import ShapeError
+
+                raise ShapeError(f"`fun` returned {f.size} costs, expected {n}")
+            bad = ~np.isfinite(f)
+            self.nfail += int(bad.sum())
+            f[bad] = self.penalty
+            out[:n] = f
+            self.nfev += n
+            i = int(np.argmin(f))
+            if f[i] < self.best_f:
+                self.best_f, self.best_x = float(f[i]), X[i].copy()
+            c = X[:n].mean(axis=0)
+            w = self.upper - self.lower
+            spread = float(np.sqrt(np.mean(((X[:n] - c) / w) ** 2)))
+            self.rows.append((len(self.rows) + 1, self.best_f, float(f.min()), spread, self.nfev, self.nfail,
+                              self.best_x.copy(), c))
+            if self.bar is not None:
+                self.bar.update(1)
+                self.bar.set_postfix(best=f"{self.best_f:.4g}", refresh=False)
+            inter = OptimizeResult(x=self.best_x.copy(), fun=self.best_f, nit=len(self.rows), nfev=self.nfev,
+                                   nfail=self.nfail, message="in progress", success=None)
+            if _stop_requested(self.callback, inter):
+                self.stopped = True
+        return out
+
+    @property
+    def exhausted(self) -> bool:
+        return self.stopped or self.nfev >= self.budget
+
+    def result(self, method: str, stop: str) -> OptimizeResult:
+        d = len(self.lower)
+        cols = list(zip(*self.rows)) if self.rows else [()] * 8
+        hist = OptimizeHistory(
+            iteration=np.asarray(cols[0], dtype=np.int64), best_f=np.asarray(cols[1], dtype=float),
+            iteration_best_f=np.asarray(cols[2], dtype=float), spread=np.asarray(cols[3], dtype=float),
+            nfev=np.asarray(cols[4], dtype=np.int64), nfail=np.asarray(cols[5], dtype=np.int64),
+            best_x=np.asarray(cols[6], dtype=float).reshape(-1, d), centre=np.asarray(cols[7], dtype=float).reshape(-1, d))
+        if self.stopped:
+            stop = "callback"
+        x = self.best_x if self.best_x is not None else np.full(d, np.nan)
+        return _make_result(method, x, self.best_f, len(self.rows), self.nfev, self.nfail, stop, hist)
+
+
+def _minimize_cma(tr: _Tracker, x0, population, iterations, seed) -> OptimizeResult:
+    """CMA-ES (pycma) in the unit box u ∈ [0, 1]^d, x = low + u (high − low); σ0 = 0.3,
+    mean at ``x0`` or the box centre; pycma's seed is ``seed + 1`` (pycma reads 0 as
+    "unseeded")."""
+    try:
+        import cma
+    except ImportError:
+        raise ImportError("method/optimizer 'cma' needs pycma: pip install 'flexarm[cma]'") from None
+    lo, w = tr.lower, tr.upper - tr.lower
+    u0 = np.full(len(lo), 0.5) if x0 is None else (np.asarray(x0) - lo) / w
+    es = cma.CMAEvolutionStrategy(u0, 0.3, {"bounds": [0.0, 1.0], "popsize": population, "maxiter": iterations,
+                                            "maxfevals": tr.budget, "seed": seed + 1, "verbose": -9})
+    try:
+        while not es.stop() and not tr.exhausted:
+            U = np.asarray(es.ask())
+            es.tell(list(U), list(tr(lo + np.clip(U, 0.0, 1.0) * w)))
+    except KeyboardInterrupt as e:
+        e.partial = tr.result("cma", "interrupted") if tr.rows else None
+        raise
+    stop = "max_evaluations" if tr.nfev >= tr.budget else ("max_iterations" if len(tr.rows) >= iterations
+                                                            else "tolerance")
+    return tr.result("cma", stop)
+
+
+def _minimize_de(tr: _Tracker, x0, population, iterations, seed) -> OptimizeResult:
+    """``scipy.optimize.differential_evolution`` (vectorized, deferred updating, no
+    polishing, tol = atol = 0 so that it spends its budget): total population
+    ``ceil(population / d) · d``, generations so that the evaluations stay within
+    ``population × iterations``."""
+    try:
+        from scipy.optimize import differential_evolution
+    except ImportError:
+        raise ImportError("method/optimizer 'de' needs SciPy: pip install scipy") from None
+    d = len(tr.lower)
+    popsize = max(1, math.ceil(population / d))
+    maxiter = max(0, tr.budget // (popsize * d) - 1)
+
+    def cb(intermediate_result):
+        return tr.exhausted
+
+    try:
+        differential_evolution(lambda X: tr(np.asarray(X).T), list(zip(tr.lower, tr.upper)), vectorized=True,
+                               updating="deferred", popsize=popsize, maxiter=maxiter, polish=False, tol=0.0,
+                               atol=0.0, rng=np.random.default_rng(seed), x0=x0, callback=cb)
+    except KeyboardInterrupt as e:
+        e.partial = tr.result("de", "interrupted") if tr.rows else None
+        raise
+    return tr.result("de", "max_evaluations" if tr.nfev >= tr.budget else "max_iterations")
+
+
+class BBBC:
+    """Big Bang - Big Crunch in ask/tell form (the Rust core's ``Bbbc`` state), in the
+    spirit of pycma::
+
+        es = BBBC(bounds, population=20, seed=0)
+        while not es.stop():
+            X = es.ask()                       # (n, d)
+            es.tell(X, [f(x) for x in X])
+        es.result                              # OptimizeResult
+
+    Same options as :func:`minimize` (``x0`` replaces the first candidate); the same
+    costs give the same bits as :func:`minimize`. ``tell`` takes the asked candidates
+    (checked) and their costs (non-finite = failed, penalised).
+    """
+
+    def __init__(self, bounds, x0=None, *, population: int = 50, iterations: int = 200,
+                 max_evaluations: Optional[int] = None, seed: int = 0, alpha: float = 1.0, crunch: str = "centre",
+                 elitism: bool = True, tol: Optional[float] = None, penalty: float = 1e30,
+                 shift_epsilon: float = 0.1):
+        lower, upper = _split_bounds(bounds)
+        self._state = _core.BbbcState(
+            lower, upper, population=_count("population", population), alpha=alpha,
+            max_iterations=_count("iterations", iterations),
+            max_evaluations=_count("max_evaluations", max_evaluations, optional=True), crunch=crunch,
+            elitism=elitism, tol=tol, seed=_count("seed", seed, low=0), penalty=penalty,
+            shift_epsilon=shift_epsilon, x0=_check_x0(x0, lower, upper))
+        self._asked: Optional[np.ndarray] = None
+
+    def ask(self) -> np.ndarray:
+        """The candidates of the next iteration, (n, d); the same until told."""
+        self._asked = self._state.ask()
+        return self._asked.copy()
+
+    def tell(self, solutions, values) -> OptimizeResult:
+        """The costs ``values`` of the asked ``solutions``; returns the iteration as an
+        ``intermediate_result`` (best so far, centre, spread)."""
+        X = np.asarray(solutions, dtype=float)
+        if self._asked is None or X.shape != self._asked.shape or not np.array_equal(X, self._asked):
+            raise ParameterError("invalid parameter `solutions`: must be the array the last ask() returned "
+                                 "(BB-BC's crunch uses its own candidates)")
+        self._asked = None
+        return _record_result(self._state.tell(np.asarray(values, dtype=float).ravel().tolist()))
+
+    def stop(self) -> Optional[str]:
+        """Why the run is over ("max_iterations", "max_evaluations", "tolerance") or None."""
+        return self._state.stop_reason
+
+    @property
+    def result(self) -> OptimizeResult:
+        """The outcome so far."""
+        raw = self._state.result()
+        if raw["stop_reason"] == "max_iterations" and self._state.stop_reason is None:
+            raw["stop_reason"] = "callback"  # stopped by the caller before its budget
+        return _from_core(raw)
+
+    def __repr__(self) -> str:
+        return f"BBBC(iteration {self._state.iteration}, stop {self._state.stop_reason!r})"
 
 
 # ---------------------------------------------------------------------------
@@ -245,7 +576,8 @@ class TuneResult:
     (penalised); ``history``: per iteration (``best_f``, ``spread``, ``centre``,
     ``best_x``, ... as :class:`OptimizeHistory`; ``nfail`` counts failed runs);
     ``scenario``: the input scenario with ``gains`` set, ready for
-    :func:`flexarm.simulate`; ``weights``: the cost weights used.
+    :func:`flexarm.simulate`; ``weights``: the cost weights used; ``optimizer``,
+    ``success`` and ``message`` as in :class:`OptimizeResult`.
     """
 
     gains: dict
@@ -261,6 +593,14 @@ class TuneResult:
     params: tuple
     bounds: tuple
     weights: dict
+    optimizer: str = "bbbc"
+    success: bool = True
+    message: str = ""
+
+    def __repr__(self) -> str:
+        gains = ", ".join(f"{k}={v:.6g}" for k, v in self.gains.items())
+        return (f"TuneResult({self.optimizer}: {gains}; cost {self.cost:.6g} (baseline {self.baseline_cost:.6g}), "
+                f"{self.nfev} runs ({self.nfail} failed), {self.nit} iterations, {self.stop_reason})")
 
 
 def _weights(weights: Optional[dict]) -> dict:
@@ -268,8 +608,6 @@ def _weights(weights: Optional[dict]) -> dict:
     if weights is not None:
         unknown = set(weights) - set(DEFAULT_WEIGHTS)
         if unknown:
-            from .errors import ParameterError
-
             raise ParameterError(
                 f"invalid parameter `weights` = {sorted(unknown)!r}: known keys: {', '.join(DEFAULT_WEIGHTS)}"
             )
@@ -309,8 +647,6 @@ def cost(result, weights: Optional[dict] = None) -> float:
 
 
 def _check_params(scenario, params) -> tuple:
-    from .errors import ParameterError
-
     if isinstance(params, str):
         params = (params,)
     names = tuple(str(p).lower() for p in params)
@@ -348,6 +684,7 @@ def tune(
     progress: Optional[bool] = None,
     evaluator: Optional[Callable[[list], list]] = None,
     max_steps: Optional[int] = DEFAULT_MAX_STEPS,
+    optimizer: str = "bbbc",
 ) -> TuneResult:
     """Tune controller gains of ``scenario`` with BB-BC on closed-loop runs (SPEC 5).
 
@@ -358,11 +695,14 @@ def tune(
     params : gain names of its controller, case-insensitive: adaptive ``kc1``,
         ``kc2``, ``ka``; nonadaptive ``kp``, ``kd``, ``ka``; pd ``pd_kp``, ``pd_kd``.
     bounds : (low, high) per name (as :func:`minimize`).
-    population, iterations, alpha, seed, crunch : BB-BC options (see :func:`minimize`);
-        elitism on, ``shift_epsilon`` 0.1.
+    population, iterations, alpha, seed, crunch : optimiser options (see
+        :func:`minimize`; ``alpha``, ``crunch`` are BB-BC's); BB-BC with elitism on,
+        ``shift_epsilon`` 0.1. The budget is ``population × iterations`` runs for every
+        optimiser.
     weights : cost weights (keys of :data:`DEFAULT_WEIGHTS`), see :func:`cost`.
     threads : rayon threads of the Rust path (None = all cores).
-    progress : tqdm bar; None = when stdout is a terminal.
+    progress : tqdm bar on stderr; None = when tqdm is installed and stderr is a
+        terminal, True forces it, False turns it off.
     evaluator : None runs every population in Rust (``_core.tune_scenario``, GIL
         released). A callable ``evaluator(list_of_scenarios) -> list_of_results``
         (e.g. :func:`flexarm.simulate_many` or a Dask-backed map) evaluates each
@@ -374,6 +714,22 @@ def tune(
         taking millions of steps. None keeps the scenario's own ``max_steps``. The budget
         is written into every candidate scenario, so the Rust path and an ``evaluator``
         see the same runs; the returned ``scenario`` keeps the input's budget.
+    optimizer : "bbbc" (default, the paper's Big Bang - Big Crunch), "cma" (CMA-ES,
+        ``pip install 'flexarm[cma]'``) or "de" (SciPy's differential evolution,
+        ``pip install 'flexarm[de]'``), through :func:`minimize`. "cma" and "de" run
+        each population through ``evaluator`` (None: :func:`flexarm.simulate_many` on
+        ``threads``, Rust, GIL released) and score it with :func:`cost`, the same
+        functional as the Rust path.
+
+    Warns
+    -----
+    :class:`flexarm.errors.FlatCostWarning` when the tuned and the baseline cost agree
+    to 5 significant digits; :class:`flexarm.errors.FailedCostWarning` when the best
+    candidate run failed (its cost is the failure penalty).
+
+    Ctrl-C raises ``KeyboardInterrupt`` within a fraction of a second; for
+    ``optimizer="bbbc"`` on the Rust path its ``partial`` attribute is the
+    :class:`TuneResult` of the completed iterations (None if none completed).
 
     Returns
     -------
@@ -400,45 +756,53 @@ def tune(
     w = _weights(weights)
     baseline_gains = {n: float(getattr(scen.controller, n)) for n in names}
 
-    bar = None
+    if optimizer not in METHODS:
+        raise ParameterError(f"invalid parameter `optimizer` = {optimizer!r}: one of {', '.join(map(repr, METHODS))}")
+    if optimizer != "bbbc" and evaluator is None:
+        from .closed_loop import simulate_many
+
+        def evaluator(ss: list) -> list:
+            return simulate_many(ss, threads=threads)
+
     nfail_hist: list = []
     failed = [0]
 
-    def on_iteration(rec: dict) -> None:
+    def on_iteration(rec) -> None:
         if evaluator is not None:
             nfail_hist.append(failed[0])
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(best=f"{rec['best_f']:.4g}", spread=f"{rec['spread']:.2g}", refresh=False)
+            bar.set_postfix(best=f"{rec['best_f']:.4g}", refresh=False)
         return None
 
-    if _want_progress(progress):
-        from tqdm.auto import tqdm
+    def outcome(raw: dict) -> TuneResult:
+        gains = {n: float(v) for n, v in raw["gains"].items()}
+        return _tune_result(original, names, lower, upper, w, gains, float(raw["best_f"]), baseline_gains,
+                            float(raw["baseline_cost"]), _from_core(raw), _history(raw["history"]))
 
-        bar = tqdm(total=iterations, desc=f"tune {'/'.join(names)}", unit="it")
+    bar = _progress.bar(progress, iterations, f"tune {'/'.join(names)}")
     try:
         if evaluator is None:
-            raw = _core.tune_scenario(
-                scen.to_dict(), list(names), lower, upper,
-                population=population, iterations=iterations, alpha=alpha, seed=int(seed),
-                crunch=crunch, weights=w, threads=threads, callback=on_iteration, max_steps=max_steps,
-            )
-            gains = {n: float(v) for n, v in raw["gains"].items()}
-            best, nfev, nfail = float(raw["best_f"]), int(raw["evaluations"]), int(raw["failed"])
-            nit, stop = int(raw["iterations"]), str(raw["stop_reason"])
-            baseline_cost = float(raw["baseline_cost"])
-            h = raw["history"]
-            hist_nfail = h["failed"]
+            try:
+                raw = _core.tune_scenario(
+                    scen.to_dict(), list(names), lower, upper,
+                    population=population, iterations=iterations, alpha=alpha, seed=int(seed),
+                    crunch=crunch, weights=w, threads=threads, callback=on_iteration, max_steps=max_steps,
+                )
+            except KeyboardInterrupt as e:
+                p = getattr(e, "partial", None)
+                e.partial = outcome(p) if isinstance(p, dict) and p["iterations"] > 0 else None
+                raise
+            result = outcome(raw)
         else:
             for j, n in enumerate(names):  # the core checks these on the Rust path
                 lo_ok = lower[j] > 0 if n in _POSITIVE_GAINS else lower[j] >= 0
                 if not lo_ok:
-                    from .errors import ParameterError
-
                     raise ParameterError(f"invalid parameter `{n}` = {lower[j]}: must be finite and "
                                          f"{'> 0' if n in _POSITIVE_GAINS else '>= 0'}")
 
-            def batch_fun(X: np.ndarray) -> list:
+            def batch_fun(X: np.ndarray) -> list:  # X: (d, S), SciPy's vectorized layout
+                X = X.T
                 results = evaluator([_set_gains(scen, names, x) for x in X])
                 if len(results) != len(X):
                     from .errors import ShapeError
@@ -453,36 +817,58 @@ def tune(
                 return out
 
             baseline_cost = cost(evaluator([scen])[0], w)
+            x0 = [baseline_gains[n] for n in names] if optimizer == "cma" else None
+            if x0 is not None and not all(lo <= v <= hi for v, lo, hi in zip(x0, lower, upper)):
+                x0 = None
             res = minimize(
-                batch_fun, list(zip(lower, upper)), population=population, iterations=iterations,
-                alpha=alpha, seed=seed, crunch=crunch, callback=on_iteration, progress=False, batch=True,
+                batch_fun, x0, bounds=list(zip(lower, upper)), method=optimizer, population=population,
+                iterations=iterations, alpha=alpha, seed=seed, crunch=crunch, vectorized=True,
+                callback=lambda r: on_iteration({"best_f": r.fun}), progress=False,
             )
-            gains = {n: float(v) for n, v in zip(names, res.x)}
-            best, nfev, nfail, nit, stop = res.fun, res.nfev, failed[0], res.nit, res.stop_reason
+            res.nfail = failed[0]
             hh = res.history
-            h = {"iteration": hh.iteration, "best_f": hh.best_f, "iteration_best_f": hh.iteration_best_f,
-                 "spread": hh.spread, "evaluations": hh.nfev, "best_x": hh.best_x, "centre": hh.centre}
-            hist_nfail = np.asarray(nfail_hist, dtype=np.int64)
+            history = OptimizeHistory(
+                iteration=hh.iteration, best_f=hh.best_f, iteration_best_f=hh.iteration_best_f, spread=hh.spread,
+                nfev=hh.nfev, nfail=np.asarray(nfail_hist, dtype=np.int64), best_x=hh.best_x, centre=hh.centre)
+            gains = {n: float(v) for n, v in zip(names, res.x)}
+            result = _tune_result(original, names, lower, upper, w, gains, res.fun, baseline_gains, baseline_cost,
+                                  res, history)
     finally:
         if bar is not None:
             bar.close()
+    _warn_cost(result)
+    return result
 
-    history = OptimizeHistory(
-        iteration=h["iteration"], best_f=h["best_f"], iteration_best_f=h["iteration_best_f"],
-        spread=h["spread"], nfev=h["evaluations"], nfail=hist_nfail, best_x=h["best_x"], centre=h["centre"],
-    )
+
+def _tune_result(original, names, lower, upper, w, gains, best, baseline_gains, baseline_cost,
+                 res: OptimizeResult, history: OptimizeHistory) -> "TuneResult":
     return TuneResult(
         gains=gains,
         cost=best,
         baseline_gains=baseline_gains,
         baseline_cost=baseline_cost,
-        nfev=nfev,
-        nfail=nfail,
-        nit=nit,
-        stop_reason=stop,
+        nfev=res.nfev,
+        nfail=res.nfail,
+        nit=res.nit,
+        stop_reason=res.stop_reason,
         history=history,
         scenario=_set_gains(original, names, [gains[n] for n in names]),
         params=names,
         bounds=tuple(zip(lower, upper)),
         weights=w,
+        optimizer=res.method,
+        success=bool(res.success),
+        message=res.message,
     )
+
+
+def _warn_cost(r: "TuneResult") -> None:
+    penalty = r.weights["diverged_penalty"]
+    if r.cost >= penalty:
+        warnings.warn(f"tune: the best of {r.nfev} candidate runs failed (cost {r.cost:.6g} is the failure "
+                      f"penalty): no gains in the bounds {r.bounds} give a run that finishes ok",
+                      FailedCostWarning, stacklevel=3)
+    elif f"{r.cost:.5g}" == f"{r.baseline_cost:.5g}":
+        warnings.warn(f"tune: the tuned cost {r.cost:.6g} equals the baseline cost {r.baseline_cost:.6g} to 5 "
+                      f"digits: the cost is flat in {', '.join(r.params)} over these bounds (or the budget of "
+                      f"{r.nfev} runs is too small)", FlatCostWarning, stacklevel=3)

@@ -89,6 +89,9 @@ pub struct BbbcOptions {
     pub shift_epsilon: f64,
     /// Seed of all random draws (default 0).
     pub seed: u64,
+    /// Initial guess: replaces candidate 0 of the first Big Bang (default `None`; as
+    /// SciPy's `differential_evolution(x0=...)`). Must lie in the box.
+    pub x0: Option<Vec<f64>>,
 }
 
 impl Default for BbbcOptions {
@@ -104,6 +107,7 @@ impl Default for BbbcOptions {
             penalty: 1e30,
             shift_epsilon: 0.1,
             seed: 0,
+            x0: None,
         }
     }
 }
@@ -247,59 +251,155 @@ where
     B: FnMut(&[Vec<f64>]) -> Vec<f64>,
     C: FnMut(&IterationRecord) -> ControlFlow<()>,
 {
-    opts.validate()?;
-    check_bounds(lower, upper)?;
-    let d = lower.len();
-    check_population_size(opts.population, d)?;
-    let width: Vec<f64> = lower.iter().zip(upper).map(|(l, u)| u - l).collect();
+    let mut state = Bbbc::new(lower, upper, opts)?;
+    while state.stop_reason().is_none() {
+        let raw = eval(state.ask());
+        if interrupt::requested() {
+            state.stop(StopReason::Interrupted);
+            break;
+        }
+        if on_iteration(state.tell(&raw)?).is_break() {
+            state.stop(StopReason::Callback);
+        }
+    }
+    Ok(state.into_result())
+}
 
-    let mut best_x: Vec<f64> = Vec::new();
-    let mut best_f = f64::INFINITY;
-    let mut centre: Vec<f64> = Vec::new();
-    let mut evaluations = 0usize;
-    let mut failed = 0usize;
-    let mut history = Vec::new();
-    let mut stop_reason = StopReason::MaxIterations;
+/// The BB-BC run as a state machine (ask/tell, in the spirit of pycma): [`Bbbc::ask`]
+/// gives the candidates of the next iteration, [`Bbbc::tell`] takes their costs (in
+/// order) and performs the Big Crunch. [`minimize_batch_with`] is this loop; driving it
+/// by hand gives the same bits for the same costs.
+#[derive(Debug, Clone)]
+pub struct Bbbc {
+    opts: BbbcOptions,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    width: Vec<f64>,
+    best_x: Vec<f64>,
+    best_f: f64,
+    centre: Vec<f64>,
+    evaluations: usize,
+    failed: usize,
+    history: Vec<IterationRecord>,
+    /// Candidates asked for and not yet told.
+    pending: Option<Vec<Vec<f64>>>,
+    stop: Option<StopReason>,
+}
 
-    for k in 1..=opts.max_iterations {
-        let n = match opts.max_evaluations {
-            Some(m) => opts.population.min(m - evaluations),
-            None => opts.population,
+impl Bbbc {
+    /// Checks the options and the box (errors name the field); no candidate is drawn yet.
+    pub fn new(lower: &[f64], upper: &[f64], opts: &BbbcOptions) -> Result<Self> {
+        opts.validate()?;
+        check_bounds(lower, upper)?;
+        check_population_size(opts.population, lower.len())?;
+        if let Some(x0) = &opts.x0 {
+            if x0.len() != lower.len() {
+                return Err(FlexError::shape("x0", x0.len(), format!("{} (one entry per bound)", lower.len())));
+            }
+            for (j, &v) in x0.iter().enumerate() {
+                if !(lower[j] <= v && v <= upper[j]) {
+                    return Err(FlexError::param(format!("x0[{j}]"), v, format!("must lie in the box [{}, {}]", lower[j], upper[j])));
+                }
+            }
+        }
+        Ok(Bbbc {
+            opts: opts.clone(),
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+            width: lower.iter().zip(upper).map(|(l, u)| u - l).collect(),
+            best_x: Vec::new(),
+            best_f: f64::INFINITY,
+            centre: Vec::new(),
+            evaluations: 0,
+            failed: 0,
+            history: Vec::new(),
+            pending: None,
+            stop: None,
+        })
+    }
+
+    /// Dimension d of the box.
+    pub fn dim(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// Index of the iteration [`Bbbc::ask`] draws (1-based).
+    pub fn iteration(&self) -> usize {
+        self.history.len() + 1
+    }
+
+    /// Why the run is over (budget, tolerance), or `None` while it goes on.
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.stop
+    }
+
+    /// The iterations told so far.
+    pub fn history(&self) -> &[IterationRecord] {
+        &self.history
+    }
+
+    /// Big Bang: the candidates of the next iteration (the same ones again until they
+    /// are told). Empty once the run is over.
+    pub fn ask(&mut self) -> &[Vec<f64>] {
+        if self.stop.is_some() {
+            return &[];
+        }
+        if self.pending.is_none() {
+            self.pending = Some(self.draw());
+        }
+        self.pending.as_deref().unwrap_or(&[])
+    }
+
+    fn draw(&self) -> Vec<Vec<f64>> {
+        let k = self.iteration();
+        let (lower, upper, d) = (&self.lower, &self.upper, self.lower.len());
+        let n = match self.opts.max_evaluations {
+            Some(m) => self.opts.population.min(m - self.evaluations),
+            None => self.opts.population,
         };
-        // Big Bang: per-candidate random streams, independent of evaluation order.
-        let points: Vec<Vec<f64>> = (0..n)
+        // Per-candidate random streams, independent of evaluation order.
+        (0..n)
             .map(|i| {
-                let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(opts.seed, k as u64, i as u64));
-                if k == 1 {
+                let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(self.opts.seed, k as u64, i as u64));
+                if let (1, 0, Some(x0)) = (k, i, &self.opts.x0) {
+                    x0.clone()
+                } else if k == 1 {
                     (0..d).map(|j| rng.random_range(lower[j]..upper[j])).collect()
                 } else {
-                    let scale = opts.alpha / (k - 1) as f64;
+                    let scale = self.opts.alpha / (k - 1) as f64;
                     (0..d)
                         .map(|j| {
                             let r: f64 = rng.sample(StandardNormal);
-                            (centre[j] + scale * r * width[j]).clamp(lower[j], upper[j])
+                            (self.centre[j] + scale * r * self.width[j]).clamp(lower[j], upper[j])
                         })
                         .collect()
                 }
             })
-            .collect();
+            .collect()
+    }
 
-        let raw = eval(&points);
-        if interrupt::requested() {
-            stop_reason = StopReason::Interrupted;
-            break;
-        }
+    /// Evaluation + Big Crunch of the asked candidates with their costs `raw` (in
+    /// order; non-finite = failed, penalised). Errors if nothing was asked or `raw` has
+    /// the wrong length.
+    pub fn tell(&mut self, raw: &[f64]) -> Result<&IterationRecord> {
+        let Some(points) = self.pending.take() else {
+            return Err(FlexError::Unsupported("BB-BC tell: no candidates were asked for (call ask first)".into()));
+        };
+        let n = points.len();
         if raw.len() != n {
-            return Err(FlexError::shape("batch evaluator output", raw.len(), n));
+            let got = raw.len();
+            self.pending = Some(points);
+            return Err(FlexError::shape("batch evaluator output", got, n));
         }
-        evaluations += n;
+        let opts = &self.opts;
+        self.evaluations += n;
         let costs: Vec<f64> = raw
             .iter()
             .map(|&c| {
                 if c.is_finite() {
                     c
                 } else {
-                    failed += 1;
+                    self.failed += 1;
                     opts.penalty
                 }
             })
@@ -313,10 +413,10 @@ where
             }
         }
         // The elite is the best point of the previous iterations.
-        let elite = if best_x.is_empty() { None } else { Some((best_x.clone(), best_f)) };
-        if elite.is_none() || costs[it_best] < best_f {
-            best_f = costs[it_best];
-            best_x = points[it_best].clone();
+        let elite = if self.best_x.is_empty() { None } else { Some((self.best_x.clone(), self.best_f)) };
+        if elite.is_none() || costs[it_best] < self.best_f {
+            self.best_f = costs[it_best];
+            self.best_x = points[it_best].clone();
         }
 
         // Big Crunch over the candidates plus (elitism) the elite.
@@ -326,7 +426,7 @@ where
             set_x.push(ex);
             set_f.push(*ef);
         }
-        centre = match opts.crunch {
+        self.centre = match opts.crunch {
             Crunch::Best => {
                 let mut b = 0;
                 for i in 1..set_f.len() {
@@ -338,46 +438,49 @@ where
             }
             Crunch::CentreOfMass => centre_of_mass(&set_x, &set_f, opts.shift_epsilon),
         };
-        let spread = spread(&points, &centre, &width);
+        let spread = spread(&points, &self.centre, &self.width);
 
-        let rec = IterationRecord {
-            iteration: k,
-            best_f,
-            best_x: best_x.clone(),
-            iteration_best_f: costs[it_best],
-            centre: centre.clone(),
-            spread,
-            evaluations,
-            failed_evaluations: failed,
+        let k = self.iteration();
+        self.stop = if opts.tol.is_some_and(|t| spread < t) {
+            Some(StopReason::Tolerance)
+        } else if opts.max_evaluations.is_some_and(|m| self.evaluations >= m) {
+            Some(StopReason::MaxEvaluations)
+        } else if k >= opts.max_iterations {
+            Some(StopReason::MaxIterations)
+        } else {
+            None
         };
-        let flow = on_iteration(&rec);
-        history.push(rec);
-
-        if flow.is_break() {
-            stop_reason = StopReason::Callback;
-            break;
-        }
-        if let Some(t) = opts.tol {
-            if spread < t {
-                stop_reason = StopReason::Tolerance;
-                break;
-            }
-        }
-        if opts.max_evaluations.is_some_and(|m| evaluations >= m) {
-            stop_reason = StopReason::MaxEvaluations;
-            break;
-        }
+        self.history.push(IterationRecord {
+            iteration: k,
+            best_f: self.best_f,
+            best_x: self.best_x.clone(),
+            iteration_best_f: costs[it_best],
+            centre: self.centre.clone(),
+            spread,
+            evaluations: self.evaluations,
+            failed_evaluations: self.failed,
+        });
+        Ok(&self.history[k - 1])
     }
 
-    Ok(BbbcResult {
-        best_x,
-        best_f,
-        evaluations,
-        failed_evaluations: failed,
-        iterations: history.len(),
-        history,
-        stop_reason,
-    })
+    /// Ends the run early with `reason` (e.g. a caller's own stop criterion).
+    pub fn stop(&mut self, reason: StopReason) {
+        self.stop = Some(reason);
+        self.pending = None;
+    }
+
+    /// The outcome so far (the best point of the iterations told).
+    pub fn into_result(self) -> BbbcResult {
+        BbbcResult {
+            best_x: self.best_x,
+            best_f: self.best_f,
+            evaluations: self.evaluations,
+            failed_evaluations: self.failed,
+            iterations: self.history.len(),
+            history: self.history,
+            stop_reason: self.stop.unwrap_or(StopReason::MaxIterations),
+        }
+    }
 }
 
 /// `population × d` must not exceed [`MAX_POPULATION_VALUES`].
@@ -743,6 +846,33 @@ mod tests {
             &ok,
         );
         assert!(e.is_err() && !called);
+    }
+
+    #[test]
+    fn ask_tell_by_hand_equals_minimize_and_x0_is_the_first_candidate() {
+        let f = |x: &[f64]| rosenbrock(x) + (3.0 * x[0]).sin();
+        let opts = BbbcOptions { population: 9, max_iterations: 25, seed: 5, ..Default::default() };
+        let mut st = Bbbc::new(&[-2.0; 3], &[2.0; 3], &opts).unwrap();
+        let mut asked = 0;
+        while st.stop_reason().is_none() {
+            let costs: Vec<f64> = st.ask().iter().map(|x| f(x)).collect();
+            asked += costs.len();
+            // Asking again without telling gives the same candidates.
+            let again: Vec<f64> = st.ask().iter().map(|x| f(x)).collect();
+            assert_eq!(costs, again);
+            st.tell(&costs).unwrap();
+        }
+        assert!(st.ask().is_empty());
+        assert!(st.tell(&[]).is_err());
+        let r = st.into_result();
+        assert_eq!(asked, 9 * 25);
+        assert_eq!(bits(&r), bits(&minimize(f, &[-2.0; 3], &[2.0; 3], &opts).unwrap()));
+
+        let x0 = vec![1.0, 1.0, 1.0];
+        let mut st = Bbbc::new(&[-2.0; 3], &[2.0; 3], &BbbcOptions { x0: Some(x0.clone()), ..opts.clone() }).unwrap();
+        assert_eq!(st.ask()[0], x0);
+        let e = Bbbc::new(&[-2.0; 3], &[2.0; 3], &BbbcOptions { x0: Some(vec![3.0, 0.0, 0.0]), ..opts }).unwrap_err();
+        assert!(e.to_string().contains("`x0[0]`"), "{e}");
     }
 
     #[test]

@@ -222,6 +222,7 @@ fn options(
     seed: u64,
     penalty: f64,
     shift_epsilon: f64,
+    x0: Option<Vec<f64>>,
 ) -> PyResult<BbbcOptions> {
     Ok(BbbcOptions {
         population,
@@ -234,6 +235,7 @@ fn options(
         penalty,
         shift_epsilon,
         seed,
+        x0,
     })
 }
 
@@ -244,7 +246,7 @@ fn options(
 #[pyfunction]
 #[pyo3(signature = (
     fun, lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1
+    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn bbbc_minimize<'py>(
@@ -263,8 +265,9 @@ fn bbbc_minimize<'py>(
     callback: Option<Py<PyAny>>,
     penalty: f64,
     shift_epsilon: f64,
+    x0: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon)?;
+    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
     let r = run(py, &fun, false, &lower, &upper, &opts, callback.as_ref())?;
     result_dict(py, &r)
 }
@@ -276,7 +279,7 @@ fn bbbc_minimize<'py>(
 #[pyfunction]
 #[pyo3(signature = (
     batch_fun, lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1
+    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn bbbc_minimize_batch<'py>(
@@ -295,13 +298,94 @@ fn bbbc_minimize_batch<'py>(
     callback: Option<Py<PyAny>>,
     penalty: f64,
     shift_epsilon: f64,
+    x0: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon)?;
+    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
     let r = run(py, &batch_fun, true, &lower, &upper, &opts, callback.as_ref())?;
     result_dict(py, &r)
 }
 
+/// BB-BC as an ask/tell state (`flexarm_core::bbbc::Bbbc`): `ask()` gives the next
+/// iteration's candidates as an (n, d) array (the same until told), `tell(costs)`
+/// takes their n costs and returns the iteration record; `stop_reason` is None while
+/// the run goes on; `result()` is the result dict of `bbbc_minimize`.
+#[pyclass(name = "BbbcState", module = "flexarm._core")]
+struct PyBbbcState {
+    inner: Mutex<bbbc::Bbbc>,
+}
+
+impl PyBbbcState {
+    fn state(&self) -> PyResult<std::sync::MutexGuard<'_, bbbc::Bbbc>> {
+        self.inner.lock().map_err(|_| PyValueError::new_err("BbbcState: poisoned by an earlier panic"))
+    }
+}
+
+#[pymethods]
+impl PyBbbcState {
+    #[new]
+    #[pyo3(signature = (
+        lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
+        crunch="centre", elitism=true, tol=None, seed=0, penalty=1e30, shift_epsilon=0.1, x0=None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        population: usize,
+        alpha: f64,
+        max_iterations: usize,
+        max_evaluations: Option<usize>,
+        crunch: &str,
+        elitism: bool,
+        tol: Option<f64>,
+        seed: u64,
+        penalty: f64,
+        shift_epsilon: f64,
+        x0: Option<Vec<f64>>,
+    ) -> PyResult<Self> {
+        let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
+        Ok(PyBbbcState { inner: Mutex::new(bbbc::Bbbc::new(&lower, &upper, &opts).map_err(to_py)?) })
+    }
+
+    /// The candidates of the next iteration, an (n, d) array; (0, d) once stopped.
+    fn ask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mut st = self.state()?;
+        let d = st.dim();
+        let pts = st.ask();
+        if pts.is_empty() {
+            return Ok(PyArray2::zeros(py, [0, d], false));
+        }
+        PyArray2::from_vec2(py, pts).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// Takes the costs of the asked candidates (in order); returns the iteration record.
+    fn tell<'py>(&self, py: Python<'py>, costs: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let mut st = self.state()?;
+        let rec = st.tell(&costs).map_err(to_py)?;
+        record_dict(py, rec)
+    }
+
+    /// Why the run stopped ("max_iterations", "max_evaluations", "tolerance") or None.
+    #[getter]
+    fn stop_reason(&self) -> PyResult<Option<&'static str>> {
+        Ok(self.state()?.stop_reason().map(|r| r.as_str()))
+    }
+
+    /// 1-based index of the iteration `ask` draws.
+    #[getter]
+    fn iteration(&self) -> PyResult<usize> {
+        Ok(self.state()?.iteration())
+    }
+
+    /// The outcome so far, as the result dict of `bbbc_minimize`.
+    fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.state()?.clone().into_result();
+        result_dict(py, &r)
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyBbbcState>()?;
     m.add_function(wrap_pyfunction!(bbbc_minimize, m)?)?;
     m.add_function(wrap_pyfunction!(bbbc_minimize_batch, m)?)?;
     Ok(())
