@@ -148,7 +148,7 @@ class Counted:
 def run_bbbc(fc, d, seed, crunch):
     from flexarm.optimize import minimize
 
-    minimize(fc, [(-fc.h, fc.h)] * d, population=BBBC_POP, iterations=10**9,
+    minimize(fc, bounds=[(-fc.h, fc.h)] * d, population=BBBC_POP, iterations=10**9,
              max_evaluations=fc.budget, crunch=crunch, seed=seed, progress=False)
 
 
@@ -317,7 +317,12 @@ def main():
     ap.add_argument("--quick", action="store_true", help="d = 2, 10 only, 3 seeds (smoke run)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bbbc_benchmark.md"))
+    ap.add_argument("--summary-only", action="store_true",
+                    help=f"only rewrite the packaged summary ({PACKAGED}) from the existing --out file")
     args = ap.parse_args()
+    if args.summary_only:
+        write_summary(Path(args.out))
+        return 0
 
     dims = (2, 10) if args.quick else DIMS
     seeds = SEEDS[:3] if args.quick else SEEDS
@@ -431,6 +436,23 @@ def main():
         text = text.replace("<!-- FINDINGS -->", found, 1)
     path.write_text(text + "\n")
     print(text)
+    write_summary(path)
+
+
+#: Package data read by ``python -m flexarm.reproduce`` for claim 9 outside a checkout.
+PACKAGED = Path(__file__).resolve().parents[1] / "python" / "flexarm" / "data" / "bbbc_benchmark.json"
+
+
+def write_summary(md: Path) -> None:
+    """The head-to-head counts of ``md`` as the packaged JSON summary."""
+    import json
+
+    from flexarm.reproduce import head_to_head
+
+    rows = head_to_head(md.read_text(encoding="utf-8"))
+    PACKAGED.parent.mkdir(parents=True, exist_ok=True)
+    PACKAGED.write_text(json.dumps({"source": f"benchmarks/results/{md.name}", "head_to_head": rows}, indent=1) + "\n")
+    print(f"summary written to {PACKAGED}")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,6 @@ EXTRAS = [
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png", "spillover.png",
     "torque_reading.png", "comparison_optimised.png", "animation_frame.png",
 ]
-VERDICTS = {"holds", "holds partly", "does not hold"}
 
 
 def _run(args, timeout, cwd):
@@ -46,7 +45,8 @@ def _run(args, timeout, cwd):
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
     t0 = time.perf_counter()
-    p = _run(["-m", "flexarm.reproduce", "--quick", "--out", str(out), "--seed", "3", "--repo-root", str(REPO)],
+    p = _run(["-m", "flexarm.reproduce", "--quick", "--verbose", "--out", str(out), "--seed", "3", "--repo-root",
+              str(REPO)],
              timeout=120, cwd=out)
     elapsed = time.perf_counter() - t0
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
@@ -90,12 +90,20 @@ def test_claims_table_complete_and_from_the_run(quick):
     rows = _claims_rows(report)
     assert [r[0] for r in rows] == [str(i) for i in range(1, 10)]
     for r in rows:
-        assert r[3] in VERDICTS, r
         assert re.search(r"\d", r[2]), f"claim {r[0]} has no measured numbers: {r[2]}"
     # FEM frequencies of the model facts
     assert "322.5" in rows[7][2] and "245.3" in rows[7][2]
     # claim 9 comes from the benchmark file, and says so
     assert "bbbc_benchmark.md" in rows[8][2] and "not this run" in rows[8][2]
+    # ... and its verdict follows from the file's head-to-head counts: the classical GA
+    # (PyGAD) is beaten on more problems than it wins, the real-coded GA (DEAP) is not.
+    md = (REPO / "benchmarks" / "results" / "bbbc_benchmark.md").read_text(encoding="utf-8")
+    counts = {m.group(1): (int(m.group(2)), int(m.group(4)))
+              for m in re.finditer(r"^\| (GA \([^)]*\)) \| (\d+) \| (\d+) \| (\d+) \|", md, re.M)}
+    classic, real = counts["GA (PyGAD, classic)"], counts["GA (DEAP, SBX)"]
+    expected = {(True, True): "holds", (False, False): "does not hold"}.get(
+        (classic[0] > classic[1], real[0] > real[1]), "holds partly")
+    assert rows[8][3] == expected
     # a number only this run can produce: the tuned gains printed on stdout
     m = re.search(r"adaptive-case1: Kc1 = ([0-9.]+), Kc2 = ([0-9.]+)", stdout)
     assert m, stdout
@@ -133,3 +141,46 @@ def test_cli_simulate_toml(tmp_path):
     r = load(npz)
     assert r.t[-1] == pytest.approx(0.5)
     assert png.stat().st_size > 1000
+
+
+def test_claim9_outside_a_checkout_uses_the_packaged_summary_or_says_not_measured(tmp_path, monkeypatch):
+    from flexarm import reproduce
+
+    # A package location and working directory with no checkout above them.
+    pkg = tmp_path / "site" / "flexarm"
+    (pkg / "data").mkdir(parents=True)
+    monkeypatch.setattr(reproduce, "__file__", str(pkg / "reproduce.py"))
+    monkeypatch.chdir(tmp_path)
+    row = reproduce._claim9(reproduce._benchmark_claim9(None))
+    assert row["verdict"] == "not measured" and "not measured" in row["measured"]
+    # With the summary the wheel ships, the verdict is the one the checkout's file gives.
+    shipped = REPO / "python" / "flexarm" / reproduce.PACKAGED_BENCHMARK
+    (pkg / reproduce.PACKAGED_BENCHMARK).write_bytes(shipped.read_bytes())
+    row = reproduce._claim9(reproduce._benchmark_claim9(None))
+    md = (REPO / "benchmarks" / "results" / "bbbc_benchmark.md").read_text(encoding="utf-8")
+    assert "shipped with flexarm" in row["measured"]
+    assert row == {**reproduce._claim9(("the benchmark summary shipped with flexarm (of benchmarks/results/"
+                                        "bbbc_benchmark.md)", reproduce.head_to_head(md)))}
+
+
+def test_reproduce_log_levels(capsys):
+    from flexarm import reproduce
+
+    for verbosity, shown in ((-1, set()), (0, {"info"}), (1, {"info", "debug"})):
+        reproduce.configure_logging(verbosity)
+        reproduce.logger.info("info")
+        reproduce.logger.debug("debug")
+        assert set(capsys.readouterr().out.split()) == shown
+
+
+def test_cli_failing_run_prints_message_not_traceback(tmp_path):
+    from flexarm import scenarios
+
+    toml = tmp_path / "bad.toml"
+    scenarios.adaptive_case1().replace(t_end=0.5, dt_out=1e-9).to_toml(toml)
+    p = _run(["-m", "flexarm", "simulate", str(toml)], timeout=60, cwd=tmp_path)
+    assert p.returncode == 1
+    assert "Traceback" not in p.stderr
+    assert p.stderr.startswith("flexarm: ") and "`dt_out`" in p.stderr and "1000000" in p.stderr
+    p = _run(["-m", "flexarm", "tune", str(tmp_path / "missing.toml")], timeout=60, cwd=tmp_path)
+    assert p.returncode == 1 and p.stderr.startswith("flexarm: ") and "Traceback" not in p.stderr

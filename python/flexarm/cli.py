@@ -71,6 +71,7 @@ def _cmd_reproduce(args) -> int:
         argv += ["--jobs", str(args.jobs)]
     if args.repo_root:
         argv += ["--repo-root", args.repo_root]
+    argv += ["--quiet"] * args.quiet + ["--verbose"] * args.verbose
     return reproduce.main(argv)
 
 
@@ -167,14 +168,31 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+def _dispatch(argv: list) -> int:
     if argv[:1] == ["sweep"]:
         from .sweep import main as sweep_main
 
         return int(sweep_main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
+
+
+def main(argv=None) -> int:
+    """Runs one subcommand. A failing run prints ``flexarm: <message>`` on stderr and
+    returns 1 (Ctrl-C: ``flexarm: interrupted``, 130), never a traceback; usage errors
+    exit 2 as argparse does."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt:
+        print("flexarm: interrupted", file=sys.stderr)
+        return 130
+    except (ArithmeticError, ImportError, LookupError, OSError, RuntimeError, TypeError, ValueError) as e:
+        from .errors import FlexarmError
+
+        what = "" if isinstance(e, (FlexarmError, OSError)) else f"{type(e).__name__}: "
+        print(f"flexarm: {what}{e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -29,6 +29,8 @@ import html
 import math
 import os
 import pathlib
+import json
+import logging
 import re
 import sys
 import time
@@ -86,6 +88,13 @@ DAMPED_T_END = 20.0
 # small utilities
 
 
+#: Progress and results of the reproduction go to this logger: stages, the claims table
+#: and the summary at INFO, the details of every stage at DEBUG. ``main`` prints INFO
+#: (``--verbose``: DEBUG, ``--quiet``: warnings only) to stdout; a library call of
+#: :func:`run` shows what the caller's logging configuration shows.
+logger = logging.getLogger("flexarm.reproduce")
+
+
 class _Log:
     def __init__(self, total_stages: int):
         self.t0 = time.perf_counter()
@@ -94,10 +103,10 @@ class _Log:
 
     def stage(self, name: str):
         self.n += 1
-        print(f"[{self.n}/{self.total}] {name}  (t = {self.elapsed():.1f} s)", flush=True)
+        logger.info("[%d/%d] %s  (t = %.1f s)", self.n, self.total, name, self.elapsed())
 
     def info(self, text: str):
-        print("      " + text, flush=True)
+        logger.debug("      %s", text)
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
@@ -226,6 +235,29 @@ def _payload_scen(base: S.Scenario, m: float) -> S.Scenario:
                              "plant.payload_mass": float(m), "controller.model": nominal})
 
 
+def _claim9(bm) -> dict:
+    """Claim 9's row from :func:`_benchmark_claim9`'s outcome ("not measured" for None)."""
+    claim = "BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])"
+    if bm is None:
+        return dict(id="9", claim=claim, measured="no benchmark results (neither benchmarks/results/bbbc_benchmark.md "
+                    "nor the packaged summary): not measured", verdict=NOT_MEASURED, reading="not measured",
+                    envelope="–")
+    source, rows = bm
+    cl = next((v for k, v in rows.items() if "classic" in k.lower()), None)
+    rc = next((v for k, v in rows.items() if "sbx" in k.lower()), None)
+    cm = next((v for k, v in rows.items() if "cma" in k.lower()), None)
+    beats_classic = cl is not None and cl[0] > cl[2]
+    beats_real = rc is not None and rc[0] > rc[2]
+    meas = "; ".join(f"vs {k}: better on {v[0]}, equal {v[1]}, worse {v[2]}" for k, v in rows.items())
+    return dict(id="9", claim=claim,
+                measured=f"from {source} (not this run; median error over 5 seeds, problems of 42): {meas}",
+                verdict=_verdict(int(beats_classic) + int(beats_real), 2),
+                reading=f"classical GA (PyGAD): {'beaten' if beats_classic else 'not beaten'}; real-coded GA "
+                        f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
+                        + (f"; CMA-ES better on {cm[2]}" if cm else ""),
+                envelope="benchmark functions (no arm run)")
+
+
 # --------------------------------------------------------------------------------------
 # report blocks → Markdown and HTML
 
@@ -311,7 +343,28 @@ class Report:
 # claim 9 from the benchmark file
 
 
+def head_to_head(text: str) -> dict:
+    """The head-to-head table of ``benchmarks/results/bbbc_benchmark.md``: other method →
+    (BB-BC better, equal, worse) problem counts (the first table of that shape is
+    BB-BC (centre) against each other method)."""
+    rows = {}
+    for m in re.finditer(r"^\|\s*(GA \([^)]*\)|CMA-ES[^|]*|DE \(SciPy\)|random search)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|"
+                         r"\s*(\d+)\s*\|", text, re.M):
+        name = m.group(1).strip()
+        if name not in rows:
+            rows[name] = tuple(int(m.group(k)) for k in (2, 3, 4))
+    return rows
+
+
+#: The benchmark summary shipped with the package (written by benchmarks/bbbc_benchmark.py).
+PACKAGED_BENCHMARK = "data/bbbc_benchmark.json"
+
+
 def _benchmark_claim9(root: Optional[pathlib.Path]):
+    """(where the numbers come from, head-to-head rows) for claim 9, or None: the
+    checkout's ``benchmarks/results/bbbc_benchmark.md`` (``root``, else searched from
+    the package location and the working directory), else the summary shipped as
+    package data (:data:`PACKAGED_BENCHMARK`)."""
     cands = []
     if root is not None:
         cands.append(root / "benchmarks" / "results" / "bbbc_benchmark.md")
@@ -319,16 +372,17 @@ def _benchmark_claim9(root: Optional[pathlib.Path]):
     cands += [p / "benchmarks" / "results" / "bbbc_benchmark.md" for p in here.parents]
     cands += [p / "benchmarks" / "results" / "bbbc_benchmark.md" for p in [pathlib.Path.cwd(), *pathlib.Path.cwd().parents]]
     path = next((c for c in cands if c.exists()), None)
-    if path is None:
-        return None
-    text = path.read_text(encoding="utf-8")
-    rows = {}
-    for m in re.finditer(r"^\|\s*(GA \([^)]*\)|CMA-ES[^|]*|DE \(SciPy\)|random search)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|"
-                         r"\s*(\d+)\s*\|", text, re.M):
-        name = m.group(1).strip()
-        if name not in rows:  # the first such table is the head-to-head of BB-BC (centre)
-            rows[name] = tuple(int(m.group(k)) for k in (2, 3, 4))
-    return path, rows
+    if path is not None:
+        rows = head_to_head(path.read_text(encoding="utf-8"))
+        if rows:
+            return f"the benchmark file {path.name}", rows
+    packaged = here.parent / PACKAGED_BENCHMARK
+    if packaged.exists():
+        d = json.loads(packaged.read_text(encoding="utf-8"))
+        rows = {k: tuple(v) for k, v in d["head_to_head"].items()}
+        if rows:
+            return f"the benchmark summary shipped with flexarm (of {d['source']})", rows
+    return None
 
 
 # --------------------------------------------------------------------------------------
@@ -348,7 +402,8 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     out.mkdir(parents=True, exist_ok=True)
     log = _log = _Log(7)
     threads = jobs
-    print(f"flexarm reproduction ({'quick' if quick else 'full'} mode, seed {seed}, jobs {jobs or 'all'}) → {out}")
+    logger.info("flexarm reproduction (%s mode, seed %d, jobs %s) → %s", "quick" if quick else "full", seed,
+                jobs or "all", out)
 
     # ---------------------------------------------------------------- 1 model facts
     log.stage("model facts: FEM link frequencies")
@@ -522,23 +577,27 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
 
     # ---------------------------------------------------------------- 7 summary
     log.stage("summary")
-    print(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
+    logger.debug(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
     for k, r in res.items():
-        print(f"  {r.scenario.name:<50} {r.status:<20} {_fmt(_final_err(r)):<22} {_fmt(_peak_tau(r)):<20} "
+        logger.debug(f"  {r.scenario.name:<50} {r.status:<20} {_fmt(_final_err(r)):<22} {_fmt(_peak_tau(r)):<20} "
               f"{'inside' if r.within_envelope else 'outside'}")
-    print()
-    print(f"  {'claim':<6} {'verdict':<15} reading")
+    logger.debug("")
+    logger.info(f"  {'claim':<6} {'verdict':<15} reading")
     for c in claims:
-        print(f"  {c['id']:<6} {c['verdict']:<15} {c['reading']}")
+        logger.info(f"  {c['id']:<6} {c['verdict']:<15} {c['reading']}")
     elapsed = log.elapsed()
-    print(f"\nfiles in {out.resolve()}: REPORT.md, report.html, {len(FIGURES)} paper figures, "
+    logger.info(f"files in {out.resolve()}: REPORT.md, report.html, {len(FIGURES)} paper figures, "
           f"{len(EXTRA_FILES) - 2} extras")
-    print(f"elapsed {elapsed:.1f} s ({'quick' if quick else 'full'} mode)")
+    logger.info(f"elapsed {elapsed:.1f} s ({'quick' if quick else 'full'} mode)")
     return dict(results=res, tuned=tuned, claims=claims, elapsed=elapsed, out=out)
 
 
 # --------------------------------------------------------------------------------------
 # claims
+
+
+#: The verdict of a claim nothing was measured for.
+NOT_MEASURED = "not measured"
 
 
 def _verdict(n_ok: int, n: int) -> str:
@@ -745,27 +804,7 @@ def _claims(c) -> list:
                     envelope="model facts (no run)"))
 
     # 9 benchmark
-    bm = _benchmark_claim9(c.get("repo_root"))
-    if bm is None or not bm[1]:
-        out.append(dict(id="9", claim="BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])",
-                        measured="benchmarks/results/bbbc_benchmark.md not found: not measured by this run",
-                        verdict="does not hold", reading="not measured (no benchmark file)", envelope="–"))
-    else:
-        path, rows = bm
-        cl = next((v for k, v in rows.items() if "classic" in k.lower()), None)
-        rc = next((v for k, v in rows.items() if "sbx" in k.lower()), None)
-        cm = next((v for k, v in rows.items() if "cma" in k.lower()), None)
-        beats_classic = cl is not None and cl[0] > cl[2]
-        beats_real = rc is not None and rc[0] > rc[2]
-        meas = "; ".join(f"vs {k}: better on {v[0]}, equal {v[1]}, worse {v[2]}" for k, v in rows.items())
-        out.append(dict(id="9", claim="BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])",
-                        measured=f"from the benchmark {path.name} (not this run; median error over 5 seeds, "
-                                 f"problems of 42): {meas}",
-                        verdict=_verdict(int(beats_classic) + int(beats_real), 2),
-                        reading=f"classical GA (PyGAD): {'beaten' if beats_classic else 'not beaten'}; real-coded GA "
-                                f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
-                                + (f"; CMA-ES better on {cm[2]}" if cm else ""),
-                        envelope="benchmark functions (no arm run)"))
+    out.append(_claim9(_benchmark_claim9(c.get("repo_root"))))
     return out
 
 
@@ -981,20 +1020,34 @@ def build_parser(parser: Optional[argparse.ArgumentParser] = None) -> argparse.A
     p.add_argument("--quick", action="store_true", help="small budgets (≤ 60 s): same files, coarser sweeps")
     p.add_argument("--seed", type=int, default=0, help="BB-BC seed (default 0)")
     p.add_argument("--jobs", type=int, default=None, help="threads for batches and tuning (default: all cores)")
+    p.add_argument("-q", "--quiet", action="count", default=0, help="print only warnings and errors")
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="also print the details of every stage and the table of runs")
     p.add_argument("--repo-root", default=None,
                    help="flexarm checkout holding benchmarks/results/bbbc_benchmark.md for claim 9 "
                         "(default: searched from the working directory and the package)")
     return p
 
 
+def configure_logging(verbosity: int) -> None:
+    """Messages of :data:`logger` to stdout: INFO, DEBUG for ``verbosity`` > 0, WARNING
+    for < 0."""
+    level = logging.DEBUG if verbosity > 0 else (logging.WARNING if verbosity < 0 else logging.INFO)
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    logger.handlers[:] = [handler]
+    logger.setLevel(level)
+    logger.propagate = False
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     if args.seed < 0:
-        print("--seed must be >= 0", file=sys.stderr)
-        return 2
+        parser.error("--seed must be >= 0")
     if args.jobs is not None and args.jobs < 1:
-        print("--jobs must be >= 1", file=sys.stderr)
-        return 2
+        parser.error("--jobs must be >= 1")
+    configure_logging(args.verbose - args.quiet)
     run(out=args.out, quick=args.quick, seed=args.seed, jobs=args.jobs,
         repo_root=pathlib.Path(args.repo_root) if args.repo_root else None)
     return 0
