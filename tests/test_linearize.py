@@ -170,8 +170,8 @@ def test_scenario_input_and_errors():
         np.testing.assert_array_equal(a, b)
     for a, b in zip(linearize("adaptive-case1"), linearize(sc.adaptive_case1())):
         np.testing.assert_array_equal(a, b)
-    with pytest.raises(flexarm.UnsupportedError, match="closed"):
-        linearize(s, closed=True)
+    with pytest.raises(TypeError, match="closed"):
+        linearize(s, closed=True)  # not a parameter: closed-loop linearisation is not provided
     with pytest.raises(flexarm.ParameterError, match="at"):
         linearize(m, at=[0.0, 0.0, 0.0])
     with pytest.raises(flexarm.ParameterError, match="flexible"):

@@ -4,6 +4,12 @@ The physics runs in the Rust core (``flexarm._core``); this package is its Pytho
 front: ``ArmParams``, ``ArmModel``, ``link_frequencies``, ``simulate_open_loop``,
 closed-loop ``simulate``/``simulate_many`` of ``scenarios``, the exception tree of
 ``flexarm.errors`` and the submodules ``analysis``, ``scenarios`` and ``optimize``.
+
+Docstrings cite "SPEC x.y": sections of the project's specification, shipped with the
+package as ``flexarm/docs/SPEC.md`` (``importlib.resources.files("flexarm") / "docs" /
+"SPEC.md"``), the engineering reading of Doğan & Stefanopoulos, "Optimal Nonlinear
+Control of Two-Link Flexible Arm with Adaptive Internal Model"; "eq. (n)" are that
+paper's equations. Units are SI and given in brackets ([rad], [N m], [kg m²], ...).
 """
 
 from . import _core

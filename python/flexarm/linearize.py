@@ -40,10 +40,9 @@ Inputs u = (τ1, τ2) [N m]. States in the order of ``model.coordinate_names``, 
 their rates (see :func:`signal_names`).
 
 Scope: this is the *plant* linearisation. For a :class:`~flexarm.scenarios.Scenario`
-the plant it describes is linearised (``closed=False``, the only option); a
-closed-loop linearisation (controller model, feedback-linearising inner loop, the
-algebraic θ̈ loop, observer and internal-model states) is out of scope and
-``closed=True`` raises :class:`flexarm.UnsupportedError`.
+the plant it describes is linearised; a closed-loop linearisation (controller model,
+feedback-linearising inner loop, the algebraic θ̈ loop, observer and internal-model
+states) is not provided.
 """
 
 from __future__ import annotations
@@ -54,7 +53,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from . import _core
-from .errors import ParameterError, UnsupportedError
+from .errors import ParameterError
 
 __all__ = ["Linearization", "linearize", "signal_names", "to_control", "friction_slope", "TIP_FD_STEP"]
 
@@ -90,24 +89,18 @@ def _plant_model(scenario):
     return _core.ArmModel(d, reduction)
 
 
-def _resolve(model_or_scenario, at, closed):
+def _resolve(model_or_scenario, at):
     from .scenarios import Scenario, get
 
     obj = model_or_scenario
     if isinstance(obj, str):
         obj = get(obj)
     if isinstance(obj, Scenario):
-        if closed:
-            raise UnsupportedError(
-                "closed=True: closed-loop linearisation is not implemented (only the plant, closed=False)"
-            )
         model = _plant_model(obj)
         if at is None:
             at = obj.reference.target
         return model, at
     if isinstance(obj, _core.ArmModel):
-        if closed:
-            raise UnsupportedError("closed=True needs a Scenario with a controller, and is not implemented anyway")
         return obj, at
     raise TypeError(
         f"model_or_scenario: expected a flexarm.ArmModel, a flexarm.scenarios.Scenario or a scenario name, "
@@ -138,7 +131,7 @@ def _configuration(model, at) -> np.ndarray:
     raise ParameterError(f"at: expected 2 joint angles or {n} coordinates, got {a.size} values")
 
 
-def linearize(model_or_scenario, at=None, *, friction: bool = True, closed: bool = False) -> Linearization:
+def linearize(model_or_scenario, at=None, *, friction: bool = True) -> Linearization:
     """Linearisation (A, B, C, D) about the equilibrium q = q*, q̇ = 0, τ = 0.
 
     ``model_or_scenario``: a :class:`flexarm.ArmModel`, a
@@ -151,8 +144,6 @@ def linearize(model_or_scenario, at=None, *, friction: bool = True, closed: bool
     ``at``: None (zeros), the 2 joint angles θ*, or a full configuration with zero
     flexible part. ``friction``: include F = diag(V_f + C_f·2/(πε)) on the joint rates
     (see the module docstring for how stiff that is); False drops all joint friction.
-    ``closed``: only False (plant); closed-loop linearisation is out of scope and
-    raises :class:`flexarm.UnsupportedError`.
 
     Equations (n = model.ndof, M = M(q*), K = model.stiffness(), C_s = model.damping(),
     B_in = model.input_matrix()):
@@ -162,7 +153,7 @@ def linearize(model_or_scenario, at=None, *, friction: bool = True, closed: bool
         C = [[S_θ, 0], [∂p_tip/∂q (central FD), 0]]     (4 × 2n), S_θ selects θ1, θ2
         D = 0                                           (4 × 2)
     """
-    model, at = _resolve(model_or_scenario, at, closed)
+    model, at = _resolve(model_or_scenario, at)
     q = _configuration(model, at)
     n = model.ndof
     M = np.asarray(model.mass_matrix(q))

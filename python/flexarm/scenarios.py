@@ -192,13 +192,14 @@ class _Node:
 class Plant(_Node):
     """Two-link flexible arm (SPEC 1.1 Table I, 1.2 discretisation, 1.4 damping, 1.5, 1.7).
 
-    ``link_lengths`` m; ``youngs_modulus`` Pa; ``density`` kg/m³; ``area`` m²;
-    ``area_moment`` m⁴ (I_a); ``hub_inertia`` I0; ``payload_mass`` m_P (nominal,
-    also the mass the link-2 mode shape is built with, SPEC 1.5); ``payload_inertia``
-    I_P; ``joint2_mass`` m_J; ``joint2_stator_inertia`` I11; ``joint2_rotor_inertia``
-    I12; ``viscous_friction`` V_f; ``coulomb_friction`` C_f; ``friction_epsilon`` ε of
-    sgn_ε; ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7);
-    ``modal_damping`` ζ per retained mode; ``rayleigh_damping`` (α, β) on flexible DOFs;
+    ``link_lengths`` [m]; ``youngs_modulus`` E [Pa]; ``density`` ρ [kg/m³]; ``area``
+    A [m²]; ``area_moment`` I_a [m⁴]; ``hub_inertia`` I0 [kg m²]; ``payload_mass`` m_P
+    [kg] (nominal, also the mass the link-2 mode shape is built with, SPEC 1.5);
+    ``payload_inertia`` I_P [kg m²]; ``joint2_mass`` m_J [kg]; ``joint2_stator_inertia``
+    I11 [kg m²]; ``joint2_rotor_inertia`` I12 [kg m²]; ``viscous_friction`` V_f
+    [N m s]; ``coulomb_friction`` C_f [N m]; ``friction_epsilon`` ε of sgn_ε [rad/s];
+    ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7); ``modal_damping`` ζ
+    [-] per retained mode; ``rayleigh_damping`` (α [1/s], β [s]) on flexible DOFs;
     ``reduction``: basis name as understood by the core (SPEC 1.5: paper, full,
     modal(m1, m2), cb(m1, m2)). The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
     """
@@ -227,7 +228,8 @@ class Plant(_Node):
 @dataclass
 class PayloadSchedule(_Node):
     """Piecewise-constant payload mass (SPEC 1.6): ``masses[0]`` on [0, times[0]),
-    ``masses[i]`` on [times[i-1], times[i]), the last after ``times[-1]``;
+    ``masses[i]`` on [times[i-1], times[i]), the last after ``times[-1]`` (times [s],
+    masses [kg]);
     ``len(masses) == len(times) + 1``. Default [interp]: 0.2 / 1.2 / 0.5 kg switching
     at 1 s and 2 s. Empty ``times`` and ``masses`` mean a constant payload equal to
     ``plant.payload_mass`` (what a payload sweep over ``plant.payload_mass`` needs).
@@ -245,7 +247,7 @@ class PayloadSchedule(_Node):
 @dataclass
 class Reference(_Node):
     """Joint reference (SPEC 3.1): ``kind`` "step" (θd applied at t = 0) or "quintic"
-    (minimum-jerk transition from ``start`` to ``target`` over ``duration`` s).
+    (minimum-jerk transition from ``start`` to ``target`` [rad] over ``duration`` [s]).
     ``start=None`` means the initial joint angles.
     """
 
@@ -257,8 +259,9 @@ class Reference(_Node):
 
 @dataclass
 class Observer(_Node):
-    """High-gain observer per joint (SPEC 3.2): gain ``g``, coefficients ``c0``, ``c1``;
-    ``sat_e``, ``sat_edot`` are the saturation bounds on ê and ė̂ (not in the paper).
+    """High-gain observer per joint (SPEC 3.2): gain ``g`` [1/s], coefficients ``c0``,
+    ``c1`` [-]; ``sat_e`` [rad], ``sat_edot`` [rad/s] are the saturation bounds on ê and
+    ė̂ (not in the paper).
     ``init`` [interp]: "error" starts the observer at (e(0), 0), "zero" at (0, 0).
     """
 
@@ -272,9 +275,10 @@ class Observer(_Node):
 
 @dataclass
 class InternalModel(_Node):
-    """Adaptive internal model per joint (SPEC 3.3): ``k`` in ϑ̂ = ė̂ + kê, ``K`` the ζ
-    input gain, ``gamma`` the adaptation gain, ``sat_level`` l of sat(l, ·), adaptation on
-    for t ≥ ``t_adapt``, initial σ0 = ``sigma0``, ``f_poles`` the poles of F ([interp]).
+    """Adaptive internal model per joint (SPEC 3.3): ``k`` [1/s] in ϑ̂ = ė̂ + kê, ``K``
+    [-] the ζ input gain, ``gamma`` [-] the adaptation gain, ``sat_level`` l [rad/s] of
+    sat(l, ·), adaptation on for t ≥ ``t_adapt`` [s], initial σ0 = ``sigma0`` [rad/s],
+    ``f_poles`` [1/s] the poles of F ([interp]).
     """
 
     k: float = 0.5
@@ -290,9 +294,11 @@ class InternalModel(_Node):
 class Controller(_Node):
     """Controller choice and gains (SPEC 2, 3).
 
-    ``kind``: "nonadaptive" (SPEC 3.1: ``kp``, ``kd``, ``ka``), "adaptive" (SPEC 3.3:
-    stabiliser ``kc1``, ``kc2`` tuned by BB-BC, plus ``ka``, ``observer``,
-    ``internal_model``), "pd" (SPEC 3.5 baseline: ``pd_kp``, ``pd_kd``) or "none".
+    ``kind``: "nonadaptive" (SPEC 3.1, ν = −kp e − kd ė − ka θ̈: ``kp`` [1/s²], ``kd``
+    [1/s], ``ka`` [-]), "adaptive" (SPEC 3.3, v_s = −kc1 ê − kc2 ė̂ − ka θ̈: stabiliser
+    ``kc1`` [1/s²], ``kc2`` [1/s] tuned by BB-BC, plus ``ka``, ``observer``,
+    ``internal_model``), "pd" (SPEC 3.5 baseline τ = −pd_kp e − pd_kd ė: ``pd_kp``
+    [N m/rad], ``pd_kd`` [N m s/rad]) or "none". ν is a joint acceleration [rad/s²].
     ``vibration_gains``: K_f as 2 × n_flex row-major, empty = off (SPEC 3.1).
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
@@ -317,7 +323,8 @@ class Controller(_Node):
 @dataclass
 class Disturbance(_Node):
     """Exosystem disturbance (SPEC 3.4, Table II): ``kind`` "none" or "exosystem";
-    ẇ = S(σ)w from ``w0``; σ = ``sigma_values[0]`` before ``sigma_times[0]`` and so on
+    ẇ = S(σ)w from ``w0`` ([rad/s²] with entry "acceleration", [N m] with "torque");
+    σ [rad/s] = ``sigma_values[0]`` before ``sigma_times[0]`` [s] and so on
     (``len(sigma_values) == len(sigma_times) + 1``).
 
     ``entry`` [interp] says where w enters: "acceleration" (default) adds w to the

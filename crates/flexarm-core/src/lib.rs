@@ -2,7 +2,7 @@
 //! Euler–Bernoulli links, exact Lagrangian dynamics, constant reduction bases),
 //! time integration, controllers and the Big Bang–Big Crunch optimiser.
 //!
-//! Section references (`SPEC x.y`) point to `shared/SPEC.md`, the engineering
+//! Section references (`SPEC x.y`) point to `python/flexarm/docs/SPEC.md`, the engineering
 //! reading of Doğan & Stefanopoulos.
 
 pub mod error;
