@@ -10,7 +10,6 @@ import pytest
 import flexarm
 from flexarm import scenarios as sc
 
-STATUSES = {"ok", "diverged", "step_size_too_small", "max_steps_exceeded"}
 KP, KD, KA = 800.0, 60.0, 1.0
 
 
@@ -116,7 +115,8 @@ def test_diverging_configuration_is_a_status_not_an_exception():
     s = sc.adaptive_case1().with_values({"controller.kc1": 800.0, "controller.kc2": 60.0})
     r = flexarm.simulate(s)
     n_grid = int(round(s.t_end / s.dt_out)) + 1
-    assert r.status in STATUSES and r.status != "ok"
+    # Routh-unstable: the state grows past state_bound (not a step-size or budget stop).
+    assert r.status == "diverged"
     assert not r.ok
     assert len(r.t) < n_grid and r.t_fail is not None and r.t_fail < s.t_end
     assert r.q.shape[0] == len(r.t) == r.tau.shape[0]
@@ -238,7 +238,11 @@ def test_save_load_round_trip_and_dataframe(tmp_path):
 def test_paper_scenarios_run(factory, record_property):
     s = factory()
     r = flexarm.simulate(s)
-    assert r.status in STATUSES
+    # Each of the paper's scenarios runs to its end on the full grid with finite signals.
+    n_grid = int(round(s.t_end / s.dt_out)) + 1
+    assert r.status == "ok" and r.t_fail is None
+    assert len(r.t) == n_grid and r.t[-1] == s.t_end
+    assert all(np.all(np.isfinite(getattr(r, k))) for k in ("q", "qd", "tau", "theta_ref", "energy"))
     record_property("wall_time_s", r.wall_time)
     record_property("status", r.status)
     print(f"{s.name}: status={r.status} wall={r.wall_time:.3f}s steps={r.stats['steps']} "

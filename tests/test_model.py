@@ -183,7 +183,7 @@ def test_model_surface():
 
 
 @pytest.mark.parametrize("reduction", ["paper", "modal(2,2)", "full"])
-def test_mass_matrix_symmetric_positive_definite(reduction):
+def test_mass_matrix_positive_definite(reduction):
     m = ArmModel(P0, reduction)
     n = m.ndof
     rng = np.random.default_rng(42)
@@ -191,9 +191,33 @@ def test_mass_matrix_symmetric_positive_definite(reduction):
         q = np.concatenate([rng.uniform(-math.pi, math.pi, 2), rng.normal(scale=0.01, size=n - 2)])
         M = m.mass_matrix(q)
         assert M.shape == (n, n)
-        assert np.abs(M - M.T).max() <= 1e-14 * np.abs(M).max()
         eig = np.linalg.eigvalsh(M)
         assert eig.min() > 1e-12 * eig.max() > 0
+
+
+def test_mass_matrix_parts_equal_independent_kinetic_energies():
+    """Parts of M computed without the model's assembly: in the ``full`` model (basis
+    independent of the payload) M(m_P + 1) − M(m_P) = JᵀJ, J = ∂p_tip/∂q by central
+    differences of tip_position (the payload's kinetic energy ½ m |ṗ_tip|²), and
+    M(I0 + ΔI) − M(I0) = ΔI e1 e1ᵀ (the hub's ½ I0 θ̇1²). Value and symmetry of both."""
+    p = ArmParams(elements=(3, 4))
+    light, heavy = ArmModel(p, "full"), ArmModel(p.replace(payload_mass=p.payload_mass + 1.0), "full")
+    hub = ArmModel(p.replace(hub_inertia=p.hub_inertia + 0.5), "full")
+    n = light.ndof
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = np.concatenate([rng.uniform(-math.pi, math.pi, 2), rng.normal(scale=1e-3, size=n - 2)])
+        J = np.empty((2, n))
+        for k in range(n):
+            dq = np.zeros(n)
+            dq[k] = 1e-6
+            J[:, k] = (light.tip_position(q + dq) - light.tip_position(q - dq)) / 2e-6
+        gram = J.T @ J
+        D = heavy.mass_matrix(q) - light.mass_matrix(q)
+        assert np.abs(D - gram).max() < 1e-7 * np.abs(gram).max()
+        E = np.zeros((n, n))
+        E[0, 0] = 0.5
+        np.testing.assert_allclose(hub.mass_matrix(q) - light.mass_matrix(q), E, rtol=0, atol=1e-12)
 
 
 # --------------------------------------------------------------------------------------
@@ -364,28 +388,33 @@ def test_result_fields():
 
 
 def test_gil_is_released_during_a_run():
+    """Another Python thread keeps running throughout a run: the largest gap between its
+    clock stamps inside the run's window is a small fraction of the window. (With the GIL
+    held it could not run at all between entering and leaving the call, so its largest
+    gap would cover nearly the whole window, however fast the machine.)"""
     m = ArmModel(ArmParams(**NO_FRICTION), "paper")
-    t = np.linspace(0.0, 40.0, 4001)  # long enough to take well over 0.2 s
+    t = np.linspace(0.0, 40.0, 4001)
     tau = np.column_stack([sin2_pulse(t, 0.05), np.zeros_like(t)])
-    counter = [0]
-    stop = threading.Event()
+    window = {}
+    done = threading.Event()
 
-    def spin():
-        while not stop.is_set():
-            counter[0] += 1
+    def run():
+        window["start"] = time.perf_counter()
+        window["r"] = simulate_open_loop(m, t, tau, q0=[0, 0, 1e-3, 1e-3, 1e-3], rtol=1e-10, atol=1e-13)
+        window["end"] = time.perf_counter()
+        done.set()
 
-    th = threading.Thread(target=spin, daemon=True)
+    th = threading.Thread(target=run)
+    stamps = []
     th.start()
-    while counter[0] == 0:
-        time.sleep(0.001)
-    c0, t0 = counter[0], time.perf_counter()
-    r = simulate_open_loop(m, t, tau, q0=[0, 0, 1e-3, 1e-3, 1e-3], rtol=1e-10, atol=1e-13)
-    c1, elapsed = counter[0], time.perf_counter() - t0
-    stop.set()
+    while not done.is_set():
+        stamps.append(time.perf_counter())
+        time.sleep(0.0005)
     th.join()
-    assert r.ok and elapsed > 0.2, elapsed
-    # With the GIL held the thread could not run at all during the call.
-    assert c1 - c0 > 100_000, (c1 - c0, elapsed)
+    assert window["r"].ok
+    a, b = window["start"], window["end"]
+    inside = np.array([a] + [s for s in stamps if a < s < b] + [b])
+    assert np.diff(inside).max() < 0.25 * (b - a), (np.diff(inside).max(), b - a)
 
 
 def test_demo_runs_and_writes_png(tmp_path, capsys):

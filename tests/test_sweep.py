@@ -15,7 +15,16 @@ import flexarm as fa
 from flexarm import scenarios as sc
 from flexarm import sweep
 
-pd = pytest.importorskip("pandas")
+try:
+    import pandas as pd
+except ImportError:  # only the tests that build tables need it
+    pd = None
+needs_pandas = pytest.mark.skipif(pd is None, reason="needs pandas (pip install 'flexarm[test]')")
+try:
+    import distributed  # noqa: F401
+except ImportError:
+    distributed = None
+needs_dask = pytest.mark.skipif(distributed is None, reason="needs dask.distributed (pip install 'flexarm[dask]')")
 
 # Metric columns that must agree bit for bit between executors (wall_time, worker and
 # batch numbering legitimately differ).
@@ -109,6 +118,7 @@ def test_rebuilding_from_wire_dicts_equals_from_dict():
 # ----------------------------------------------------------------------- embedded runs
 
 
+@needs_pandas
 def test_embedded_rows_in_order_with_statuses_and_failed_rows():
     ss = mixed_set(10)
     res = sweep.run(ss, batch_size=4, metrics=["overshoot", "itae", "control_energy", "residual_vibration", "t_fail"])
@@ -128,6 +138,7 @@ def test_embedded_rows_in_order_with_statuses_and_failed_rows():
     assert res.statuses == {"ok": 10, "invalid": 1, "diverged": 1}
 
 
+@needs_pandas
 def test_embedded_results_do_not_depend_on_threads_or_batching():
     ss = mixed_set(12)
     a = sweep.run(ss, threads=1, batch_size=5).table
@@ -135,6 +146,7 @@ def test_embedded_results_do_not_depend_on_threads_or_batching():
     assert_bit_identical(a, b)
 
 
+@needs_pandas
 def test_callable_metrics_and_their_errors():
     def tip_x_end(r):
         return {"tip_x_end": float(r.tip[-1, 0])}
@@ -170,6 +182,7 @@ def test_trajectory_store_round_trip(tmp_path):
     assert [i for i, _ in store.iter_results()] == [0, 1, 2, 3, 4, 6]
 
 
+@needs_pandas
 def test_export_csv_parquet_and_missing_parquet_engine(tmp_path, monkeypatch):
     res = sweep.run(mixed_set(4), metrics=["itae", "peak_torque"])
     res.to_csv(tmp_path / "t.csv")
@@ -213,6 +226,7 @@ def test_population_evaluator_fits_optimize_tune():
     assert a.gains == b.gains and a.cost == b.cost and a.nfail == b.nfail
 
 
+@needs_pandas
 def test_cli_embedded(tmp_path, capsys):
     out = tmp_path / "cli.csv"
     rc = sweep.main(["--scenario", "nonadaptive-smooth", "--set", "t_end=0.3", "--set", "dt_out=0.01",
@@ -225,9 +239,6 @@ def test_cli_embedded(tmp_path, capsys):
 
 # ----------------------------------------------------------------------- Dask LocalCluster
 
-distributed = pytest.importorskip("distributed")
-
-
 @pytest.fixture(scope="module")
 def cluster():
     from distributed import Client, LocalCluster
@@ -237,6 +248,8 @@ def cluster():
             yield lc, client
 
 
+@needs_pandas
+@needs_dask
 def test_dask_bit_identical_to_embedded_on_1000_scenarios(cluster):
     _, client = cluster
     ss = sweep.grid(short(), {"plant.payload_mass": np.linspace(0.1, 2.0, 998)})
@@ -253,6 +266,8 @@ def test_dask_bit_identical_to_embedded_on_1000_scenarios(cluster):
     assert_bit_identical(t, emb.table)
 
 
+@needs_pandas
+@needs_dask
 def test_dask_trajectories_and_population_evaluator(cluster, tmp_path):
     _, client = cluster
     ss = mixed_set(6)
@@ -265,6 +280,8 @@ def test_dask_trajectories_and_population_evaluator(cluster, tmp_path):
     assert all(np.array_equal(a.tau, fa.simulate(s).tau) for a, s in zip(out[:6], ss[:6]))
 
 
+@needs_pandas
+@needs_dask
 def test_killed_worker_mid_sweep_still_yields_every_row(tmp_path):
     from distributed import Client, LocalCluster
 
