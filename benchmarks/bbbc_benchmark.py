@@ -206,7 +206,7 @@ def run_cma(fc, d, seed):
 def run_ga_deap(fc, d, seed):
     import random
 
-    from deap import base, tools
+    from deap import tools
 
     rnd = random.Random(seed)
     random.seed(seed)  # DEAP's operators use the module-level generator
@@ -342,7 +342,7 @@ def main():
 
     res = defaultdict(list)
     secs = defaultdict(float)
-    for name, d, shifted, method, seed, best, nfev, dt in rows:
+    for name, d, shifted, method, _seed, best, nfev, dt in rows:
         assert nfev == BUDGET_PER_DIM * d or method.startswith("CMA") or method.startswith("DE"), (method, nfev)
         res[(name, d, shifted, method)].append(best)
         secs[method] += dt

@@ -192,7 +192,9 @@ def test_to_control_has_the_same_poles(reduction):
     assert isinstance(sys, control.StateSpace)
     poles = sys.poles() if hasattr(sys, "poles") else sys.pole()
     ev = np.linalg.eigvals(lin.A)
-    key = lambda z: (round(z.imag, 6), round(z.real, 6))
+    def key(z):
+        return (round(z.imag, 6), round(z.real, 6))
+
     np.testing.assert_allclose(sorted(poles, key=key), sorted(ev, key=key), rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(sys.A, lin.A)
     assert list(sys.output_labels) == ["theta1", "theta2", "tip_x", "tip_y"]

@@ -165,7 +165,7 @@ def test_callable_metrics_and_their_errors():
 
 def test_trajectory_store_round_trip(tmp_path):
     ss = mixed_set(5)
-    res = sweep.run(ss, keep="trajectories", out_dir=tmp_path / "store", batch_size=3)
+    sweep.run(ss, keep="trajectories", out_dir=tmp_path / "store", batch_size=3)
     files = sorted(p.name for p in (tmp_path / "store").iterdir())
     assert files == ["batch_00000.npz", "batch_00001.npz", "batch_00002.npz", "sweep.json"]
     store = sweep.open_trajectories(tmp_path / "store")

@@ -3,7 +3,6 @@
 Small budgets and a 6 s horizon keep the file well under a minute.
 """
 
-import math
 
 import numpy as np
 import pytest
@@ -142,10 +141,12 @@ def test_progress_callback_sees_every_iteration(case, capsys):
         case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=2, callback=lambda rec: seen.append(rec["iteration"])
     )
     assert seen == [1, 2] and r["evaluations"] == 4
-    stop = flexarm._core.tune_scenario(case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=5, callback=lambda rec: True)
+    stop = flexarm._core.tune_scenario(case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=5,
+                                       callback=lambda rec: True)
     assert stop["iterations"] == 1 and stop["stop_reason"] == "callback"
     with pytest.raises(ZeroDivisionError):
-        flexarm._core.tune_scenario(case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=5, callback=lambda rec: 1 / 0)
+        flexarm._core.tune_scenario(case.to_dict(), ["kc1"], [20.0], [60.0], population=2, iterations=5,
+                                    callback=lambda rec: 1 / 0)
 
 
 def test_minimize_vectorized_mode_equals_pointwise():

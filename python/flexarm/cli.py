@@ -27,9 +27,9 @@ def _load_scenario(path):
     try:
         return Scenario.from_toml(path)
     except FileNotFoundError:
-        raise SystemExit(f"flexarm: scenario file not found: {path}")
+        raise SystemExit(f"flexarm: scenario file not found: {path}") from None
     except ValueError as e:
-        raise SystemExit(f"flexarm: invalid scenario file {path}: {e}")
+        raise SystemExit(f"flexarm: invalid scenario file {path}: {e}") from None
 
 
 def _metrics(r) -> list:
@@ -45,10 +45,10 @@ def _metrics(r) -> list:
         lines += [
             f"final θ [rad]   {r.theta[-1, 0]:+.6f} {r.theta[-1, 1]:+.6f} (target {tgt[0]:+.6f} {tgt[1]:+.6f})",
             f"max |e| end     {e[m, 0].max():.4g} {e[m, 1].max():.4g} rad (last {r.t[-1] - r.t[m][0]:.3g} s)",
-            f"overshoot       " + " ".join(f"{v:.3g}" for v in np.atleast_1d(
+            "overshoot       " + " ".join(f"{v:.3g}" for v in np.atleast_1d(
                 an.overshoot(r.t, r.theta, tgt, start=r.theta[0]))) + " %",
             f"ITAE            {float(np.sum(an.itae(r.t, r.error))):.5g} rad s²",
-            f"peak |τ|        " + " ".join(f"{v:.4g}" for v in an.peak_torque(r.tau)) + " N m",
+            "peak |τ|        " + " ".join(f"{v:.4g}" for v in an.peak_torque(r.tau)) + " N m",
             f"control energy  {an.control_energy(r.t, r.tau):.5g} N² m² s",
         ]
         if r.adapted_frequency is not None:
@@ -104,7 +104,7 @@ def _cmd_tune(args) -> int:
         try:
             vals = [float(x) for x in args.bounds.split(",")]
         except ValueError:
-            raise SystemExit("flexarm: --bounds must be comma-separated numbers lo1,hi1,lo2,hi2,…")
+            raise SystemExit("flexarm: --bounds must be comma-separated numbers lo1,hi1,lo2,hi2,…") from None
         if len(vals) != 2 * len(params):
             raise SystemExit(f"flexarm: --bounds needs {2 * len(params)} numbers for {len(params)} parameters")
         bounds = tuple(zip(vals[0::2], vals[1::2]))
@@ -114,7 +114,7 @@ def _cmd_tune(args) -> int:
         try:
             bounds = tuple(defaults[p.lower()] for p in params)
         except KeyError as e:
-            raise SystemExit(f"flexarm: no default bounds for {e.args[0]!r}; give --bounds")
+            raise SystemExit(f"flexarm: no default bounds for {e.args[0]!r}; give --bounds") from None
     if not hasattr(optimize, "tune"):
         raise SystemExit("flexarm: this flexarm build has no flexarm.optimize.tune")
     tr = optimize.tune(s, params, bounds, population=args.population, iterations=args.iterations, seed=args.seed,

@@ -16,7 +16,7 @@ warning.
 
 from __future__ import annotations
 
-from typing import Mapping, Optional, Sequence
+from typing import Mapping, Optional
 
 import numpy as np
 from matplotlib.figure import Figure

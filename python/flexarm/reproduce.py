@@ -27,7 +27,6 @@ import base64
 import dataclasses
 import html
 import math
-import os
 import pathlib
 import json
 import logging
@@ -470,7 +469,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
     log.info(f"{len(res)} runs in {time.perf_counter() - t0:.1f} s")
-    for k, r in res.items():
+    for r in res.values():
         log.info(f"{r.scenario.name:<48} {r.status:<20} final max|e| {_fmt(_final_err(r))} rad, "
                  f"{'inside' if r.within_envelope else 'OUTSIDE'} envelope")
 
@@ -578,9 +577,9 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     # ---------------------------------------------------------------- 7 summary
     log.stage("summary")
     logger.debug(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
-    for k, r in res.items():
+    for r in res.values():
         logger.debug(f"  {r.scenario.name:<50} {r.status:<20} {_fmt(_final_err(r)):<22} {_fmt(_peak_tau(r)):<20} "
-              f"{'inside' if r.within_envelope else 'outside'}")
+                     f"{'inside' if r.within_envelope else 'outside'}")
     logger.debug("")
     logger.info(f"  {'claim':<6} {'verdict':<15} reading")
     for c in claims:
@@ -952,7 +951,7 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
             [[t, par, _get_path(s0, par), _get_path(s1, par)] for t, par in INTERPRETATIONS])
 
     R.h(2, "4. The paper's figures")
-    for fname, (cap, kind, key, joint) in FIGURES.items():
+    for fname, (cap, _kind, key, _joint) in FIGURES.items():
         r = res[key]
         note = "" if r.within_envelope else " — run outside the small-deflection envelope (SPEC 1.7)"
         R.img(fname, cap + note)

@@ -187,6 +187,7 @@ impl Controller for Adaptive {
 /// sweeps) without going back to the scenario parser. Custom controllers still plug
 /// into [`ClosedLoopConfig::controller`] directly.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)] // plain Copy data, built once per run
 pub enum ControllerSpec {
     /// [`ZeroTorque`].
     None,

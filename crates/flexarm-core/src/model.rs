@@ -336,6 +336,7 @@ impl ArmModel {
 
     /// Writes the body-frame Jacobian rows (jx, jy) of a point on link 1 and returns its
     /// body-frame velocity and velocity-product acceleration (v, a).
+    #[allow(clippy::too_many_arguments)] // hot path: plain slices, no argument struct
     fn link1_rows(&self, pk: &PointKin, shape: &[f64], gs: bool, qd: &[f64], gq: &[f64], jx: &mut [f64], jy: &mut [f64]) -> ([f64; 2], [f64; 2]) {
         let o = self.off[0];
         let th1d = qd[0];
@@ -754,7 +755,7 @@ impl ArmModel {
     /// the bases coincide.
     pub fn projection_from(&self, from: &ArmModel) -> Result<[DMatrix<f64>; 2]> {
         let mut out = [DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)];
-        for k in 0..2 {
+        for (k, out_k) in out.iter_mut().enumerate() {
             let (a, b) = (&self.links[k], &from.links[k]);
             if a.n != b.n || a.length != b.length {
                 return Err(FlexError::param(
@@ -770,7 +771,7 @@ impl ArmModel {
                 context: "projection".into(),
                 detail: "basis Gram matrix not positive definite".into(),
             })?;
-            out[k] = chol.solve(&(mt.transpose() * &from.bases[k].t));
+            *out_k = chol.solve(&(mt.transpose() * &from.bases[k].t));
         }
         Ok(out)
     }
@@ -1199,11 +1200,13 @@ mod tests {
     /// (uniform rods, point payload, motor mass and rotary inertias).
     #[test]
     fn rigid_block_is_classical_two_link_arm() {
-        let mut p = ArmParams::default();
-        p.joint2_mass = 0.4;
-        p.payload_inertia = 1e-3;
-        p.joint2_stator_inertia = 2e-3;
-        p.joint2_rotor_inertia = 3e-3;
+        let p = ArmParams {
+            joint2_mass: 0.4,
+            payload_inertia: 1e-3,
+            joint2_stator_inertia: 2e-3,
+            joint2_rotor_inertia: 3e-3,
+            ..Default::default()
+        };
         let m = ArmModel::new(p.clone(), Reduction::Paper).unwrap();
         let (l1, l2) = (p.link_lengths[0], p.link_lengths[1]);
         let (m1, m2) = (p.rho_a() * l1, p.rho_a() * l2);
@@ -1331,10 +1334,10 @@ mod tests {
         let paper = model("paper", |_| {});
         let full = model("full", |_| {});
         let p = paper.projection_from(&full).unwrap();
-        for k in 0..2 {
+        for (k, pk) in p.iter().enumerate() {
             let eta = DVector::from_iterator(paper.r[k], (0..paper.r[k]).map(|i| 0.3 + i as f64));
             let field = paper.basis(k) * &eta; // the field in full (FEM) coordinates
-            let back = &p[k] * field;
+            let back = pk * field;
             assert!((back - &eta).amax() < 1e-10);
         }
         let same = paper.projection_from(&paper).unwrap();
