@@ -195,7 +195,33 @@ impl ArmModel {
             damping,
         };
         model.rotary_mass = model.build_rotary_mass();
+        model.check_numerics()?;
         Ok(model)
+    }
+
+    /// Refuses a model whose matrices are not usable in double precision: K, C and the
+    /// bases must be finite and M(0) finite and positive definite with
+    /// λ_min(M) > n ε λ_max(M). Finite but absurd parameters (density 1e-300 kg/m³)
+    /// otherwise build NaN bases or a numerically singular M. The error names the
+    /// parameter furthest (in decades) from its Table I default.
+    fn check_numerics(&self) -> Result<()> {
+        let mut d = self.data();
+        self.compute_dynamics(&mut d, &vec![0.0; self.ndof()], &vec![0.0; self.ndof()]);
+        let finite = |m: &DMatrix<f64>| m.iter().all(|v| v.is_finite());
+        let what = if !(finite(&self.stiffness) && finite(&self.damping) && self.bases.iter().all(|b| finite(&b.t))) {
+            "the stiffness, damping or reduction basis is not finite".to_string()
+        } else if !finite(&d.mass) {
+            "the mass matrix M(0) is not finite".to_string()
+        } else {
+            let eig = d.mass.clone().symmetric_eigen().eigenvalues;
+            let (lo, hi) = (eig.min(), eig.max());
+            if lo > self.ndof() as f64 * f64::EPSILON * hi {
+                return Ok(());
+            }
+            format!("the mass matrix M(0) is not positive definite in double precision (eigenvalues {lo:.3e} … {hi:.3e})")
+        };
+        let (field, value) = self.params.most_extreme();
+        Err(FlexError::param(field, value, format!("{what}: give physical magnitudes (Table I: {})", self.params.default_of(field))))
     }
 
     /// Rotary terms ½ I ω² with ω = c·q̇ (SPEC 1.4): I0 θ̇1, I11 (θ̇1 + v̇_e), I12 α̇,
@@ -1094,6 +1120,23 @@ mod tests {
                 assert!(err < 1e-7, "gs={gs}: rel err {err}");
             }
         }
+    }
+
+    #[test]
+    fn numerically_unusable_models_are_refused_naming_the_parameter() {
+        for (red, f, field) in [
+            ("paper", (|p: &mut ArmParams| p.density = 1e-300) as fn(&mut ArmParams), "`density`"),
+            ("full", |p: &mut ArmParams| p.density = 1e-300, "`density`"),
+            ("cb(2,2)", |p: &mut ArmParams| p.area = 1e-200, "`area`"),
+            ("paper", |p: &mut ArmParams| p.hub_inertia = 1e300, "`hub_inertia`"),
+        ] {
+            let mut p = ArmParams::default();
+            f(&mut p);
+            let e = ArmModel::new(p, red.parse().unwrap()).unwrap_err().to_string();
+            assert!(e.contains(field) && (e.contains("mass matrix") || e.contains("not finite")), "{red}: {e}");
+        }
+        // Large but usable magnitudes still build.
+        assert!(ArmModel::new(ArmParams { density: 1e5, youngs_modulus: 1e12, ..Default::default() }, Reduction::Paper).is_ok());
     }
 
     /// h must equal the Christoffel form h_i = Σ_jk (∂M_ij/∂q_k − ½ ∂M_jk/∂q_i) q̇_j q̇_k.

@@ -95,6 +95,42 @@ impl ArmParams {
         self.density * self.area
     }
 
+    /// The positive magnitudes as (field, value, Table I default).
+    fn magnitudes(&self) -> [(&'static str, f64, f64); 12] {
+        let d = ArmParams::default();
+        [
+            ("link_lengths[0]", self.link_lengths[0], d.link_lengths[0]),
+            ("link_lengths[1]", self.link_lengths[1], d.link_lengths[1]),
+            ("youngs_modulus", self.youngs_modulus, d.youngs_modulus),
+            ("density", self.density, d.density),
+            ("area", self.area, d.area),
+            ("area_moment", self.area_moment, d.area_moment),
+            ("hub_inertia", self.hub_inertia, d.hub_inertia),
+            ("payload_mass", self.payload_mass, d.payload_mass),
+            // Defaults 0: measured against the link mass / a 1 g cm² inertia.
+            ("payload_inertia", self.payload_inertia, 1e-3),
+            ("joint2_mass", self.joint2_mass, 0.35),
+            ("joint2_stator_inertia", self.joint2_stator_inertia, 1e-3),
+            ("joint2_rotor_inertia", self.joint2_rotor_inertia, 1e-3),
+        ]
+    }
+
+    /// The magnitude furthest, in decades, from its default (field, value); used to name
+    /// the culprit when the parameters pass their range checks but give a model that is
+    /// numerically unusable.
+    pub fn most_extreme(&self) -> (&'static str, f64) {
+        let decades = |v: f64, d: f64| if v > 0.0 { (v / d).log10().abs() } else { 0.0 };
+        let m = self.magnitudes();
+        let best = m.iter().max_by(|a, b| decades(a.1, a.2).total_cmp(&decades(b.1, b.2))).unwrap_or(&m[0]);
+        (best.0, best.1)
+    }
+
+    /// The Table I default of a magnitude named by [`ArmParams::most_extreme`] (as text).
+    pub fn default_of(&self, field: &str) -> String {
+        let d = ArmParams::default();
+        d.magnitudes().iter().find(|m| m.0 == field).map_or_else(String::new, |m| format!("{field} = {}", m.1))
+    }
+
     /// Checks every field; the error names the field and the allowed range.
     pub fn validate(&self) -> Result<()> {
         check_positive("link_lengths[0]", self.link_lengths[0])?;
