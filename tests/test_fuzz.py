@@ -11,14 +11,15 @@ contract checked on every case:
 * a result that claims success is finite (``ok`` runs, models, frequencies,
   linearisations, optimiser results).
 
-Size: ``FLEXARM_FUZZ_EXAMPLES`` cases per entry point (default 300: 2,700 per run in
-CI); the long local job is ``FLEXARM_FUZZ_EXAMPLES=2500 pytest tests/test_fuzz.py``
-(22,500). ``FLEXARM_FUZZ_REPORT=path.json`` writes the counts per entry point.
+Size: ``FLEXARM_FUZZ_EXAMPLES`` cases per entry point (default 300: 2,100 per run in
+CI, ~15 s); the long local job is ``FLEXARM_FUZZ_EXAMPLES=3000 pytest tests/test_fuzz.py``
+(21,000). ``FLEXARM_FUZZ_REPORT=path.json`` writes the counts per entry point.
 """
 
 import json
 import math
 import os
+import re
 from collections import Counter, defaultdict
 
 import numpy as np
@@ -61,7 +62,7 @@ def _run(entry: str, fn, names, check_ok=None):
         out = fn()
     except (ValueError, TypeError, fa.FlexarmError) as e:
         msg = str(e)
-        named = any(n in msg for n in names)
+        named = any(re.search(rf"(?<![\w.]){re.escape(str(n))}(?!\w)", msg) for n in names)
         COUNTS[entry]["error" if named else "unnamed_error"] += 1
         assert named, f"{entry}: error names none of {sorted(names)}: {type(e).__name__}: {msg}"
         return None
@@ -117,10 +118,11 @@ def test_fuzz_arm_params(kw):
 
 # Magnitudes around and far from Table I, for models that do build.
 magnitude = st.one_of(st.floats(min_value=1e-300, max_value=1e300), st.floats(min_value=1e-3, max_value=1e3))
+# Mostly valid values (so that successes are checked too), with wild ones mixed in.
 model_kwargs = st.dictionaries(
     st.sampled_from(["density", "area", "youngs_modulus", "area_moment", "hub_inertia", "payload_mass", "joint2_mass",
                      "payload_inertia", "elements"]),
-    st.one_of(magnitude, st.integers(min_value=-2, max_value=12), wild), max_size=3)
+    st.one_of(magnitude, magnitude, magnitude, st.integers(min_value=-2, max_value=12), wild), max_size=3)
 reduction = st.one_of(st.sampled_from(["paper", "full", "modal(2,2)", "cb(2,1)", "modal(0,0)", "cb(9,9)", "PAPER",
                                        "modal(", "cb(1,2,3)", ""]), st.text(max_size=6))
 
@@ -137,7 +139,8 @@ def test_fuzz_arm_model(kw, red):
 
 
 @FUZZ
-@given(kw=model_kwargs, link=wild, count=wild)
+@given(kw=model_kwargs, link=st.one_of(st.sampled_from([1, 2]), st.sampled_from([1, 2]), wild),
+       count=st.one_of(st.integers(min_value=1, max_value=6), st.integers(min_value=1, max_value=6), wild))
 def test_fuzz_link_frequencies(kw, link, count):
     def check(w):
         w = np.asarray(w)
@@ -155,17 +158,25 @@ PAPER = fa.ArmModel(fa.ArmParams(), "paper")
 @st.composite
 def open_loop_case(draw):
     n = draw(st.integers(min_value=0, max_value=6))
-    t = draw(st.one_of(st.lists(st.floats(min_value=-1, max_value=0.3, allow_nan=True, allow_infinity=True),
-                                min_size=n, max_size=n),
-                       st.just(list(np.linspace(0, 0.2, max(n, 1)))), wild))
+    grid = st.builds(lambda n, end: list(np.linspace(0, end, n)), st.integers(min_value=1, max_value=30),
+                     st.floats(min_value=1e-3, max_value=0.5))
+    t = draw(st.one_of(grid, grid, grid, st.lists(st.one_of(st.floats(min_value=-1, max_value=0.3), st.just(math.nan),
+                                                           st.just(math.inf)), min_size=n, max_size=n), wild))
     nt = len(t) if isinstance(t, list) else 1
-    tau = draw(st.one_of(st.just(np.zeros((nt, 2))), st.lists(st.tuples(wild_number, wild_number), min_size=nt,
-                                                                 max_size=nt), wild))
-    opts = draw(st.dictionaries(st.sampled_from(["q0", "qd0", "rtol", "atol", "method", "max_steps", "state_bound",
-                                                 "envelope", "h_max", "h_init"]),
-                                st.one_of(wild, st.sampled_from(["dopri5", "radau5", "rk4"]),
-                                          st.lists(st.floats(min_value=-1e-2, max_value=1e-2), min_size=5, max_size=5)),
-                                max_size=3))
+    amp = st.floats(min_value=-50, max_value=50)
+    tau = draw(st.one_of(st.builds(lambda a, b: np.column_stack([a * np.ones(nt), b * np.ones(nt)]), amp, amp),
+                         st.builds(lambda a, b: np.column_stack([a * np.ones(nt), b * np.ones(nt)]), amp, amp),
+                         st.lists(st.tuples(wild_number, wild_number), min_size=nt, max_size=nt), wild))
+    valid = {"q0": st.lists(st.floats(min_value=-0.5, max_value=0.5), min_size=5, max_size=5),
+             "qd0": st.lists(st.floats(min_value=-1, max_value=1), min_size=5, max_size=5),
+             "rtol": st.floats(min_value=1e-12, max_value=1e-2), "atol": st.floats(min_value=1e-14, max_value=1e-3),
+             "method": st.sampled_from(["dopri5", "radau5", "rk4"]), "max_steps": st.integers(min_value=0, max_value=10**4),
+             "state_bound": st.floats(min_value=1e-3, max_value=1e12),
+             "envelope": st.tuples(st.floats(min_value=1e-3, max_value=1), st.floats(min_value=1e-3, max_value=1)),
+             "h_max": st.floats(min_value=1e-4, max_value=1), "h_init": st.floats(min_value=1e-8, max_value=1e-2)}
+    opts = {}
+    for k in draw(st.lists(st.sampled_from(sorted(valid)), max_size=3, unique=True)):
+        opts[k] = draw(st.one_of(valid[k], valid[k], valid[k], wild))
     return t, tau, opts
 
 
@@ -184,10 +195,13 @@ def test_fuzz_simulate_open_loop(case):
 # ------------------------------------------------------------------ optimiser, linearisation, sweeps
 
 @FUZZ
-@given(bounds=st.one_of(st.lists(st.tuples(wild_number, wild_number), max_size=3), wild),
+@given(bounds=st.one_of(*[st.lists(st.tuples(st.floats(min_value=-10, max_value=0), st.floats(min_value=0.5, max_value=10)),
+                                    min_size=1, max_size=3)] * 3,
+                        st.lists(st.tuples(wild_number, wild_number), max_size=3), wild),
        opts=st.dictionaries(st.sampled_from(["population", "iterations", "max_evaluations", "seed", "alpha", "tol",
                                              "crunch", "penalty", "shift_epsilon", "x0", "workers", "method"]),
-                            st.one_of(wild, st.sampled_from(["centre", "best", "bbbc", "de", "median"])), max_size=3),
+                            st.one_of(wild, st.integers(min_value=1, max_value=20), st.floats(min_value=1e-3, max_value=2),
+                                      st.sampled_from(["centre", "best", "bbbc", "de", "median"])), max_size=2),
        nan_cost=st.booleans())
 def test_fuzz_minimize(bounds, opts, nan_cost):
     def fun(x):
@@ -237,4 +251,4 @@ def test_fuzz_sweep_grid(grid):
         sizes = [len(v) for v in grid.values()]
         assert len(ss) == (math.prod(sizes) if sizes else 1), (len(ss), sizes)
 
-    _run("sweep.grid", lambda: sweep.grid(SWEEP_BASE, grid), set(grid) | {"grid", "values"} - {""}, check)
+    _run("sweep.grid", lambda: sweep.grid(SWEEP_BASE, grid), set(grid) | {"axes"} - {""}, check)

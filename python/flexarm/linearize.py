@@ -114,7 +114,10 @@ def _configuration(model, at) -> np.ndarray:
     n = model.ndof
     if at is None:
         return np.zeros(n)
-    a = np.asarray(at, dtype=float).ravel()
+    try:
+        a = np.asarray(at, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"at: expected None, 2 joint angles or {n} coordinates (numbers), got {at!r}") from None
     if not np.all(np.isfinite(a)):
         raise ParameterError(f"at: must be finite, got {a}")
     if a.size == 2:
@@ -153,6 +156,8 @@ def linearize(model_or_scenario, at=None, *, friction: bool = True) -> Lineariza
         C = [[S_θ, 0], [∂p_tip/∂q (central FD), 0]]     (4 × 2n), S_θ selects θ1, θ2
         D = 0                                           (4 × 2)
     """
+    if not isinstance(friction, (bool, np.bool_)):
+        raise TypeError(f"friction: expected a bool, got {type(friction).__name__}")
     model, at = _resolve(model_or_scenario, at)
     q = _configuration(model, at)
     n = model.ndof

@@ -171,6 +171,26 @@ def _count(name: str, value, low: int = 1, optional: bool = False):
     return int(value)
 
 
+def _real(name: str, value, optional: bool = False):
+    """A float option (bool and non-numbers refused); the error names the argument."""
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"invalid parameter `{name}` = {value!r}: must be a number"
+                             + (" (or None)" if optional else ""))
+    return float(value)
+
+
+def _bbbc_options(alpha, crunch, elitism, tol, penalty, shift_epsilon) -> dict:
+    """BB-BC's own options, type-checked (ranges are checked by the core)."""
+    if not isinstance(crunch, str):
+        raise ParameterError(f"invalid parameter `crunch` = {crunch!r}: must be \"centre\" or \"best\"")
+    if not isinstance(elitism, (bool, np.bool_)):
+        raise ParameterError(f"invalid parameter `elitism` = {elitism!r}: must be a bool")
+    return dict(alpha=_real("alpha", alpha), crunch=crunch, elitism=bool(elitism), tol=_real("tol", tol, optional=True),
+                penalty=_real("penalty", penalty), shift_epsilon=_real("shift_epsilon", shift_epsilon))
+
+
 def _batch_evaluator(fun, args, workers, vectorized: bool):
     """``(X (n, d)) -> costs (n,)`` for a population, honouring ``args``, ``workers``
     and ``vectorized``; plus a closer for an owned pool. None when the core's serial
@@ -209,9 +229,12 @@ class _Call:
 def _check_x0(x0, lower, upper):
     if x0 is None:
         return None
-    if isinstance(x0, bool):
-        raise ParameterError(f"invalid parameter `x0` = {x0!r}: must be an array of {len(lower)} numbers")
-    x = np.asarray(x0, dtype=float).ravel()
+    try:
+        if isinstance(x0, bool):
+            raise TypeError
+        x = np.asarray(x0, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"invalid parameter `x0` = {x0!r}: must be an array of {len(lower)} numbers") from None
     if x.ndim == 1 and x.size == 2 * len(lower) and np.ndim(x0) == 2:
         raise ParameterError("`x0` looks like bounds: since 0.2 `minimize(fun, x0=None, args=(), bounds=...)` "
                              "takes the box as the keyword `bounds`")
@@ -288,8 +311,9 @@ def minimize(
     (the message names the argument and the allowed range); any exception raised by
     ``fun`` or ``callback``; ``KeyboardInterrupt`` (with ``partial``) on Ctrl-C.
     """
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise ParameterError(f"invalid parameter `method` = {method!r}: one of {', '.join(map(repr, METHODS))}")
+    opts = _bbbc_options(alpha, crunch, elitism, tol, penalty, shift_epsilon)
     if not isinstance(args, tuple):
         args = (args,)
     lower, upper = _split_bounds(bounds)
@@ -304,8 +328,7 @@ def minimize(
     try:
         if method == "bbbc":
             res = _minimize_bbbc(fun, args, batch, lower, upper, x0l, population, iterations, max_evaluations, seed,
-                                 callback, bar, alpha=alpha, crunch=crunch, elitism=elitism, tol=tol,
-                                 penalty=penalty, shift_epsilon=shift_epsilon)
+                                 callback, bar, **opts)
         else:
             if batch is None:
                 call = _Call(fun, args)
@@ -313,8 +336,8 @@ def minimize(
             budget = population * iterations if max_evaluations is None else min(population * iterations,
                                                                                   max_evaluations)
             run = _minimize_cma if method == "cma" else _minimize_de
-            res = run(_Tracker(batch, lower, upper, penalty, budget, callback, bar), x0l, population, iterations,
-                      seed)
+            res = run(_Tracker(batch, lower, upper, opts["penalty"], budget, callback, bar), x0l, population,
+                      iterations, seed)
     finally:
         if bar is not None:
             bar.close()
@@ -501,11 +524,9 @@ class BBBC:
                  shift_epsilon: float = 0.1):
         lower, upper = _split_bounds(bounds)
         self._state = _core.BbbcState(
-            lower, upper, population=_count("population", population), alpha=alpha,
-            max_iterations=_count("iterations", iterations),
-            max_evaluations=_count("max_evaluations", max_evaluations, optional=True), crunch=crunch,
-            elitism=elitism, tol=tol, seed=_count("seed", seed, low=0), penalty=penalty,
-            shift_epsilon=shift_epsilon, x0=_check_x0(x0, lower, upper))
+            lower, upper, population=_count("population", population), max_iterations=_count("iterations", iterations),
+            max_evaluations=_count("max_evaluations", max_evaluations, optional=True), seed=_count("seed", seed, low=0),
+            x0=_check_x0(x0, lower, upper), **_bbbc_options(alpha, crunch, elitism, tol, penalty, shift_epsilon))
         self._asked: Optional[np.ndarray] = None
 
     def ask(self) -> np.ndarray:

@@ -115,7 +115,7 @@ def simulate_open_loop(
             method=method,
             max_steps=max_steps,
             state_bound=state_bound,
-            envelope=tuple(envelope),
+            envelope=envelope,
             h_max=h_max,
             h_init=h_init,
         )

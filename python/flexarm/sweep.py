@@ -214,6 +214,8 @@ def grid(base: Scenario, axes: Mapping[Union[str, tuple], Sequence]) -> Scenario
     keys, levels = [], []
     for key, values in axes.items():
         paths = tuple(key) if isinstance(key, tuple) else (str(key),)
+        if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
+            raise TypeError(f"axes[{key!r}]: expected a sequence of values, got {type(values).__name__}")
         vals = list(values)
         if not vals:
             raise ValueError(f"axes[{key!r}]: no values")

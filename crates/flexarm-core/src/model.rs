@@ -152,7 +152,11 @@ impl ArmModel {
             (params.joint2_mass, params.joint2_stator_inertia),
             (params.payload_mass, params.payload_inertia),
         ];
-        let bases = link_bases(reduction, &links, ends)?;
+        // A numerical failure of the basis (eigen)problems means unusable magnitudes.
+        let bases = link_bases(reduction, &links, ends).map_err(|e| match e {
+            FlexError::Numerical { .. } => params.unusable(&e.to_string()),
+            other => other,
+        })?;
         let r = [bases[0].t.ncols(), bases[1].t.ncols()];
         let off = [2, 2 + r[0]];
         let n = 2 + r[0] + r[1];
@@ -220,8 +224,7 @@ impl ArmModel {
             }
             format!("the mass matrix M(0) is not positive definite in double precision (eigenvalues {lo:.3e} … {hi:.3e})")
         };
-        let (field, value) = self.params.most_extreme();
-        Err(FlexError::param(field, value, format!("{what}: give physical magnitudes (Table I: {})", self.params.default_of(field))))
+        Err(self.params.unusable(&what))
     }
 
     /// Rotary terms ½ I ω² with ω = c·q̇ (SPEC 1.4): I0 θ̇1, I11 (θ̇1 + v̇_e), I12 α̇,
@@ -820,8 +823,13 @@ pub fn link_frequencies(params: &ArmParams, link: usize, count: usize) -> Result
     } else {
         (params.payload_mass, params.payload_inertia)
     };
-    let (w, _) = generalized_modes(&fem.stiffness, &fem.mass_with_end(m_end, i_end))?;
-    Ok(w[..count].to_vec())
+    // Absurd magnitudes (density 1e-300) under- or overflow the eigenproblem.
+    let (w, _) = generalized_modes(&fem.stiffness, &fem.mass_with_end(m_end, i_end)).map_err(|e| params.unusable(&e.to_string()))?;
+    let w = &w[..count];
+    if !w.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(params.unusable(&format!("the link frequencies are not finite and positive ({w:?})")));
+    }
+    Ok(w.to_vec())
 }
 
 #[inline]

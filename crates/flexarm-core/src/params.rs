@@ -115,20 +115,15 @@ impl ArmParams {
         ]
     }
 
-    /// The magnitude furthest, in decades, from its default (field, value); used to name
-    /// the culprit when the parameters pass their range checks but give a model that is
-    /// numerically unusable.
-    pub fn most_extreme(&self) -> (&'static str, f64) {
+    /// The error for parameters that pass their range checks but give a numerically
+    /// unusable model (`what` went wrong): it names the magnitude furthest, in decades,
+    /// from its Table I default, and that default.
+    pub fn unusable(&self, what: &str) -> FlexError {
         let decades = |v: f64, d: f64| if v > 0.0 { (v / d).log10().abs() } else { 0.0 };
         let m = self.magnitudes();
-        let best = m.iter().max_by(|a, b| decades(a.1, a.2).total_cmp(&decades(b.1, b.2))).unwrap_or(&m[0]);
-        (best.0, best.1)
-    }
-
-    /// The Table I default of a magnitude named by [`ArmParams::most_extreme`] (as text).
-    pub fn default_of(&self, field: &str) -> String {
-        let d = ArmParams::default();
-        d.magnitudes().iter().find(|m| m.0 == field).map_or_else(String::new, |m| format!("{field} = {}", m.1))
+        let worst = m.iter().max_by(|a, b| decades(a.1, a.2).total_cmp(&decades(b.1, b.2))).unwrap_or(&m[0]);
+        let default = ArmParams::default().magnitudes().iter().find(|d| d.0 == worst.0).map_or(0.0, |d| d.1);
+        FlexError::param(worst.0, worst.1, format!("{what}: give physical magnitudes (Table I: {} = {default})", worst.0))
     }
 
     /// Checks every field; the error names the field and the allowed range.

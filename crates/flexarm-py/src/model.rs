@@ -26,7 +26,7 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
 
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
@@ -83,6 +83,9 @@ fn int_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<i64> {
     if v.is_instance_of::<PyBool>() {
         return Err(type_error(field, "an integer", v));
     }
+    if v.is_instance_of::<PyInt>() {
+        return v.extract::<i64>().map_err(|_| to_py(FlexError::param(field, v.to_string(), "out of range")));
+    }
     v.extract::<i64>().map_err(|_| type_error(field, "an integer", v))
 }
 
@@ -108,6 +111,17 @@ fn elements_arg(v: &Bound<'_, PyAny>) -> PyResult<[usize; 2]> {
         })?;
     }
     Ok(out)
+}
+
+/// A `str` argument; anything else is a TypeError naming `field`.
+pub(crate) fn str_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<String> {
+    v.cast::<PyString>().map(|s| s.to_string()).map_err(|_| type_error(field, "a str", v))
+}
+
+/// A count argument: an integer (not bool) >= 0 that fits a usize, else an error naming `field`.
+fn usize_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<usize> {
+    let n = int_arg(v, field)?;
+    usize::try_from(n).map_err(|_| to_py(FlexError::param(field, n, "must be >= 0")))
 }
 
 fn bool_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<bool> {
@@ -478,10 +492,13 @@ impl PyArmModel {
 #[pymethods]
 impl PyArmModel {
     #[new]
-    #[pyo3(signature = (params=None, reduction="paper"))]
-    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>, reduction: &str) -> PyResult<Self> {
+    #[pyo3(signature = (params=None, reduction=None))]
+    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>, reduction: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let p = params_arg(params)?;
-        let r: Reduction = reduction.parse().py_err()?;
+        let r: Reduction = match reduction {
+            Some(r) if !r.is_none() => str_arg(r, "reduction")?.parse().py_err()?,
+            _ => Reduction::Paper,
+        };
         let model = py.detach(|| ArmModel::new(p, r)).py_err()?;
         Ok(PyArmModel { inner: Arc::new(model) })
     }
@@ -578,15 +595,17 @@ impl PyArmModel {
 
     /// Natural frequencies [rad/s] linearised about the straight arm, ascending.
     /// joints_locked=True holds θ1, θ2; False frees them (rigid-body zeros dropped).
-    #[pyo3(signature = (joints_locked=true))]
-    fn linear_frequencies<'py>(&self, py: Python<'py>, joints_locked: bool) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    #[pyo3(signature = (joints_locked=None))]
+    fn linear_frequencies<'py>(&self, py: Python<'py>, joints_locked: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let joints_locked = joints_locked.filter(|v| !v.is_none()).map_or(Ok(true), |v| bool_arg(v, "joints_locked"))?;
         let m = self.inner.clone();
         let w = py.detach(move || m.linear_frequencies(joints_locked)).py_err()?;
         Ok(vec_to_py(py, w))
     }
 
     /// The constant basis T_k of link `link` (1 or 2): d_k = T_k η_k, (2 n_k, r_k).
-    fn basis<'py>(&self, py: Python<'py>, link: i64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn basis<'py>(&self, py: Python<'py>, link: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let link = int_arg(link, "link")?;
         if link != 1 && link != 2 {
             return Err(to_py(FlexError::param("link", link, "must be 1 or 2")));
         }
@@ -631,11 +650,16 @@ impl PyArmModel {
 /// Clamped-free FEM frequencies [rad/s] of link `link` (1 or 2) carrying its nominal
 /// end load (link 1: joint-2 motor; link 2: payload), the first `count`.
 #[pyfunction]
-#[pyo3(signature = (params, link, count=3))]
-fn link_frequencies<'py>(py: Python<'py>, params: &Bound<'py, PyAny>, link: i64, count: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+#[pyo3(signature = (params, link, count=None))]
+fn link_frequencies<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    link: &Bound<'py, PyAny>,
+    count: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let p = params_arg(Some(params))?;
-    let link = usize::try_from(link).unwrap_or(0);
-    let count = usize::try_from(count).unwrap_or(0);
+    let link = usize_arg(link, "link")?;
+    let count = count.filter(|v| !v.is_none()).map_or(Ok(3), |v| usize_arg(v, "count"))?;
     let w = py.detach(|| core_link_frequencies(&p, link, count)).py_err()?;
     Ok(vec_to_py(py, w))
 }
@@ -644,16 +668,18 @@ fn link_frequencies<'py>(py: Python<'py>, params: &Bound<'py, PyAny>, link: i64,
 /// roots of 1 + cos λ cosh λ + μλ(cos λ sinh λ − sin λ cosh λ) = 0, μ = m/(ρA L),
 /// ω = λ² sqrt(EI/(ρA L⁴)).
 #[pyfunction]
-#[pyo3(signature = (length, ei, rho_a, tip_mass=0.0, count=3))]
+#[pyo3(signature = (length, ei, rho_a, tip_mass=None, count=None))]
 fn clamped_free_frequencies_analytic<'py>(
     py: Python<'py>,
-    length: f64,
-    ei: f64,
-    rho_a: f64,
-    tip_mass: f64,
-    count: i64,
+    length: &Bound<'py, PyAny>,
+    ei: &Bound<'py, PyAny>,
+    rho_a: &Bound<'py, PyAny>,
+    tip_mass: Option<&Bound<'py, PyAny>>,
+    count: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let count = usize::try_from(count).map_err(|_| to_py(FlexError::param("count", count, "must be >= 1")))?;
+    let (length, ei, rho_a) = (float_arg(length, "length")?, float_arg(ei, "ei")?, float_arg(rho_a, "rho_a")?);
+    let tip_mass = tip_mass.filter(|v| !v.is_none()).map_or(Ok(0.0), |v| float_arg(v, "tip_mass"))?;
+    let count = count.filter(|v| !v.is_none()).map_or(Ok(3), |v| usize_arg(v, "count"))?;
     let w = py.detach(|| core_cf_analytic(length, ei, rho_a, tip_mass, count)).py_err()?;
     Ok(vec_to_py(py, w))
 }
@@ -678,8 +704,8 @@ pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
 /// The integration runs with the GIL released.
 #[pyfunction]
 #[pyo3(signature = (
-    model, t, tau, q0=None, qd0=None, rtol=1e-9, atol=1e-12, method="dopri5",
-    max_steps=2_000_000, state_bound=1e8, envelope=None, h_max=f64::INFINITY, h_init=None
+    model, t, tau, q0=None, qd0=None, rtol=None, atol=None, method=None,
+    max_steps=None, state_bound=None, envelope=None, h_max=None, h_init=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_open_loop<'py>(
@@ -689,15 +715,25 @@ fn simulate_open_loop<'py>(
     tau: &Bound<'py, PyAny>,
     q0: Option<&Bound<'py, PyAny>>,
     qd0: Option<&Bound<'py, PyAny>>,
-    rtol: f64,
-    atol: f64,
-    method: &str,
-    max_steps: i64,
-    state_bound: f64,
+    rtol: Option<&Bound<'py, PyAny>>,
+    atol: Option<&Bound<'py, PyAny>>,
+    method: Option<&Bound<'py, PyAny>>,
+    max_steps: Option<&Bound<'py, PyAny>>,
+    state_bound: Option<&Bound<'py, PyAny>>,
     envelope: Option<&Bound<'py, PyAny>>,
-    h_max: f64,
-    h_init: Option<f64>,
+    h_max: Option<&Bound<'py, PyAny>>,
+    h_init: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // None = the default; anything else is converted with an error naming the argument.
+    let given = |v: Option<&Bound<'py, PyAny>>| v.filter(|v| !v.is_none()).cloned();
+    let float_or = |v: Option<&Bound<'py, PyAny>>, name: &str, d: f64| given(v).map_or(Ok(d), |v| float_arg(&v, name));
+    let rtol = float_or(rtol, "rtol", 1e-9)?;
+    let atol = float_or(atol, "atol", 1e-12)?;
+    let state_bound = float_or(state_bound, "state_bound", 1e8)?;
+    let h_max = float_or(h_max, "h_max", f64::INFINITY)?;
+    let h_init = given(h_init).map(|v| float_arg(&v, "h_init")).transpose()?;
+    let max_steps = given(max_steps).map_or(Ok(2_000_000), |v| usize_arg(&v, "max_steps"))?;
+    let method = given(method).map_or(Ok("dopri5".to_string()), |v| str_arg(&v, "method"))?;
     let model = model
         .cast::<PyArmModel>()
         .map_err(|_| type_error("model", "an ArmModel", model))?
@@ -734,12 +770,12 @@ fn simulate_open_loop<'py>(
     check_positive("envelope[1]", env[1]).py_err()?;
     let envelope = ValidityEnvelope { max_slope: env[0], max_deflection_ratio: env[1] };
     let opts = IntegratorOptions {
-        method: parse_method(method).py_err()?,
+        method: parse_method(&method).py_err()?,
         rtol,
         atol,
         h_init,
         h_max,
-        max_steps: usize::try_from(max_steps).unwrap_or(0),
+        max_steps,
         state_bound,
     };
 
