@@ -181,6 +181,6 @@ def test_cli_failing_run_prints_message_not_traceback(tmp_path):
     p = _run(["-m", "flexarm", "simulate", str(toml)], timeout=60, cwd=tmp_path)
     assert p.returncode == 1
     assert "Traceback" not in p.stderr
-    assert p.stderr.startswith("flexarm: ") and "`dt_out`" in p.stderr and "1000000" in p.stderr
+    assert p.stderr.startswith("flexarm: ") and "`dt_out`" in p.stderr and "1e6" in p.stderr
     p = _run(["-m", "flexarm", "tune", str(tmp_path / "missing.toml")], timeout=60, cwd=tmp_path)
     assert p.returncode == 1 and p.stderr.startswith("flexarm: ") and "Traceback" not in p.stderr

@@ -97,7 +97,7 @@ def simulate_open_loop(
     ``UnsupportedError``). ``envelope`` = (max |slope| [rad], max |w|/L). The run
     releases the GIL. Divergence (non-finite state or |x| > ``state_bound``) is not
     an error: the result has status "diverged" and the partial trajectory. At most
-    1 000 000 output samples.
+    1 000 001 output samples (the scenario grid limit, 1e6 intervals).
 
     Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
     its ``partial`` attribute is the :class:`OpenLoopResult` so far (status

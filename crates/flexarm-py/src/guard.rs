@@ -21,10 +21,10 @@ use pyo3::prelude::*;
 pub(crate) const POLL: Duration = Duration::from_millis(20);
 
 /// Largest `threads` accepted (a rayon pool of 1e5 threads does not come up).
-pub(crate) const MAX_THREADS: usize = 256;
+pub(crate) const MAX_THREADS: usize = 1024;
 
-/// Largest number of output samples of one run (every sample holds tens of floats).
-pub(crate) const MAX_OUTPUT_SAMPLES: usize = 1_000_000;
+/// Largest number of output samples of one open-loop run: the scenario grid's limit.
+pub(crate) const MAX_OUTPUT_SAMPLES: usize = flexarm_core::schema::MAX_OUTPUT_INTERVALS as usize + 1;
 
 /// Runs `work` interruptibly (see the module doc). Returns its outcome and, if a
 /// signal handler raised meanwhile, that exception.
@@ -100,7 +100,7 @@ pub(crate) fn with_threads<R: Send>(threads: Option<usize>, f: impl FnOnce() -> 
 
 /// Checks the number of output samples of one run against [`MAX_OUTPUT_SAMPLES`].
 pub(crate) fn check_samples(field: &str, value: impl std::fmt::Display, samples: f64) -> Result<(), FlexError> {
-    if (1.0..=MAX_OUTPUT_SAMPLES as f64 + 1.0).contains(&samples) {
+    if (1.0..=MAX_OUTPUT_SAMPLES as f64).contains(&samples) {
         Ok(())
     } else {
         Err(FlexError::param(

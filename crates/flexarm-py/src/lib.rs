@@ -5,8 +5,10 @@ use pyo3::prelude::*;
 mod closed_loop;
 mod errors;
 mod guard;
+mod kinematics;
 mod model;
 mod optim;
+mod scenario;
 mod tuning;
 
 #[pymodule]
@@ -16,5 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     closed_loop::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
+    scenario::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }
