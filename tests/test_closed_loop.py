@@ -247,3 +247,17 @@ def test_paper_scenarios_run(factory, record_property):
     record_property("status", r.status)
     print(f"{s.name}: status={r.status} wall={r.wall_time:.3f}s steps={r.stats['steps']} "
           f"final|e|={np.abs(r.error[-1]).max():.3g} within_envelope={r.within_envelope}")
+
+
+def test_small_step_budget_ends_the_run_instead_of_the_stiffness_refusal():
+    # 50 step attempts cannot reach 0.5 s: the run stops with its partial trajectory
+    # (the refusal is for stiffness alone: a stiff model's refusal does not advise the
+    # reduction it already uses).
+    s = sc.adaptive_case1().replace(t_end=0.5, dt_out=0.01, max_steps=50)
+    r = flexarm.simulate(s)
+    assert r.status == "max_steps_exceeded" and r.stats["steps"] + r.stats["rejected"] == 50
+    assert 1 <= len(r.t) < 51 and r.t_fail < 0.5
+    stiff = sc.adaptive_case1().with_values({"plant.area_moment": 1.0, "t_end": 0.05})
+    with pytest.raises(flexarm.UnsupportedError) as e:
+        flexarm.simulate(stiff)
+    assert "radau5" in str(e.value) and "such as 'paper'" not in str(e.value)

@@ -11,9 +11,9 @@ contract checked on every case:
 * a result that claims success is finite (``ok`` runs, models, frequencies,
   linearisations, optimiser results).
 
-Size: ``FLEXARM_FUZZ_EXAMPLES`` cases per entry point (default 300: 2,100 per run in
-CI, ~15 s); the long local job is ``FLEXARM_FUZZ_EXAMPLES=3000 pytest tests/test_fuzz.py``
-(21,000). ``FLEXARM_FUZZ_REPORT=path.json`` writes the counts per entry point.
+Size: ``FLEXARM_FUZZ_EXAMPLES`` cases per entry point (default 300: 2,400 per run in
+CI, ~30 s); the long local job is ``FLEXARM_FUZZ_EXAMPLES=2500 pytest tests/test_fuzz.py``
+(20,000). ``FLEXARM_FUZZ_REPORT=path.json`` writes the counts per entry point.
 """
 
 import json
@@ -252,3 +252,57 @@ def test_fuzz_sweep_grid(grid):
         assert len(ss) == (math.prod(sizes) if sizes else 1), (len(ss), sizes)
 
     _run("sweep.grid", lambda: sweep.grid(SWEEP_BASE, grid), set(grid) | {"axes"} - {""}, check)
+
+
+# ------------------------------------------------------------------ scenarios through flexarm.simulate
+
+# Short runs with a small step budget, so that no value can make a case slow.
+SCENARIO_BASE = sc.adaptive_case1().replace(t_end=0.05, dt_out=0.01, max_steps=3000).to_dict()
+
+
+def _leaves(d, prefix=""):
+    for k, v in d.items():
+        path = f"{prefix}{k}"
+        if isinstance(v, dict):
+            yield from _leaves(v, path + ".")
+        else:
+            yield path
+
+
+SCENARIO_PATHS = sorted(p for p in _leaves(SCENARIO_BASE) if p not in ("max_steps", "name"))
+
+
+@FUZZ
+@given(edits=st.dictionaries(st.one_of(st.sampled_from(SCENARIO_PATHS), st.sampled_from(["controller.nope", "plantt",
+                                                                                         "plant.payload_mass.x"])),
+                             st.one_of(wild, st.floats(min_value=1e-3, max_value=2.0),
+                                       st.sampled_from(["adaptive", "pd", "none", "quintic", "radau5", "exosystem",
+                                                        "torque", "modal(2,2)", "zero"])), max_size=3))
+def test_fuzz_scenario_simulate(edits):
+    def call():
+        d = json.loads(json.dumps(SCENARIO_BASE))
+        for path, v in edits.items():
+            node, *rest = path.split(".")
+            target = d
+            keys = path.split(".")
+            for k in keys[:-1]:
+                if not isinstance(target.get(k), dict):
+                    target[k] = {}
+                target = target[k]
+            target[keys[-1]] = v
+        s = sc.Scenario.from_dict(d)
+        num = (int, float)
+        if (isinstance(s.t_end, num) and isinstance(s.dt_out, num) and not isinstance(s.t_end, bool)
+                and not isinstance(s.dt_out, bool) and math.isfinite(s.t_end) and s.t_end > 1.0):
+            s = s.replace(dt_out=max(s.dt_out, s.t_end / 50))  # bounded work per case
+        return fa.simulate(s)
+
+    def check(r):
+        if r.status == "ok":
+            assert _finite(r.t, r.q, r.qd, r.tau, r.theta_ref, r.energy), r
+
+    # The path as written, each of its prefixes and last components; a stiffness refusal
+    # names `method`.
+    names = {".".join(p.split(".")[:i]) for p in edits for i in range(1, p.count(".") + 2)}
+    names |= {p.rsplit(".", 1)[-1] for p in edits} | {"dt_out", "t_end", "method"}
+    _run("scenario→simulate", call, names, check)

@@ -3,6 +3,7 @@
 
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
+use crate::basis::Reduction;
 use crate::model::{ArmData, ArmModel};
 
 /// Small-deflection envelope (SPEC 1.7): a run whose peaks exceed it is flagged.
@@ -129,10 +130,16 @@ pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64)
     let w_max = model.linear_frequencies(false)?.last().copied().unwrap_or(0.0);
     // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
     let steps = w_max * horizon / 3.3;
-    if steps > EXPLICIT_STEP_LIMIT.min(opts.max_steps as f64) {
+    // Only stiffness refuses: a small `max_steps` ends the run as max_steps_exceeded.
+    if steps > EXPLICIT_STEP_LIMIT {
+        let other = if matches!(model.reduction(), Reduction::Full) {
+            " or a reduced model such as 'paper' or 'modal(m1,m2)'"
+        } else {
+            " (the highest frequency comes from the parameters: youngs_modulus, area_moment, density, area)"
+        };
         return Err(FlexError::Unsupported(format!(
             "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
-             for {horizon} s; use method='radau5' (implicit) or a reduced model such as 'paper' or 'modal(m1,m2)'",
+             for {horizon} s; use method='radau5' (implicit){other}",
             model.reduction()
         )));
     }
