@@ -189,7 +189,9 @@ def test_fuzz_simulate_open_loop(case):
         if r.status == "ok":
             assert _finite(r.t, r.q, r.qd, r.tip, r.energy), r
 
-    _run("simulate_open_loop", lambda: fa.simulate_open_loop(PAPER, t, tau, **opts), {"t", "tau", *opts}, check)
+    # A stiffness refusal (a long horizon for dopri5) names `method`.
+    _run("simulate_open_loop", lambda: fa.simulate_open_loop(PAPER, t, tau, **opts), {"t", "tau", "method", *opts},
+         check)
 
 
 # ------------------------------------------------------------------ optimiser, linearisation, sweeps

@@ -397,7 +397,7 @@ impl ArmModel {
 
     /// Writes the body-frame Jacobian rows (jx, jy) of a point on link 1 and returns its
     /// body-frame velocity and velocity-product acceleration (v, a).
-    #[allow(clippy::too_many_arguments)] // hot path: plain slices, no argument struct
+    #[allow(clippy::too_many_arguments)] // the kinematic quantities of one point, as in the formulas
     fn link1_rows(&self, pk: &PointKin, shape: &[f64], gs: bool, qd: &[f64], gq: &[f64], jx: &mut [f64], jy: &mut [f64]) -> ([f64; 2], [f64; 2]) {
         let o = self.off[0];
         let th1d = qd[0];
@@ -1409,7 +1409,7 @@ mod tests {
             payload_inertia: 1e-3,
             joint2_stator_inertia: 2e-3,
             joint2_rotor_inertia: 3e-3,
-            ..Default::default()
+            ..ArmParams::default()
         };
         let m = ArmModel::new(p.clone(), Reduction::Paper).unwrap();
         let (l1, l2) = (p.link_lengths[0], p.link_lengths[1]);

@@ -135,7 +135,7 @@ pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64)
         let other = if matches!(model.reduction(), Reduction::Full) {
             " or a reduced model such as 'paper' or 'modal(m1,m2)'"
         } else {
-            " (the highest frequency comes from the parameters: youngs_modulus, area_moment, density, area)"
+            " or a shorter horizon"
         };
         return Err(FlexError::Unsupported(format!(
             "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
