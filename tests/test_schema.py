@@ -144,7 +144,8 @@ def test_the_scenario_path_names_the_field_too():
 def test_simulate_many_gives_one_outcome_per_scenario():
     good = sc.nonadaptive_smooth().replace(**SHORT)
     ss = [good, good.with_values({"controller.kp": -5.0}), good.with_values({"t_end": True}),
-          good.with_values({"plant.reduction": "full", "t_end": 10.0, "dt_out": 0.1}), good.with_values({"plant.payload_mass": 0.5})]
+          good.with_values({"plant.reduction": "full", "t_end": 10.0, "dt_out": 0.1}),
+          good.with_values({"plant.payload_mass": 0.5})]
     out = flexarm.simulate_many(ss, threads=2)
     assert [r.status for r in out] == ["ok", "invalid", "invalid", "error", "ok"]
     assert out[1].message.startswith("ParameterError: scenario 1: ") and "controller.kp" in out[1].message

@@ -5,8 +5,8 @@ Subcommands:
 * ``flexarm reproduce [--out DIR] [--quick] [--seed N] [--jobs N]`` — the paper's
   figures, claims table and report (:mod:`flexarm.reproduce`);
 * ``flexarm simulate SCENARIO.toml [--out result.npz] [--plot PNG [--quantities
-  theta,tau,tip,flex] [--joint 1|2]]`` — one closed-loop run of a scenario file (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status
-  and key metrics;
+  theta,tau,tip,flex] [--joint 1|2]]`` — one closed-loop run of a scenario file
+  (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status and key metrics;
 * ``flexarm tune SCENARIO.toml [--params kc1,kc2] [--population N] [--iterations N]
   [--seed N] [--out tuned.toml]`` — BB-BC gain tuning (:func:`flexarm.optimize.tune`).
 """
@@ -27,9 +27,9 @@ def _load_scenario(path):
     try:
         return Scenario.from_toml(path)
     except FileNotFoundError:
-        raise SystemExit(f"flexarm: scenario file not found: {path}")
+        raise SystemExit(f"flexarm: scenario file not found: {path}") from None
     except ValueError as e:
-        raise SystemExit(f"flexarm: invalid scenario file {path}: {e}")
+        raise SystemExit(f"flexarm: invalid scenario file {path}: {e}") from None
 
 
 def _metrics(r) -> list:
@@ -45,10 +45,10 @@ def _metrics(r) -> list:
         lines += [
             f"final θ [rad]   {r.theta[-1, 0]:+.6f} {r.theta[-1, 1]:+.6f} (target {tgt[0]:+.6f} {tgt[1]:+.6f})",
             f"max |e| end     {e[m, 0].max():.4g} {e[m, 1].max():.4g} rad (last {r.t[-1] - r.t[m][0]:.3g} s)",
-            f"overshoot       " + " ".join(f"{v:.3g}" for v in np.atleast_1d(
+            "overshoot       " + " ".join(f"{v:.3g}" for v in np.atleast_1d(
                 an.overshoot(r.t, r.theta, tgt, start=r.theta[0]))) + " %",
             f"ITAE            {float(np.sum(an.itae(r.t, r.error))):.5g} rad s²",
-            f"peak |τ|        " + " ".join(f"{v:.4g}" for v in an.peak_torque(r.tau)) + " N m",
+            "peak |τ|        " + " ".join(f"{v:.4g}" for v in an.peak_torque(r.tau)) + " N m",
             f"control energy  {an.control_energy(r.t, r.tau):.5g} N² m² s",
         ]
         if r.adapted_frequency is not None:
@@ -71,6 +71,7 @@ def _cmd_reproduce(args) -> int:
         argv += ["--jobs", str(args.jobs)]
     if args.repo_root:
         argv += ["--repo-root", args.repo_root]
+    argv += ["--quiet"] * args.quiet + ["--verbose"] * args.verbose
     return reproduce.main(argv)
 
 
@@ -115,7 +116,7 @@ def _cmd_tune(args) -> int:
         try:
             vals = [float(x) for x in args.bounds.split(",")]
         except ValueError:
-            raise SystemExit("flexarm: --bounds must be comma-separated numbers lo1,hi1,lo2,hi2,…")
+            raise SystemExit("flexarm: --bounds must be comma-separated numbers lo1,hi1,lo2,hi2,…") from None
         if len(vals) != 2 * len(params):
             raise SystemExit(f"flexarm: --bounds needs {2 * len(params)} numbers for {len(params)} parameters")
         bounds = tuple(zip(vals[0::2], vals[1::2]))
@@ -125,7 +126,7 @@ def _cmd_tune(args) -> int:
         try:
             bounds = tuple(defaults[p.lower()] for p in params)
         except KeyError as e:
-            raise SystemExit(f"flexarm: no default bounds for {e.args[0]!r}; give --bounds")
+            raise SystemExit(f"flexarm: no default bounds for {e.args[0]!r}; give --bounds") from None
     if not hasattr(optimize, "tune"):
         raise SystemExit("flexarm: this flexarm build has no flexarm.optimize.tune")
     tr = optimize.tune(s, params, bounds, population=args.population, iterations=args.iterations, seed=args.seed,
@@ -183,14 +184,31 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+def _dispatch(argv: list) -> int:
     if argv[:1] == ["sweep"]:
         from .sweep import main as sweep_main
 
         return int(sweep_main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
+
+
+def main(argv=None) -> int:
+    """Runs one subcommand. A failing run prints ``flexarm: <message>`` on stderr and
+    returns 1 (Ctrl-C: ``flexarm: interrupted``, 130), never a traceback; usage errors
+    exit 2 as argparse does."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt:
+        print("flexarm: interrupted", file=sys.stderr)
+        return 130
+    except (ArithmeticError, ImportError, LookupError, OSError, RuntimeError, TypeError, ValueError) as e:
+        from .errors import FlexarmError
+
+        what = "" if isinstance(e, (FlexarmError, OSError)) else f"{type(e).__name__}: "
+        print(f"flexarm: {what}{e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -63,8 +63,10 @@ pub const CONTROLLER_KINDS: [&str; 5] = ["nonadaptive", "adaptive", "sim", "pd",
 /// The kinds that command a joint acceleration and so accept `controller.vibration_gains`.
 pub const VIBRATION_KINDS: [&str; 2] = ["nonadaptive", "adaptive"];
 
-/// Largest number of output intervals `t_end / dt_out` accepted (refused before allocating).
-pub const MAX_OUTPUT_INTERVALS: f64 = 5e7;
+/// Largest number of output intervals `t_end / dt_out` accepted (refused before
+/// allocating): every sample holds tens of floats (≈ 50 for the adaptive loop, 0.4 GB
+/// at 1e6 samples); a 5e7 grid would need tens of GB.
+pub const MAX_OUTPUT_INTERVALS: f64 = 1e6;
 
 /// Relabels a core error with the scenario path: `prefix` is put in front of the
 /// field, and a leading internal name listed in `renames` (internal → user) is

@@ -6,17 +6,16 @@
 use std::time::Instant;
 
 use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, ControllerSpec};
+use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
 use crate::errors::{to_py, IntoPy};
+use crate::guard;
 use crate::model::{result_common, rows_to_py, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
-
-/// Largest rayon thread count accepted for a batch.
-const MAX_THREADS: usize = 1024;
 
 /// Parses and validates a scenario dict: the run's configuration and its controller
 /// as data (`cfg.controller` is `spec.build()`, for gain tuning). Missing keys take the
@@ -73,8 +72,12 @@ fn timed_run(cfg: &ClosedLoopConfig) -> (Result<ClosedLoopResult, FlexError>, f6
 #[pyfunction]
 fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, _) = config_and_spec_from_dict(scenario)?;
-    let (r, wall) = py.detach(|| timed_run(&cfg));
-    result_to_dict(py, &cfg, r.py_err()?, wall)
+    let ((r, wall), raised) = guard::run(py, || timed_run(&cfg));
+    match (r, raised) {
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall)?)),
+        (_, Some(e)) => Err(e),
+        (r, None) => result_to_dict(py, &cfg, r.py_err()?, wall),
+    }
 }
 
 /// The error entry of scenario `index`: `status` ("invalid": rejected at set-up,
@@ -101,27 +104,16 @@ fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threa
         None => None,
         Some(t) => {
             let t = int_arg(&t, "threads")?;
-            if !(1..=MAX_THREADS as i64).contains(&t) {
-                return Err(to_py(FlexError::param("threads", t, format!("must be in 1..={MAX_THREADS} (or None = all cores)"))));
-            }
-            Some(t as usize)
+            let t = usize::try_from(t).unwrap_or(0);
+            guard::check_threads(Some(t)).py_err()?;
+            Some(t)
         }
     };
     let parsed: Vec<PyResult<ClosedLoopConfig>> =
         scenarios.try_iter()?.map(|s| s.and_then(|s| config_and_spec_from_dict(&s)).map(|(cfg, _)| cfg)).collect();
     let valid: Vec<&ClosedLoopConfig> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
-    let runs = py.detach(|| -> Result<Vec<_>, FlexError> {
-        let run = || valid.par_iter().map(|cfg| timed_run(cfg)).collect::<Vec<_>>();
-        match threads {
-            None => Ok(run()),
-            Some(t) => {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| FlexError::param("threads", t, format!("could not build a thread pool: {e}")))?;
-                Ok(pool.install(run))
-            }
-        }
+    let (runs, raised) = guard::run(py, || {
+        guard::with_threads(threads, || valid.par_iter().map(interrupt::inherit(|cfg: &&ClosedLoopConfig| timed_run(cfg))).collect::<Vec<_>>())
     });
     let mut runs = runs.py_err()?.into_iter();
     let out = PyList::empty(py);
@@ -135,7 +127,11 @@ fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threa
         };
         out.append(entry)?;
     }
-    Ok(out)
+    // Interrupted: the list so far is the partial result (stopped runs: "interrupted").
+    match raised {
+        Some(e) => Err(guard::attach_partial(py, e, out)),
+        None => Ok(out),
+    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
