@@ -1,283 +1,40 @@
-//! The closed loop (SPEC 2–4): plant, controller with its own model, disturbance
-//! exosystem and the time events (payload, σ, adaptation switch).
+//! The closed loop (SPEC 2–4): the diagram that wires the blocks of
+//! [`crate::blocks`] — plant, reference, disturbance exosystem, controller and the
+//! feedback-linearising inner loop — into one right-hand side, with the time events
+//! (payload, σ, adaptation switch, controller samples) and the recorder.
 //!
-//! Every controller implements [`Controller`]: it either commands joint torques
-//! directly or a joint acceleration ν = ν0 − ka θ̈, which the shared
-//! feedback-linearising inner loop (SPEC 2) turns into torques,
-//! τ = D̂_r⁻¹(ν − â_r) + f̂(θ̇), from the controller's own model. Because ν contains the
-//! measured θ̈, τ is affine in θ̈; the loop solves the plant's θ̈ exactly with a 2 × 2
-//! linear solve (SPEC 3.1).
+//! Every controller implements [`Controller`]: it outputs joint torques or a joint
+//! acceleration ν, both affine in the measured θ̈ ([`Command`]); the inner loop turns
+//! ν into τ = D̂_r⁻¹(ν − â_r) + f̂(θ̇) from the controller's own model. Because τ is
+//! affine in θ̈, the loop solves the plant's θ̈ exactly with a 2 × 2 linear solve
+//! (SPEC 3.1).
 //!
-//! Closed-loop state: x = [q (n), q̇ (n), controller states (n_c), w (2 if the
-//! exosystem is on)].
+//! Closed-loop state (slices, in order): q (n), q̇ (n), controller states (n_c),
+//! w (2 if the exosystem is on).
+//!
+//! **Sampled-data control** ([`ClosedLoopConfig::sample_period`] or a discrete-time
+//! controller): periodic events at t0 + kT (k = 0, 1, …). At each the loop measures,
+//! calls the controller's `output` and `update`, solves the θ̈ loop once and holds
+//! the joint torque (zero-order hold) until the next sample; before the first sample
+//! nothing is held (the first sample is at t0). Continuous controller states keep
+//! integrating with the measurement of the last sample held (see [`Controller`]).
+//! The integrator keeps its step size across sample events.
 
-use std::fmt::Debug;
 use std::sync::Arc;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use rayon::prelude::*;
 
-use crate::control::{
-    exosystem, AdaptiveController, AdaptiveGains, NonAdaptiveGains, PdGains, PiecewiseConstant, RefSample,
-    Reference, VibrationFeedback, ADAPTIVE_CONTROLLER_STATES,
+pub use crate::blocks::{
+    Adaptive, Command, Controller, Gain, InnerLoop, JointPd, Measurement, NonAdaptive, ObserverInit, OutputKind, Signal, StateSpace,
+    TorqueAffine, ZeroTorque,
 };
+use crate::control::{exosystem, PiecewiseConstant, Reference};
 use crate::error::{FlexError, Result};
-use crate::integrate::{integrate, IntegratorOptions, OdeSystem, Stats, Status};
+use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
 use crate::model::{ArmData, ArmModel};
 use crate::params::joint_friction;
 use crate::simulate::{check_stiffness, initial_state, Recorder, ValidityEnvelope, ValidityMonitor};
-
-/// What the controller sees at one instant.
-#[derive(Debug, Clone, Copy)]
-pub struct Measurement {
-    pub t: f64,
-    /// Joint angles θ and rates θ̇ (measured exactly).
-    pub theta: [f64; 2],
-    pub theta_dot: [f64; 2],
-    /// Reference sample θ_r, θ̇_r, θ̈_r.
-    pub reference: RefSample,
-    /// Whether adaptation is on (t ≥ t_adapt).
-    pub adapting: bool,
-}
-
-impl Measurement {
-    /// Joint error e = θ − θ_r.
-    pub fn error(&self) -> [f64; 2] {
-        [self.theta[0] - self.reference.pos[0], self.theta[1] - self.reference.pos[1]]
-    }
-}
-
-/// A controller's command.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Command {
-    /// Joint torques, applied as they are.
-    Torque([f64; 2]),
-    /// Commanded joint acceleration ν = ν0 − ka θ̈ for the feedback-linearising inner
-    /// loop (SPEC 2, 3.1).
-    Acceleration { nu0: [f64; 2], ka: f64 },
-}
-
-/// One controller (SPEC 3): its internal states, their dynamics and its command.
-pub trait Controller: Send + Sync + Debug {
-    /// Short name ("pd", "nonadaptive", "adaptive", "none").
-    fn name(&self) -> &'static str;
-    /// Number of internal states n_c.
-    fn n_states(&self) -> usize {
-        0
-    }
-    /// Names of the internal states (n_c of them).
-    fn state_names(&self) -> Vec<String> {
-        vec![]
-    }
-    /// Initial internal state from the first measurement.
-    fn init(&self, _m: &Measurement, _x: &mut [f64]) {}
-    /// Internal-state derivatives.
-    fn state_rhs(&self, _m: &Measurement, _x: &[f64], _dx: &mut [f64]) {}
-    /// The command at this instant.
-    fn command(&self, m: &Measurement, x: &[f64]) -> Command;
-    /// Time at which the controller's adaptation switches on (an event of the run), if any.
-    fn adaptation_start(&self) -> Option<f64> {
-        None
-    }
-    /// Adapted-frequency diagnostic (per joint, the two frequencies of F + GΨ̂), if any.
-    fn adapted_frequencies(&self, _x: &[f64]) -> Option<[[f64; 2]; 2]> {
-        None
-    }
-}
-
-/// No control: zero torque.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ZeroTorque;
-
-impl Controller for ZeroTorque {
-    fn name(&self) -> &'static str {
-        "none"
-    }
-    fn command(&self, _m: &Measurement, _x: &[f64]) -> Command {
-        Command::Torque([0.0; 2])
-    }
-}
-
-/// Plain joint PD, τ = −Kp' e − Kd' ė, no model (SPEC 3.5).
-#[derive(Debug, Clone, Copy)]
-pub struct JointPd(pub PdGains);
-
-impl Controller for JointPd {
-    fn name(&self) -> &'static str {
-        "pd"
-    }
-    fn command(&self, m: &Measurement, _x: &[f64]) -> Command {
-        Command::Torque(self.0.torque(m.theta, m.theta_dot, &m.reference))
-    }
-}
-
-/// The paper's non-adaptive law ν = θ̈_r − Kp e − Kd ė − ka (θ̈ − θ̈_r) (SPEC 3.1).
-#[derive(Debug, Clone, Copy)]
-pub struct NonAdaptive(pub NonAdaptiveGains);
-
-impl Controller for NonAdaptive {
-    fn name(&self) -> &'static str {
-        "nonadaptive"
-    }
-    fn command(&self, m: &Measurement, _x: &[f64]) -> Command {
-        Command::Acceleration { nu0: self.0.known_part(m.theta, m.theta_dot, &m.reference), ka: self.0.accel_coeff() }
-    }
-}
-
-/// How the high-gain observer starts **[interp]** (the paper does not say).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ObserverInit {
-    /// x̂(0) = (e(0), 0): the measured error is available at t = 0 (default).
-    #[default]
-    MeasuredError,
-    /// x̂(0) = (0, 0).
-    Zero,
-}
-
-/// The paper's adaptive internal model + high-gain observer + stabiliser (SPEC 3.2–3.3).
-#[derive(Debug, Clone, Copy)]
-pub struct Adaptive {
-    pub ctrl: AdaptiveController,
-    pub observer_init: ObserverInit,
-}
-
-impl Controller for Adaptive {
-    fn name(&self) -> &'static str {
-        "adaptive"
-    }
-    fn n_states(&self) -> usize {
-        ADAPTIVE_CONTROLLER_STATES
-    }
-    fn state_names(&self) -> Vec<String> {
-        (1..=2)
-            .flat_map(|j| {
-                let mut v = vec![format!("e_hat{j}"), format!("edot_hat{j}")];
-                v.extend((1..=4).map(|i| format!("zeta{j}_{i}")));
-                v.extend((1..=4).map(|i| format!("psi{j}_{i}")));
-                v
-            })
-            .collect()
-    }
-    fn init(&self, m: &Measurement, x: &mut [f64]) {
-        let e = m.error();
-        let xhat0 = match self.observer_init {
-            ObserverInit::MeasuredError => [[e[0], 0.0], [e[1], 0.0]],
-            ObserverInit::Zero => [[0.0; 2]; 2],
-        };
-        x.copy_from_slice(&self.ctrl.initial_state(xhat0));
-    }
-    fn state_rhs(&self, m: &Measurement, x: &[f64], dx: &mut [f64]) {
-        // Shapes are fixed by construction; an error here cannot happen.
-        let _ = self.ctrl.rhs(x, m.error(), m.adapting, dx);
-    }
-    fn command(&self, m: &Measurement, x: &[f64]) -> Command {
-        let nu0 = self.ctrl.known_part(x, m.reference.acc).unwrap_or([f64::NAN; 2]);
-        Command::Acceleration { nu0, ka: self.ctrl.accel_coeff() }
-    }
-    fn adapted_frequencies(&self, x: &[f64]) -> Option<[[f64; 2]; 2]> {
-        self.ctrl.adapted_frequencies(x).ok()
-    }
-    fn adaptation_start(&self) -> Option<f64> {
-        Some(self.ctrl.internal_model.params().t_adapt).filter(|t| t.is_finite())
-    }
-}
-
-/// A data description of the built-in controllers: what [`ControllerSpec::build`]
-/// turns into an `Arc<dyn Controller>`. Lets gains change per candidate (gain tuning,
-/// sweeps) without going back to the scenario parser. Custom controllers still plug
-/// into [`ClosedLoopConfig::controller`] directly.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControllerSpec {
-    /// [`ZeroTorque`].
-    None,
-    /// [`JointPd`]: gains `pd_kp`, `pd_kd`.
-    Pd(PdGains),
-    /// [`NonAdaptive`]: gains `kp`, `kd`, `ka`.
-    NonAdaptive(NonAdaptiveGains),
-    /// [`Adaptive`]: gains `kc1`, `kc2`, `ka`.
-    Adaptive { ctrl: AdaptiveController, observer_init: ObserverInit },
-}
-
-impl ControllerSpec {
-    /// The controller kind's short name (as [`Controller::name`]).
-    pub fn kind(&self) -> &'static str {
-        match self {
-            ControllerSpec::None => "none",
-            ControllerSpec::Pd(_) => "pd",
-            ControllerSpec::NonAdaptive(_) => "nonadaptive",
-            ControllerSpec::Adaptive { .. } => "adaptive",
-        }
-    }
-
-    /// Names of the gains this controller kind has (the scenario's `controller.*` keys).
-    pub fn gain_names(&self) -> &'static [&'static str] {
-        match self {
-            ControllerSpec::None => &[],
-            ControllerSpec::Pd(_) => &["pd_kp", "pd_kd"],
-            ControllerSpec::NonAdaptive(_) => &["kp", "kd", "ka"],
-            ControllerSpec::Adaptive { .. } => &["kc1", "kc2", "ka"],
-        }
-    }
-
-    /// The controller object.
-    pub fn build(&self) -> Arc<dyn Controller> {
-        match *self {
-            ControllerSpec::None => Arc::new(ZeroTorque),
-            ControllerSpec::Pd(g) => Arc::new(JointPd(g)),
-            ControllerSpec::NonAdaptive(g) => Arc::new(NonAdaptive(g)),
-            ControllerSpec::Adaptive { ctrl, observer_init } => Arc::new(Adaptive { ctrl, observer_init }),
-        }
-    }
-
-    /// Current value of gain `name` (see [`ControllerSpec::gain_names`]).
-    pub fn gain(&self, name: &str) -> Result<f64> {
-        match (self, name) {
-            (ControllerSpec::Pd(g), "pd_kp") => Ok(g.kp),
-            (ControllerSpec::Pd(g), "pd_kd") => Ok(g.kd),
-            (ControllerSpec::NonAdaptive(g), "kp") => Ok(g.kp),
-            (ControllerSpec::NonAdaptive(g), "kd") => Ok(g.kd),
-            (ControllerSpec::NonAdaptive(g), "ka") => Ok(g.ka),
-            (ControllerSpec::Adaptive { ctrl, .. }, "kc1") => Ok(ctrl.gains.kc1),
-            (ControllerSpec::Adaptive { ctrl, .. }, "kc2") => Ok(ctrl.gains.kc2),
-            (ControllerSpec::Adaptive { ctrl, .. }, "ka") => Ok(ctrl.gains.ka),
-            _ => Err(self.unknown_gain(name)),
-        }
-    }
-
-    /// A copy with gain `name` set to `value`. An unknown name, or one this controller
-    /// kind lacks, is a `FlexError::InvalidParameter` on `params` listing the valid
-    /// names; the value is validated by the gain struct (error names the gain).
-    pub fn with_gain(&self, name: &str, value: f64) -> Result<Self> {
-        let mut out = *self;
-        match (&mut out, name) {
-            (ControllerSpec::Pd(g), "pd_kp") => *g = PdGains::new(value, g.kd)?,
-            (ControllerSpec::Pd(g), "pd_kd") => *g = PdGains::new(g.kp, value)?,
-            (ControllerSpec::NonAdaptive(g), "kp") => *g = NonAdaptiveGains::new(value, g.kd, g.ka)?,
-            (ControllerSpec::NonAdaptive(g), "kd") => *g = NonAdaptiveGains::new(g.kp, value, g.ka)?,
-            (ControllerSpec::NonAdaptive(g), "ka") => *g = NonAdaptiveGains::new(g.kp, g.kd, value)?,
-            (ControllerSpec::Adaptive { ctrl, .. }, "kc1" | "kc2" | "ka") => {
-                let g = ctrl.gains;
-                ctrl.gains = match name {
-                    "kc1" => AdaptiveGains::new(value, g.kc2, g.ka),
-                    "kc2" => AdaptiveGains::new(g.kc1, value, g.ka),
-                    _ => AdaptiveGains::new(g.kc1, g.kc2, value),
-                }?;
-            }
-            _ => return Err(self.unknown_gain(name)),
-        }
-        Ok(out)
-    }
-
-    fn unknown_gain(&self, name: &str) -> FlexError {
-        let valid = self.gain_names();
-        let allowed = if valid.is_empty() {
-            format!("controller kind \"{}\" has no gains", self.kind())
-        } else {
-            format!("controller kind \"{}\" has the gains {}", self.kind(), valid.join(", "))
-        };
-        FlexError::param("params", format!("{name:?}"), allowed)
-    }
-}
 
 /// Where the exosystem output w enters the plant **[interp]**.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -291,6 +48,32 @@ pub enum DisturbanceEntry {
     Acceleration,
 }
 
+/// What a run records besides t, q, q̇, θ_r and τ (always recorded).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// Today's full set: tip, energy, τ_net, τ_d, σ, payload, θ̈, controller states,
+    /// adapted frequencies and the validity monitor. `false` is the light set for
+    /// tuning and sweeps (those arrays stay empty; the validity monitor is not run and
+    /// `within_envelope` is false).
+    pub full: bool,
+    /// Extra named signals ([`Signal`] names of the controller model, groups allowed),
+    /// recorded as columns of [`ClosedLoopResult::signals`].
+    pub signals: Vec<String>,
+}
+
+impl Default for Record {
+    fn default() -> Self {
+        Record { full: true, signals: vec![] }
+    }
+}
+
+impl Record {
+    /// The light set (t, q, q̇, θ_r, τ): what the tuning cost reads.
+    pub fn light() -> Self {
+        Record { full: false, signals: vec![] }
+    }
+}
+
 /// Everything that defines one closed-loop run.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopConfig {
@@ -301,10 +84,11 @@ pub struct ClosedLoopConfig {
     /// The controller's own model (nominal parameters, may use another reduction).
     pub controller_model: Arc<ArmModel>,
     pub controller: Arc<dyn Controller>,
-    /// Add f̂(θ̇) of the controller model to the torque (SPEC 2).
+    /// Add f̂(θ̇) of the controller model to the torque of a ν controller (SPEC 2).
     pub friction_compensation: bool,
-    /// Optional vibration feedback ν −= K_f q̂̇_f on the controller's flexible rates.
-    pub vibration: VibrationFeedback,
+    /// Sample period T of a sampled-data controller (None = continuous time, or the
+    /// controller's own [`Controller::discrete_period`]).
+    pub sample_period: Option<f64>,
     pub reference: Reference,
     /// Disturbance exosystem (SPEC 3.4), or none.
     pub exosystem: Option<exosystem::Exosystem>,
@@ -317,9 +101,11 @@ pub struct ClosedLoopConfig {
     pub qd0: Option<Vec<f64>>,
     pub integrator: IntegratorOptions,
     pub envelope: ValidityEnvelope,
+    pub record: Record,
 }
 
-/// A closed-loop run sampled on its output grid (row-major arrays, N rows).
+/// A closed-loop run sampled on its output grid (row-major arrays, N rows). Arrays
+/// outside the recorded set ([`Record`]) are empty.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopResult {
     pub ndof: usize,
@@ -349,8 +135,13 @@ pub struct ClosedLoopResult {
     /// Adapted frequencies per joint (N × 4: joint 1 low, high, joint 2 low, high);
     /// empty for controllers without an internal model.
     pub adapted_frequency: Vec<f64>,
+    /// Extra recorded signals (N × k) and their names ([`Record::signals`]).
+    pub signals: Vec<f64>,
+    pub signal_names: Vec<String>,
     pub validity: ValidityMonitor,
     pub status: Status,
+    /// Why a run ended as "rhs_failed" or "controller_error" (the error text).
+    pub message: Option<String>,
     pub stats: Stats,
 }
 
@@ -360,27 +151,10 @@ enum Event {
     Payload,
     Sigma,
     Adapt,
+    Sample,
 }
 
-/// Preallocated scratch of one closed-loop right-hand side.
-struct ClosedLoop<'a> {
-    cfg: &'a ClosedLoopConfig,
-    plant_data: ArmData,
-    ctrl_data: ArmData,
-    /// Projection plant → controller flexible coordinates, per link.
-    proj: [DMatrix<f64>; 2],
-    /// True when the controller uses the plant's own basis (no projection needed).
-    same_basis: bool,
-    qc: Vec<f64>,
-    qcd: Vec<f64>,
-    events: Vec<(f64, Event)>,
-    payload_segment: usize,
-    sigma_segment: usize,
-    adapting: bool,
-    /// Outputs of the last RHS evaluation (for recording).
-    last: Outputs,
-}
-
+/// Outputs of the last right-hand side evaluation (for recording).
 #[derive(Debug, Clone, Copy, Default)]
 struct Outputs {
     tau: [f64; 2],
@@ -390,8 +164,47 @@ struct Outputs {
     reference: [f64; 2],
 }
 
+/// A failed evaluation: what kind (for the status) and the error.
+type Failure = (Halt, FlexError);
+
+fn rhs_failure(e: FlexError) -> Failure {
+    (Halt::RhsFailed, e)
+}
+
+fn controller_failure(e: FlexError) -> Failure {
+    (Halt::ControllerError, e)
+}
+
+/// The wired diagram with its preallocated scratch.
+struct ClosedLoop<'a> {
+    cfg: &'a ClosedLoopConfig,
+    plant_data: ArmData,
+    inner: InnerLoop,
+    /// Projection plant → controller flexible coordinates, per link.
+    proj: [DMatrix<f64>; 2],
+    /// True when the controller uses the plant's own basis (no projection needed).
+    same_basis: bool,
+    qc: Vec<f64>,
+    qcd: Vec<f64>,
+    meas: Measurement,
+    /// Whether some block reads the tip position.
+    needs_tip: bool,
+    /// Sampled-data control: the held torque and the measurement of the last sample.
+    sampled: bool,
+    held_tau: Option<Vector2<f64>>,
+    held_meas: Measurement,
+    events: Vec<(f64, Event)>,
+    payload_segment: usize,
+    sigma_segment: usize,
+    adapting: bool,
+    last: Outputs,
+    /// The latest failure, polled by the integrator (kind) and reported (message).
+    pending: Option<Halt>,
+    message: Option<String>,
+}
+
 impl<'a> ClosedLoop<'a> {
-    fn new(cfg: &'a ClosedLoopConfig) -> Result<Self> {
+    fn new(cfg: &'a ClosedLoopConfig, record_signals: &[Signal]) -> Result<Self> {
         let same_basis = Arc::ptr_eq(&cfg.plant, &cfg.controller_model)
             || (cfg.plant.reduction() == cfg.controller_model.reduction()
                 && (0..2).all(|k| cfg.plant.basis(k) == cfg.controller_model.basis(k)));
@@ -403,23 +216,39 @@ impl<'a> ClosedLoop<'a> {
         if let Some(t) = cfg.controller.adaptation_start() {
             events.push((t, Event::Adapt));
         }
+        let period = cfg.period();
+        if let Some(period) = period {
+            let (t0, t_end) = (cfg.t_out[0], cfg.t_out[cfg.t_out.len() - 1]);
+            let count = ((t_end - t0) / period).floor() as usize;
+            events.extend((0..=count).map(|k| (t0 + k as f64 * period, Event::Sample)));
+        }
+        // Stable: at equal times payload, σ and adaptation switch before the sample.
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         let nc = cfg.controller_model.ndof();
         let mut plant_data = cfg.plant.data();
         plant_data.payload_mass = cfg.payload.value_at_segment(0);
+        let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
+        let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
         Ok(ClosedLoop {
             cfg,
             plant_data,
-            ctrl_data: cfg.controller_model.data(),
+            inner: InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation),
             proj,
             same_basis,
             qc: vec![0.0; nc],
             qcd: vec![0.0; nc],
+            meas: Measurement::new(nc - 2),
+            needs_tip,
+            sampled: period.is_some(),
+            held_tau: None,
+            held_meas: Measurement::new(nc - 2),
             events,
             payload_segment: 0,
             sigma_segment: 0,
             adapting: false,
             last: Outputs::default(),
+            pending: None,
+            message: None,
         })
     }
 
@@ -431,15 +260,21 @@ impl<'a> ClosedLoop<'a> {
         self.cfg.controller.n_states()
     }
 
-    fn measurement(&self, t: f64, x: &[f64]) -> Measurement {
-        let n = self.n();
-        Measurement {
-            t,
-            theta: [x[0], x[1]],
-            theta_dot: [x[n], x[n + 1]],
-            reference: self.cfg.reference.eval(t),
-            adapting: self.adapting,
+    /// Fills `self.meas` (and the controller-model state) from the plant state; θ̈ = NaN.
+    fn measure(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        self.project(q, qd);
+        let m = &mut self.meas;
+        m.t = t;
+        m.theta = [q[0], q[1]];
+        m.theta_dot = [qd[0], qd[1]];
+        m.theta_ddot = [f64::NAN; 2];
+        m.reference = self.cfg.reference.eval(t);
+        m.q_flex.copy_from_slice(&self.qc[2..]);
+        m.q_flex_dot.copy_from_slice(&self.qcd[2..]);
+        if self.needs_tip {
+            m.tip = self.cfg.plant.joint_and_tip_position(q).1;
         }
+        m.adapting = self.adapting;
     }
 
     /// Maps the plant state onto the controller model's coordinates.
@@ -463,93 +298,120 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
-    /// The joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
-    fn torque_affine(&mut self, m: &Measurement, xc: &[f64]) -> Result<(Vector2<f64>, Matrix2<f64>)> {
-        match self.cfg.controller.command(m, xc) {
-            Command::Torque(tau) => Ok((Vector2::new(tau[0], tau[1]), Matrix2::zeros())),
-            Command::Acceleration { mut nu0, ka } => {
-                let ctrl = &self.cfg.controller_model;
-                if self.cfg.vibration.n_f > 0 {
-                    let flex = &self.qcd[2..];
-                    let vf = self.cfg.vibration.term(flex)?;
-                    nu0[0] -= vf[0];
-                    nu0[1] -= vf[1];
-                }
-                // â_r and D̂_r from the controller's model (SPEC 2).
-                ctrl.accel_and_input_gain_into(&mut self.ctrl_data, &self.qc, &self.qcd, [0.0; 2], false)?;
-                let d = &self.ctrl_data;
-                let a_r = Vector2::new(d.rhs[0], d.rhs[1]);
-                let d_r = Matrix2::new(d.input_gain[(0, 0)], d.input_gain[(0, 1)], d.input_gain[(1, 0)], d.input_gain[(1, 1)]);
-                let d_inv = d_r.try_inverse().filter(|m| m.iter().all(|v| v.is_finite())).ok_or_else(|| FlexError::Numerical {
-                    context: "feedback linearisation".into(),
-                    detail: "D̂_r is singular or not finite".into(),
-                })?;
-                let mut tau0 = d_inv * (Vector2::new(nu0[0], nu0[1]) - a_r);
-                if self.cfg.friction_compensation {
-                    let p = ctrl.params();
-                    tau0[0] += joint_friction(p, m.theta_dot[0]);
-                    tau0[1] += joint_friction(p, m.theta_dot[1]);
-                }
-                Ok((tau0, -ka * d_inv))
-            }
+    /// The controller's output at the current measurement as τ(θ̈).
+    fn controller_torque(&mut self, xc: &[f64]) -> std::result::Result<TorqueAffine, Failure> {
+        let ctrl = &self.cfg.controller;
+        let cmd = ctrl.output(&self.meas, xc).map_err(controller_failure)?;
+        if !cmd.is_finite() {
+            return Err(controller_failure(FlexError::Numerical {
+                context: format!("controller \"{}\"", ctrl.name()),
+                detail: format!("non-finite output {:?} at t = {}", cmd.y0, self.meas.t),
+            }));
         }
+        self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)
     }
 
-    /// Full right-hand side; also stores the algebraic outputs in `self.last`.
-    fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<()> {
-        let n = self.n();
-        let nc = self.nc_states();
-        let (q, rest) = x.split_at(n);
-        let (qd, rest) = rest.split_at(n);
-        let (xc, w) = rest.split_at(nc);
-        let m = self.measurement(t, x);
-        self.project(q, qd);
-        let (tau0, a) = self.torque_affine(&m, xc)?;
-        // Plant: q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
+    /// Plant accelerations under τ = τ0 + Aθ̈ and the disturbance w: returns (θ̈, τ_d)
+    /// and leaves q̈ = rhs + Y(Aθ̈ + τ_d) in `plant_data` (rhs at τ0, Y = M⁻¹B).
+    fn solve_plant(&mut self, q: &[f64], qd: &[f64], w: &[f64], aff: &TorqueAffine) -> std::result::Result<(Vector2<f64>, Vector2<f64>), Failure> {
+        let (tau0, a) = (aff.tau0, aff.a);
+        // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        let plant = &self.cfg.plant;
-        plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)?;
+        self.cfg.plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true).map_err(rhs_failure)?;
         let pd = &self.plant_data;
         let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
             (Some(_), DisturbanceEntry::Torque) => Vector2::from(exosystem::disturbance_torque([w[0], w[1]])),
-            (Some(_), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::new(w[0], w[1])).ok_or_else(|| FlexError::Numerical {
-                context: "disturbance".into(),
-                detail: "plant input gain D_r is singular".into(),
+            (Some(_), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::new(w[0], w[1])).ok_or_else(|| {
+                rhs_failure(FlexError::Numerical { context: "disturbance".into(), detail: "plant input gain D_r is singular".into() })
             })?,
         };
         let x0_r = Vector2::new(pd.rhs[0], pd.rhs[1]) + y_r * tau_d;
         let theta_ddot = if a == Matrix2::zeros() {
             x0_r
         } else {
-            (Matrix2::identity() - y_r * a).lu().solve(&x0_r).ok_or_else(|| FlexError::Numerical {
-                context: "acceleration loop".into(),
-                detail: "I − M⁻¹B·A is singular".into(),
+            (Matrix2::identity() - y_r * a).lu().solve(&x0_r).ok_or_else(|| {
+                rhs_failure(FlexError::Numerical { context: "acceleration loop".into(), detail: "I − M⁻¹B·A is singular".into() })
             })?
         };
-        let dtau = a * theta_ddot;
+        Ok((theta_ddot, tau_d))
+    }
+
+    /// Full right-hand side; also stores the algebraic outputs in `self.last`.
+    fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> std::result::Result<(), Failure> {
+        let n = self.n();
+        let nc = self.nc_states();
+        let (q, rest) = x.split_at(n);
+        let (qd, rest) = rest.split_at(n);
+        let (xc, w) = rest.split_at(nc);
+        self.measure(t, q, qd);
+        let aff = match self.held_tau {
+            Some(tau) => TorqueAffine { tau0: tau, a: Matrix2::zeros() },
+            None if self.sampled => TorqueAffine { tau0: Vector2::zeros(), a: Matrix2::zeros() },
+            None => self.controller_torque(xc)?,
+        };
+        let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, &aff)?;
+        let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
+        let pd = &self.plant_data;
         dx[..n].copy_from_slice(qd);
         for i in 0..n {
             dx[n + i] = pd.rhs[i] + pd.input_gain[(i, 0)] * push[0] + pd.input_gain[(i, 1)] * push[1];
         }
-        self.cfg.controller.state_rhs(&m, xc, &mut dx[2 * n..2 * n + nc]);
+        self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
+        let m = if self.sampled { &self.held_meas } else { &self.meas };
+        self.cfg.controller.state_rhs(m, xc, &mut dx[2 * n..2 * n + nc]).map_err(controller_failure)?;
         if let Some(exo) = &self.cfg.exosystem {
             let sigma = exo.sigma.value_at_segment(self.sigma_segment);
             let dw = exosystem::rhs(sigma, [w[0], w[1]]);
             dx[2 * n + nc..2 * n + nc + 2].copy_from_slice(&dw);
         }
-        let tau = [tau0[0] + dtau[0], tau0[1] + dtau[1]];
-        let p = plant.params();
+        if let Some(i) = dx.iter().position(|v| !v.is_finite()) {
+            return Err(rhs_failure(FlexError::Numerical { context: "closed-loop right-hand side".into(), detail: format!("component {i} is not finite at t = {t}") }));
+        }
+        let tau = [aff.tau0[0] + dtau[0], aff.tau0[1] + dtau[1]];
+        let p = self.cfg.plant.params();
         self.last = Outputs {
             tau,
             tau_net: [tau[0] - joint_friction(p, qd[0]), tau[1] - joint_friction(p, qd[1])],
             tau_d: [tau_d[0], tau_d[1]],
             theta_ddot: [theta_ddot[0], theta_ddot[1]],
-            reference: m.reference.pos,
+            reference: self.meas.reference.pos,
         };
         Ok(())
+    }
+
+    /// A sample of a sampled-data controller at (t, x): measure (θ̈ under the torque
+    /// held so far), output, solve the θ̈ loop, hold τ, update the discrete states.
+    fn sample(&mut self, t: f64, x: &mut [f64]) -> std::result::Result<(), Failure> {
+        let n = self.n();
+        let nc = self.nc_states();
+        let (q, rest) = x.split_at_mut(n);
+        let (qd, rest) = rest.split_at_mut(n);
+        let (xc, w) = rest.split_at_mut(nc);
+        self.measure(t, q, qd);
+        let before = TorqueAffine { tau0: self.held_tau.unwrap_or_else(Vector2::zeros), a: Matrix2::zeros() };
+        let (acc_before, _) = self.solve_plant(q, qd, w, &before)?;
+        self.meas.theta_ddot = [acc_before[0], acc_before[1]];
+        let aff = self.controller_torque(xc)?;
+        let (theta_ddot, _) = self.solve_plant(q, qd, w, &aff)?;
+        self.held_tau = Some(aff.tau0 + aff.a * theta_ddot);
+        self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
+        self.cfg.controller.update(&self.meas, xc).map_err(controller_failure)?;
+        if let Some(v) = xc.iter().find(|v| !v.is_finite()) {
+            return Err(controller_failure(FlexError::Numerical {
+                context: format!("controller \"{}\"", self.cfg.controller.name()),
+                detail: format!("non-finite state {v} after the update at t = {t}"),
+            }));
+        }
+        self.held_meas.clone_from(&self.meas);
+        Ok(())
+    }
+
+    fn fail(&mut self, (halt, e): Failure) {
+        self.pending = Some(halt);
+        self.message = Some(e.to_string());
     }
 }
 
@@ -559,12 +421,13 @@ impl OdeSystem for ClosedLoop<'_> {
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
-        if self.eval(t, x, dx).is_err() {
-            dx.fill(f64::NAN); // a failed factorisation: the run reports divergence
+        if let Err(f) = self.eval(t, x, dx) {
+            dx.fill(f64::NAN);
+            self.fail(f);
         }
     }
 
-    fn event(&mut self, index: usize, _t: f64, _x: &mut [f64]) {
+    fn event(&mut self, index: usize, t: f64, x: &mut [f64]) {
         match self.events[index].1 {
             Event::Payload => {
                 self.payload_segment += 1;
@@ -572,11 +435,29 @@ impl OdeSystem for ClosedLoop<'_> {
             }
             Event::Sigma => self.sigma_segment += 1,
             Event::Adapt => self.adapting = true,
+            Event::Sample => {
+                if let Err(f) = self.sample(t, x) {
+                    self.fail(f);
+                }
+            }
         }
+    }
+
+    fn keeps_step_size(&self, index: usize) -> bool {
+        self.events[index].1 == Event::Sample
+    }
+
+    fn halted(&mut self) -> Option<Halt> {
+        self.pending.take()
     }
 }
 
 impl ClosedLoopConfig {
+    /// The sample period in force: `sample_period` or the controller's own.
+    pub fn period(&self) -> Option<f64> {
+        self.sample_period.or(self.controller.discrete_period())
+    }
+
     /// Checks the configuration; errors name the field.
     pub fn validate(&self) -> Result<()> {
         let t = &self.t_out;
@@ -592,68 +473,100 @@ impl ClosedLoopConfig {
             exo.validate()?;
         }
         self.integrator.validate()?;
-        self.vibration.validate()?;
-        let nf = self.controller_model.ndof() - 2;
-        if self.vibration.n_f != 0 && self.vibration.n_f != nf {
-            return Err(FlexError::shape("vibration_gains", format!("2 x {}", self.vibration.n_f), format!("2 x {nf} (the controller model's flexible coordinates)")));
+        self.controller.check(&self.controller_model)?;
+        if let Some(p) = self.sample_period {
+            crate::error::check_positive("controller.sample_period", p)?;
+            if let Some(own) = self.controller.discrete_period().filter(|&d| d != p) {
+                return Err(FlexError::param(
+                    "controller.sample_period",
+                    p,
+                    format!("the discrete-time controller \"{}\" has its own period {own}; leave sample_period unset or equal", self.controller.name()),
+                ));
+            }
         }
+        if let Some(p) = self.period() {
+            let span = t[t.len() - 1] - t[0];
+            if span / p > 5e7 {
+                return Err(FlexError::param("controller.sample_period", p, format!("must give at most 5e7 samples over the run ({span} s)")));
+            }
+        }
+        Signal::parse_list("record.signals", &self.record.signals, &self.controller_model)?;
         Ok(())
     }
 }
 
-/// Runs one closed-loop configuration (SPEC 4.1). Divergence is a status of the result.
+/// Runs one closed-loop configuration (SPEC 4.1). Divergence, an RHS failure and a
+/// controller failure are statuses of the result.
 pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> {
     cfg.validate()?;
     let plant = &cfg.plant;
     let t_out = &cfg.t_out;
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();
-    let mut sys = ClosedLoop::new(cfg)?;
+    let record_signals = Signal::parse_list("record.signals", &cfg.record.signals, &cfg.controller_model)?;
+    let mut sys = ClosedLoop::new(cfg, &record_signals)?;
     let nc = sys.nc_states();
     let mut x0 = initial_state(plant, "q0", cfg.q0.as_deref())?;
     x0.extend(initial_state(plant, "qd0", cfg.qd0.as_deref())?);
     let mut xc0 = vec![0.0; nc];
-    cfg.controller.init(&sys.measurement(t_out[0], &x0), &mut xc0);
+    let (q0, qd0) = x0.split_at(n);
+    sys.measure(t_out[0], q0, qd0);
+    cfg.controller.init(&sys.meas, &mut xc0)?;
     x0.extend(xc0);
     if let Some(exo) = &cfg.exosystem {
         x0.extend_from_slice(&exo.w0);
     }
     let times: Vec<f64> = sys.events.iter().map(|e| e.0).collect();
     let cap = t_out.len();
+    let full = cfg.record.full;
     let mut rec = Recorder::new(plant, cfg.envelope, cap)?;
     let mut energy_data = plant.data();
-    let has_im = cfg.controller.adapted_frequencies(&x0[2 * n..2 * n + nc]).is_some();
+    let has_im = full && cfg.controller.adapted_frequencies(&x0[2 * n..2 * n + nc]).is_some();
+    let fcap = if full { cap } else { 0 };
+    let ns = record_signals.len();
     let mut out = ClosedLoopResult {
         ndof: n,
         n_controller: nc,
-        t: vec![],
-        q: vec![],
-        qd: vec![],
+        t: Vec::with_capacity(cap),
+        q: Vec::with_capacity(n * cap),
+        qd: Vec::with_capacity(n * cap),
         tip: vec![],
         energy: vec![],
         theta_ref: Vec::with_capacity(2 * cap),
         tau: Vec::with_capacity(2 * cap),
-        tau_net: Vec::with_capacity(2 * cap),
-        tau_d: Vec::with_capacity(2 * cap),
-        sigma: Vec::with_capacity(cap),
-        payload: Vec::with_capacity(cap),
-        theta_ddot: Vec::with_capacity(2 * cap),
-        controller_state: Vec::with_capacity(nc * cap),
+        tau_net: Vec::with_capacity(2 * fcap),
+        tau_d: Vec::with_capacity(2 * fcap),
+        sigma: Vec::with_capacity(fcap),
+        payload: Vec::with_capacity(fcap),
+        theta_ddot: Vec::with_capacity(2 * fcap),
+        controller_state: Vec::with_capacity(nc * fcap),
         controller_state_names: cfg.controller.state_names(),
         adapted_frequency: Vec::with_capacity(if has_im { 4 * cap } else { 0 }),
+        signals: Vec::with_capacity(ns * cap),
+        signal_names: record_signals.iter().map(|s| s.name(&cfg.controller_model)).collect(),
         validity: ValidityMonitor::default(),
         status: Status::Ok,
+        message: None,
         stats: Stats::default(),
     };
     let mut dx = vec![0.0; x0.len()];
     let (status, stats) = integrate(&mut sys, t_out[0], &x0, t_out, &times, &cfg.integrator, |s, t, x| {
         // Re-evaluate the algebraic outputs at the sample (right-continuous at events).
-        let _ = s.eval(t, x, &mut dx);
-        energy_data.payload_mass = s.plant_data.payload_mass;
-        rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
+        if let Err(f) = s.eval(t, x, &mut dx) {
+            s.fail(f);
+        }
         let o = s.last;
         out.theta_ref.extend_from_slice(&o.reference);
         out.tau.extend_from_slice(&o.tau);
+        out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
+        if !full {
+            out.t.push(t);
+            out.q.extend_from_slice(&x[..n]);
+            out.qd.extend_from_slice(&x[n..2 * n]);
+            return;
+        }
+        energy_data.payload_mass = s.plant_data.payload_mass;
+        rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
         out.tau_net.extend_from_slice(&o.tau_net);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
@@ -665,13 +578,18 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
             out.adapted_frequency.extend_from_slice(&[f[0][0], f[0][1], f[1][0], f[1][1]]);
         }
     })?;
-    let tr = rec.finish(status, stats);
-    out.t = tr.t;
-    out.q = tr.q;
-    out.qd = tr.qd;
-    out.tip = tr.tip;
-    out.energy = tr.energy;
-    out.validity = tr.validity;
+    if matches!(status, Status::RhsFailed { .. } | Status::ControllerError { .. }) {
+        out.message = sys.message.take();
+    }
+    if full {
+        let tr = rec.finish(status, stats);
+        out.t = tr.t;
+        out.q = tr.q;
+        out.qd = tr.qd;
+        out.tip = tr.tip;
+        out.energy = tr.energy;
+        out.validity = tr.validity;
+    }
     out.status = status;
     out.stats = stats;
     Ok(out)

@@ -15,6 +15,7 @@ pub mod integrate;
 
 pub use error::{FlexError, Result};
 pub mod basis;
+pub mod blocks;
 pub mod closed_loop;
 pub mod bbbc;
 pub mod control;

@@ -41,9 +41,10 @@
 //! bad". The cost is always finite for finite weights.
 //!
 //! # Tuning
-//! [`tune`] runs BB-BC ([`crate::bbbc::minimize_batch_with`]) over named gains of a
-//! [`ControllerSpec`]: every iteration's population becomes one configuration per
-//! candidate (the base configuration with the candidate's controller), the batch runs
+//! [`tune`] runs BB-BC ([`crate::bbbc::minimize_batch_with`]) over gains the
+//! controller declares ([`Controller::gains`], so user state-space controllers are
+//! tuned like the built-ins): every iteration's population becomes one configuration
+//! per candidate (the base configuration with [`Controller::with_gains`]), the batch runs
 //! in parallel with [`simulate_many`] (rayon, results in order) and each result is
 //! mapped through [`cost`]. Each simulation is deterministic and the optimiser's
 //! reductions are serial, so the outcome is bit-identical for any number of threads.
@@ -52,9 +53,10 @@ use std::cell::Cell;
 use std::ops::ControlFlow;
 
 use crate::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord};
-use crate::closed_loop::{simulate_closed_loop, simulate_many, ClosedLoopConfig, ClosedLoopResult, ControllerSpec};
+use std::sync::Arc;
+
+use crate::closed_loop::{simulate_closed_loop, simulate_many, ClosedLoopConfig, ClosedLoopResult, Controller, Record};
 use crate::error::{check_nonneg, check_positive};
-use crate::integrate::Status;
 use crate::{FlexError, Result};
 
 /// Weights of the tuning cost (see the module doc for the functional and the defaults).
@@ -127,9 +129,8 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
     if !shape_ok || m_all == 0 {
         return failed(t0, t0);
     }
-    match r.status {
-        Status::Ok => {}
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => return failed(t, t0),
+    if let Some(t) = r.status.t_fail() {
+        return failed(t, t0);
     }
     let m = match w.horizon {
         None => m_all,
@@ -180,7 +181,7 @@ pub struct TuneOutcome {
     /// Cost of `best_gains`.
     pub best_cost: f64,
     /// The controller with `best_gains`.
-    pub best_spec: ControllerSpec,
+    pub best_controller: Arc<dyn Controller>,
     /// Cost of the input `spec`'s own gains (one extra run).
     pub baseline_cost: f64,
     /// Candidate runs that failed (not `Ok`, non-finite, or a configuration error);
@@ -191,21 +192,22 @@ pub struct TuneOutcome {
     pub bbbc: BbbcResult,
 }
 
-/// `spec` with `names[j] = x[j]`.
-fn spec_with(spec: &ControllerSpec, names: &[&str], x: &[f64]) -> Result<ControllerSpec> {
-    names.iter().zip(x).try_fold(*spec, |s, (n, &v)| s.with_gain(n, v))
+/// `controller` with `names[j] = x[j]`.
+fn with_gains(controller: &dyn Controller, names: &[&str], x: &[f64]) -> Result<Arc<dyn Controller>> {
+    let values: Vec<(&str, f64)> = names.iter().copied().zip(x.iter().copied()).collect();
+    controller.with_gains(&values)
 }
 
-/// Tunes the gains `names` of `spec` over the box `[lower, upper]` with BB-BC, each
-/// candidate scored by [`cost`] on a closed-loop run of `base` with that controller
-/// (`base.controller` itself is not used). `on_iteration` sees each iteration's
-/// record (`ControlFlow::Break` stops). Errors (before any run): an unknown or
-/// repeated name, a name the controller kind lacks, bounds of the wrong length or
-/// outside the gain's valid range, invalid options, weights or base configuration.
+/// Tunes the gains `names` of `base.controller` over the box `[lower, upper]` with
+/// BB-BC, each candidate scored by [`cost`] on a closed-loop run of `base` with that
+/// controller, recording the light set ([`Record::light`], what the cost reads).
+/// `on_iteration` sees each iteration's record (`ControlFlow::Break` stops). Errors
+/// (before any run): an unknown or repeated name, a name the controller lacks, bounds
+/// of the wrong length or outside the gain's valid range, invalid options, weights or
+/// base configuration.
 #[allow(clippy::too_many_arguments)]
 pub fn tune<C>(
     base: &ClosedLoopConfig,
-    spec: &ControllerSpec,
     names: &[&str],
     lower: &[f64],
     upper: &[f64],
@@ -219,6 +221,7 @@ where
     weights.validate()?;
     opts.validate()?;
     base.validate()?;
+    let spec = &base.controller;
     if names.is_empty() {
         return Err(FlexError::shape("params", 0, "at least 1 gain name"));
     }
@@ -233,13 +236,13 @@ where
         if names[..j].contains(n) {
             return Err(FlexError::param("params", format!("{n:?}"), "each gain may appear only once"));
         }
-        spec.gain(n)?;
         // The gain checks are range checks, so valid ends mean a valid box.
-        spec.with_gain(n, lower[j])?;
-        spec.with_gain(n, upper[j])?;
+        spec.with_gains(&[(n, lower[j])])?;
+        spec.with_gains(&[(n, upper[j])])?;
     }
 
-    let config = |s: &ControllerSpec| ClosedLoopConfig { controller: s.build(), ..base.clone() };
+    let light = ClosedLoopConfig { record: Record { full: false, signals: vec![] }, ..base.clone() };
+    let config = |c: &Arc<dyn Controller>| ClosedLoopConfig { controller: c.clone(), ..light.clone() };
     let baseline_cost = match simulate_closed_loop(&config(spec)) {
         Ok(r) => cost(&r, weights),
         Err(_) => weights.diverged_penalty * 2.0,
@@ -247,7 +250,7 @@ where
 
     let failed = Cell::new(0usize);
     let eval = |points: &[Vec<f64>]| -> Vec<f64> {
-        let specs: Vec<Result<ControllerSpec>> = points.iter().map(|x| spec_with(spec, names, x)).collect();
+        let specs: Vec<Result<Arc<dyn Controller>>> = points.iter().map(|x| with_gains(spec.as_ref(), names, x)).collect();
         let cfgs: Vec<ClosedLoopConfig> = specs.iter().filter_map(|s| s.as_ref().ok()).map(config).collect();
         let mut runs = simulate_many(&cfgs).into_iter();
         specs
@@ -286,12 +289,12 @@ where
         h.failed_evaluations = *f;
     }
     res.failed_evaluations = failed.get();
-    let best_spec = spec_with(spec, names, &res.best_x)?;
+    let best_controller = with_gains(spec.as_ref(), names, &res.best_x)?;
     Ok(TuneOutcome {
         names: names.iter().map(|s| s.to_string()).collect(),
         best_gains: res.best_x.clone(),
         best_cost: res.best_f,
-        best_spec,
+        best_controller,
         baseline_cost,
         failed_runs: failed.get(),
         bbbc: res,
@@ -301,11 +304,9 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Arc;
-
-    use crate::closed_loop::DisturbanceEntry;
-    use crate::control::{NonAdaptiveGains, PiecewiseConstant, Reference, VibrationFeedback};
-    use crate::integrate::{IntegratorOptions, Stats};
+    use crate::closed_loop::{DisturbanceEntry, NonAdaptive, ZeroTorque};
+    use crate::control::{NonAdaptiveGains, PiecewiseConstant, Reference};
+    use crate::integrate::{IntegratorOptions, Stats, Status};
     use crate::model::ArmModel;
     use crate::params::ArmParams;
     use crate::simulate::{ValidityEnvelope, ValidityMonitor};
@@ -331,8 +332,11 @@ mod tests {
             controller_state: vec![],
             controller_state_names: vec![],
             adapted_frequency: vec![],
+            signals: vec![],
+            signal_names: vec![],
             validity: ValidityMonitor::default(),
             status,
+            message: None,
             stats: Stats::default(),
         }
     }
@@ -381,9 +385,9 @@ mod tests {
             plant: plant.clone(),
             payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
             controller_model: plant,
-            controller: ControllerSpec::None.build(),
+            controller: Arc::new(ZeroTorque),
             friction_compensation: true,
-            vibration: VibrationFeedback::off(),
+            sample_period: None,
             reference: Reference::quintic([0.0, 0.0], [0.3, -0.3], 0.5).unwrap(),
             exosystem: None,
             disturbance_entry: DisturbanceEntry::Torque,
@@ -392,6 +396,7 @@ mod tests {
             qd0: None,
             integrator: IntegratorOptions { rtol: 1e-7, atol: 1e-9, ..Default::default() },
             envelope: ValidityEnvelope::default(),
+            record: Record::default(),
         }
     }
 
@@ -411,13 +416,13 @@ mod tests {
 
     #[test]
     fn tuning_nonadaptive_kp_kd_improves_on_the_start_and_is_thread_independent() {
-        let base = quintic_config();
-        let spec = ControllerSpec::NonAdaptive(NonAdaptiveGains::new(20.0, 1.0, 1.0).unwrap());
+        let spec: Arc<dyn Controller> = Arc::new(NonAdaptive { gains: NonAdaptiveGains::new(20.0, 1.0, 1.0).unwrap(), ..Default::default() });
+        let base = ClosedLoopConfig { controller: spec.clone(), ..quintic_config() };
         let opts = BbbcOptions { population: 8, max_iterations: 4, seed: 3, ..Default::default() };
         let w = CostWeights::default();
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
-                tune(&base, &spec, &["kp", "kd"], &[10.0, 1.0], &[2000.0, 120.0], &opts, &w, |_| ControlFlow::Continue(()))
+                tune(&base, &["kp", "kd"], &[10.0, 1.0], &[2000.0, 120.0], &opts, &w, |_| ControlFlow::Continue(()))
                     .unwrap()
             })
         };
@@ -428,8 +433,9 @@ mod tests {
         // The returned best is the best of the history, and re-running it reproduces the cost.
         let min_hist = o.bbbc.history.iter().map(|h| h.iteration_best_f).fold(f64::INFINITY, f64::min);
         assert_eq!(o.best_cost, min_hist);
-        assert_eq!(o.best_spec, spec.with_gain("kp", o.best_gains[0]).unwrap().with_gain("kd", o.best_gains[1]).unwrap());
-        let again = simulate_closed_loop(&ClosedLoopConfig { controller: o.best_spec.build(), ..base.clone() }).unwrap();
+        let gains: Vec<f64> = o.best_controller.gains().iter().map(|g| g.value).collect();
+        assert_eq!(gains, vec![o.best_gains[0], o.best_gains[1], 1.0]);
+        let again = simulate_closed_loop(&ClosedLoopConfig { controller: o.best_controller.clone(), ..base.clone() }).unwrap();
         assert_eq!(cost(&again, &w), o.best_cost);
         // Bit-identical with 2 threads.
         assert_eq!(outcome_bits(&o), outcome_bits(&run(2)));
@@ -437,12 +443,11 @@ mod tests {
 
     #[test]
     fn bad_names_and_bounds_are_errors_naming_them() {
-        let base = quintic_config();
-        let spec = ControllerSpec::NonAdaptive(NonAdaptiveGains::default());
+        let base = ClosedLoopConfig { controller: Arc::new(NonAdaptive::default()), ..quintic_config() };
         let opts = BbbcOptions { population: 2, max_iterations: 1, ..Default::default() };
         let w = CostWeights::default();
         let go = |names: &[&str], lo: &[f64], hi: &[f64]| {
-            tune(&base, &spec, names, lo, hi, &opts, &w, |_| ControlFlow::Continue(())).unwrap_err().to_string()
+            tune(&base, names, lo, hi, &opts, &w, |_| ControlFlow::Continue(())).unwrap_err().to_string()
         };
         let e = go(&["kc1"], &[1.0], &[2.0]);
         assert!(e.contains("`params`") && e.contains("kc1") && e.contains("kp, kd, ka"), "{e}");
@@ -451,19 +456,7 @@ mod tests {
         assert!(go(&["kp"], &[0.0], &[2.0]).contains("`kp`"));
         assert!(go(&["kp", "kd"], &[1.0], &[2.0]).contains("`bounds`"));
         let bad_w = CostWeights { control_energy: -1.0, ..w };
-        let e = tune(&base, &spec, &["kp"], &[1.0], &[2.0], &opts, &bad_w, |_| ControlFlow::Continue(())).unwrap_err();
+        let e = tune(&base, &["kp"], &[1.0], &[2.0], &opts, &bad_w, |_| ControlFlow::Continue(())).unwrap_err();
         assert!(e.to_string().contains("weights.control_energy"));
-    }
-
-    #[test]
-    fn controller_spec_gains_round_trip() {
-        let s = ControllerSpec::NonAdaptive(NonAdaptiveGains::default());
-        let t = s.with_gain("kd", 12.5).unwrap();
-        assert_eq!(t.gain("kd").unwrap(), 12.5);
-        assert_eq!(t.gain("kp").unwrap(), 800.0);
-        assert!(s.with_gain("kd", -1.0).unwrap_err().to_string().contains("`kd`"));
-        let e = ControllerSpec::None.with_gain("kp", 1.0).unwrap_err().to_string();
-        assert!(e.contains("no gains"), "{e}");
-        assert_eq!(ControllerSpec::Pd(Default::default()).build().name(), "pd");
     }
 }

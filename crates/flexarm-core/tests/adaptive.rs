@@ -59,9 +59,9 @@ fn run(s: Set, sigma: PiecewiseConstant, t_end: f64) -> ClosedLoopResult {
         plant: plant.clone(),
         payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
         controller_model: plant,
-        controller: Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError }),
+        controller: Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError, vibration: VibrationFeedback::off() }),
         friction_compensation: true,
-        vibration: VibrationFeedback::off(),
+        sample_period: None,
         reference: Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(),
         exosystem: Some(Exosystem::new([PI / 20.0, -PI / 20.0], sigma).unwrap()),
         disturbance_entry: DisturbanceEntry::Acceleration,
@@ -70,6 +70,7 @@ fn run(s: Set, sigma: PiecewiseConstant, t_end: f64) -> ClosedLoopResult {
         qd0: None,
         integrator: IntegratorOptions { rtol: 1e-7, atol: 1e-9, ..Default::default() },
         envelope: ValidityEnvelope::default(),
+        record: Record::default(),
     };
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);

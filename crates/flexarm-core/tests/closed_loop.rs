@@ -25,7 +25,7 @@ fn config(params: ArmParams, reduction: &str, controller: Arc<dyn Controller>, r
         controller_model: plant,
         controller,
         friction_compensation: true,
-        vibration: VibrationFeedback::off(),
+        sample_period: None,
         reference,
         exosystem: None,
         disturbance_entry: DisturbanceEntry::Torque,
@@ -34,16 +34,17 @@ fn config(params: ArmParams, reduction: &str, controller: Arc<dyn Controller>, r
         qd0: None,
         integrator: IntegratorOptions { rtol: 1e-10, atol: 1e-12, ..Default::default() },
         envelope: ValidityEnvelope::default(),
+        record: Record::default(),
     }
 }
 
 fn nonadaptive() -> Arc<dyn Controller> {
-    Arc::new(NonAdaptive(NonAdaptiveGains::default()))
+    Arc::new(NonAdaptive::default())
 }
 
 fn adaptive(kc1: f64, kc2: f64) -> Arc<dyn Controller> {
     let ctrl = AdaptiveController::new(HighGainObserver::default(), InternalModel::default(), AdaptiveGains::new(kc1, kc2, 1.0).unwrap()).unwrap();
-    Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError })
+    Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError, vibration: VibrationFeedback::off() })
 }
 
 /// With the controller's model equal to the plant (friction compensated exactly), the
@@ -91,7 +92,7 @@ fn exact_model_tracks_the_quintic_reference() {
 #[test]
 fn pd_baseline_reaches_the_set_point() {
     let params = ArmParams { coulomb_friction: 0.0, ..Default::default() };
-    let mut cfg = config(params, "paper", Arc::new(JointPd(PdGains::default())), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 8.0);
+    let mut cfg = config(params, "paper", Arc::new(JointPd::default()), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 8.0);
     cfg.integrator.rtol = 1e-8;
     cfg.integrator.atol = 1e-10;
     let r = simulate_closed_loop(&cfg).unwrap();
@@ -182,7 +183,7 @@ fn bad_configurations_are_rejected_naming_the_field() {
     cfg.q0 = Some(vec![0.0; 3]);
     assert!(simulate_closed_loop(&cfg).unwrap_err().to_string().contains("q0"));
     let mut cfg = config(ArmParams::default(), "paper", nonadaptive(), Reference::step(TARGET).unwrap(), 1.0);
-    cfg.vibration = VibrationFeedback::new(2, vec![0.0; 4]).unwrap();
+    cfg.controller = Arc::new(NonAdaptive { vibration: VibrationFeedback::new(2, vec![0.0; 4]).unwrap(), ..Default::default() });
     assert!(simulate_closed_loop(&cfg).unwrap_err().to_string().contains("vibration_gains"));
     let mut cfg = config(ArmParams::default(), "paper", nonadaptive(), Reference::step(TARGET).unwrap(), 1.0);
     cfg.controller_model = Arc::new(ArmModel::new(ArmParams { elements: [5, 10], ..Default::default() }, "paper".parse().unwrap()).unwrap());

@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use flexarm_core::basis::Reduction;
 use flexarm_core::closed_loop::{
-    simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Controller, ControllerSpec, DisturbanceEntry, ObserverInit,
+    simulate_closed_loop, Adaptive, ClosedLoopConfig, ClosedLoopResult, Controller, DisturbanceEntry, JointPd, NonAdaptive, ObserverInit,
+    Record, ZeroTorque,
 };
 use flexarm_core::control::{
     AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModel, InternalModelParams, NonAdaptiveGains,
@@ -55,12 +56,6 @@ fn model_from(plant: &Bound<'_, PyDict>) -> PyResult<Arc<ArmModel>> {
 /// Parses a scenario dict into a closed-loop configuration (SPEC 4.1). Every value is
 /// validated by the core; errors name the field.
 pub(crate) fn config_from_dict(s: &Bound<'_, PyDict>) -> PyResult<ClosedLoopConfig> {
-    config_and_spec_from_dict(s).map(|(cfg, _)| cfg)
-}
-
-/// [`config_from_dict`] that also returns the controller as data (its
-/// `ControllerSpec`; `cfg.controller` is `spec.build()`), for gain tuning.
-pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(ClosedLoopConfig, ControllerSpec)> {
     let plant_d = section(s, "plant")?;
     let plant = model_from(&plant_d)?;
     let nominal_payload = plant.params().payload_mass;
@@ -106,14 +101,25 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
         f_poles: or(get(&im_d, "f_poles", "controller.internal_model")?, im_defaults.f_poles),
         zeta0: im_defaults.zeta0,
     };
-    let spec = match kind.as_str() {
-        "none" => ControllerSpec::None,
-        "pd" => ControllerSpec::Pd(
-            PdGains::new(or(get(&c, "pd_kp", "controller")?, 20.0), or(get(&c, "pd_kd", "controller")?, 2.0)).py_err()?,
-        ),
-        "nonadaptive" => ControllerSpec::NonAdaptive(
-            NonAdaptiveGains::new(or(get(&c, "kp", "controller")?, 800.0), or(get(&c, "kd", "controller")?, 60.0), ka).py_err()?,
-        ),
+    let gains: Vec<f64> = or(get(&c, "vibration_gains", "controller")?, vec![]);
+    let vibration = if gains.is_empty() {
+        VibrationFeedback::off()
+    } else {
+        VibrationFeedback::new(gains.len() / 2, gains).py_err()?
+    };
+    let controller: Arc<dyn Controller> = match kind.as_str() {
+        "none" if vibration.n_f > 0 => {
+            return Err(to_py(FlexError::param("controller.vibration_gains", "non-empty", "controller kind \"none\" has no vibration feedback")))
+        }
+        "none" => Arc::new(ZeroTorque),
+        "pd" => Arc::new(JointPd {
+            gains: PdGains::new(or(get(&c, "pd_kp", "controller")?, 20.0), or(get(&c, "pd_kd", "controller")?, 2.0)).py_err()?,
+            vibration,
+        }),
+        "nonadaptive" => Arc::new(NonAdaptive {
+            gains: NonAdaptiveGains::new(or(get(&c, "kp", "controller")?, 800.0), or(get(&c, "kd", "controller")?, 60.0), ka).py_err()?,
+            vibration,
+        }),
         "adaptive" => {
             let od = HighGainObserver::default();
             let observer = HighGainObserver::new(
@@ -131,18 +137,11 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
                 other => return Err(to_py(FlexError::param("controller.observer.init", format!("{other:?}"), "must be \"error\" or \"zero\""))),
             };
             let ctrl = AdaptiveController::new(observer, InternalModel::new(im_params).py_err()?, gains).py_err()?;
-            ControllerSpec::Adaptive { ctrl, observer_init }
+            Arc::new(Adaptive { ctrl, observer_init, vibration })
         }
         other => {
             return Err(to_py(FlexError::param("controller.kind", format!("{other:?}"), "one of \"nonadaptive\", \"adaptive\", \"pd\", \"none\"")))
         }
-    };
-    let controller: Arc<dyn Controller> = spec.build();
-    let gains: Vec<f64> = or(get(&c, "vibration_gains", "controller")?, vec![]);
-    let vibration = if gains.is_empty() {
-        VibrationFeedback::off()
-    } else {
-        VibrationFeedback::new(gains.len() / 2, gains).py_err()?
     };
 
     let r = section(s, "reference")?;
@@ -207,7 +206,7 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
         controller_model,
         controller,
         friction_compensation: or(get(&c, "friction_compensation", "controller")?, true),
-        vibration,
+        sample_period: get(&c, "sample_period", "controller")?,
         reference,
         exosystem,
         disturbance_entry,
@@ -216,8 +215,9 @@ pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyDict>) -> PyResult<(Clos
         qd0,
         integrator,
         envelope: ValidityEnvelope::default(),
+        record: Record::default(),
     };
-    Ok((cfg, spec))
+    Ok(cfg)
 }
 
 /// The result of one run as a dict of numpy arrays.
@@ -239,6 +239,13 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
         out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
     }
     out.set_item("controller", cfg.controller.name())?;
+    out.set_item("message", r.message)?;
+    let signals = PyDict::new(py);
+    let k = r.signal_names.len();
+    for (j, name) in r.signal_names.iter().enumerate() {
+        signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
+    }
+    out.set_item("signals", signals)?;
     out.set_item("ndof", n)?;
     Ok(out)
 }

@@ -771,10 +771,7 @@ pub(crate) fn result_common<'py>(
     out.set_item("tip", rows_to_py(py, tip, 2)?)?;
     out.set_item("energy", vec_to_py(py, energy))?;
     out.set_item("status", status.as_str())?;
-    let t_fail = match status {
-        Status::Ok => None,
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => Some(t),
-    };
+    let t_fail = status.t_fail();
     out.set_item("t_fail", t_fail)?;
     let stats = PyDict::new(py);
     stats.set_item("steps", s.steps)?;

@@ -21,7 +21,7 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::closed_loop::config_and_spec_from_dict;
+use crate::closed_loop::config_from_dict;
 use crate::errors::{to_py, IntoPy};
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
 
@@ -91,7 +91,7 @@ fn tune_scenario<'py>(
     callback: Option<Py<PyAny>>,
     max_steps: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (mut cfg, spec) = config_and_spec_from_dict(scenario)?;
+    let mut cfg = config_from_dict(scenario)?;
     if let Some(m) = max_steps {
         cfg.integrator.max_steps = m;
     }
@@ -107,7 +107,7 @@ fn tune_scenario<'py>(
     let names: Vec<&str> = params.iter().map(String::as_str).collect();
     let error = PyErrorSlot::new();
     let outcome = py.detach(|| -> Result<_, FlexError> {
-        let go = || tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error));
+        let go = || tuning::tune(&cfg, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error));
         match threads {
             None => go(),
             Some(t) => rayon::ThreadPoolBuilder::new()
@@ -161,15 +161,7 @@ fn tune_cost<'py>(
         }
     }
     let tf = t_fail.unwrap_or(f64::NAN);
-    let st = match status {
-        "ok" => Status::Ok,
-        "diverged" => Status::Diverged { t: tf },
-        "step_size_too_small" => Status::StepSizeTooSmall { t: tf },
-        "max_steps_exceeded" => Status::MaxStepsExceeded { t: tf },
-        other => {
-            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\"")))
-        }
-    };
+    let st = Status::from_name(status, tf).py_err()?;
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };
     let r = ClosedLoopResult {
         ndof: n,
@@ -189,8 +181,11 @@ fn tune_cost<'py>(
         controller_state: vec![],
         controller_state_names: vec![],
         adapted_frequency: vec![],
+        signals: vec![],
+        signal_names: vec![],
         validity: ValidityMonitor::default(),
         status: st,
+        message: None,
         stats: Stats::default(),
     };
     let c = tuning::cost_terms(&r, &w);

@@ -28,6 +28,31 @@ pub trait OdeSystem {
     /// the `events` slice given to [`integrate`]) exactly at time `t`. The system
     /// switches its discrete mode here; it may also modify the state `x`.
     fn event(&mut self, _index: usize, _t: f64, _x: &mut [f64]) {}
+    /// Whether the step size may carry over event `index` (e.g. a periodic sample
+    /// that only changes a held input): the driver then resumes with the step it
+    /// would have taken without the event instead of a fresh initial-step estimate.
+    /// The method's history (FSAL stage, Jacobian) is reset either way.
+    fn keeps_step_size(&self, _index: usize) -> bool {
+        false
+    }
+    /// Polled by the driver after every step attempt, restart and event: a system
+    /// whose right-hand side or event failed reports why (and is then not polled again).
+    fn halted(&mut self) -> Option<Halt> {
+        None
+    }
+}
+
+/// Why a system asks the driver to stop (see [`OdeSystem::halted`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Halt {
+    /// The right-hand side could not be evaluated (non-finite values, a mass matrix
+    /// that is not SPD, a singular factorisation). A failed trial stage is retried
+    /// with a smaller step; the run ends as [`Status::RhsFailed`] if the step size
+    /// underflows on it or if it fails at an accepted point.
+    RhsFailed,
+    /// A controller inside the system failed (raised, or returned non-finite output):
+    /// the run ends at once as [`Status::ControllerError`].
+    ControllerError,
 }
 
 /// One-step method used by [`integrate`].
@@ -148,16 +173,52 @@ pub enum Status {
     StepSizeTooSmall { t: f64 },
     /// `max_steps` step attempts were used up.
     MaxStepsExceeded { t: f64 },
+    /// The right-hand side could not be evaluated ([`Halt::RhsFailed`]).
+    RhsFailed { t: f64 },
+    /// A controller failed ([`Halt::ControllerError`]).
+    ControllerError { t: f64 },
 }
 
 impl Status {
-    /// Stable lower-case name ("ok", "diverged", "step_size_too_small", "max_steps_exceeded").
+    /// Stable lower-case name ("ok", "diverged", "step_size_too_small",
+    /// "max_steps_exceeded", "rhs_failed", "controller_error").
     pub fn as_str(&self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::Diverged { .. } => "diverged",
             Status::StepSizeTooSmall { .. } => "step_size_too_small",
             Status::MaxStepsExceeded { .. } => "max_steps_exceeded",
+            Status::RhsFailed { .. } => "rhs_failed",
+            Status::ControllerError { .. } => "controller_error",
+        }
+    }
+
+    /// Every status name, in [`Status::as_str`] spelling.
+    pub const NAMES: [&'static str; 6] =
+        ["ok", "diverged", "step_size_too_small", "max_steps_exceeded", "rhs_failed", "controller_error"];
+
+    /// The status of name `name` ending at `t` (`t` ignored for "ok").
+    pub fn from_name(name: &str, t: f64) -> Result<Status> {
+        Ok(match name {
+            "ok" => Status::Ok,
+            "diverged" => Status::Diverged { t },
+            "step_size_too_small" => Status::StepSizeTooSmall { t },
+            "max_steps_exceeded" => Status::MaxStepsExceeded { t },
+            "rhs_failed" => Status::RhsFailed { t },
+            "controller_error" => Status::ControllerError { t },
+            other => return Err(FlexError::param("status", format!("{other:?}"), format!("one of {}", Self::NAMES.join(", ")))),
+        })
+    }
+
+    /// Where a run that did not finish stopped (None for `Ok`).
+    pub fn t_fail(&self) -> Option<f64> {
+        match *self {
+            Status::Ok => None,
+            Status::Diverged { t }
+            | Status::StepSizeTooSmall { t }
+            | Status::MaxStepsExceeded { t }
+            | Status::RhsFailed { t }
+            | Status::ControllerError { t } => Some(t),
         }
     }
 }
@@ -272,10 +333,12 @@ fn initial_step<S: OdeSystem>(
 /// * `events`: sorted time events. Those at t <= t0 are applied before the start,
 ///   in order, each with its own time. Those in (t0, t_end] are hit exactly: the
 ///   method never steps across one, stops at it, calls `sys.event(i, t, x)` and
-///   restarts (fresh step size, FSAL/Jacobian reset). Outputs at an event time are
+///   restarts (FSAL/Jacobian reset; a fresh step-size estimate unless every event at
+///   that time keeps the step size, see [`OdeSystem::keeps_step_size`]). Outputs at an event time are
 ///   recorded after the event (right-continuous convention). Later events are ignored.
-/// * Divergence, step-size underflow and `max_steps` end the run early with the
-///   matching [`Status`]; the outputs recorded so far stay recorded.
+/// * Divergence, step-size underflow, `max_steps` and a halt requested by the
+///   system ([`OdeSystem::halted`]) end the run early with the matching [`Status`];
+///   the outputs recorded so far stay recorded.
 ///
 /// Errors only for invalid input (options, `x0` shape/values, `t0`, `t_out`, `events`).
 pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
@@ -362,6 +425,13 @@ fn check_sorted(field: &str, times: &[f64], lower: Option<f64>) -> Result<()> {
     Ok(())
 }
 
+fn halt_status(h: Halt, t: f64) -> Status {
+    match h {
+        Halt::RhsFailed => Status::RhsFailed { t },
+        Halt::ControllerError => Status::ControllerError { t },
+    }
+}
+
 /// The driver loop shared by all methods (inputs already validated).
 #[allow(clippy::too_many_arguments)]
 fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
@@ -382,10 +452,16 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     let mut scratch = vec![0.0; n];
     let t_end = t_out[t_out.len() - 1];
 
+    // A failed trial stage is retried with a smaller step; the flag says whether the
+    // latest attempt failed in the right-hand side (see `Halt::RhsFailed`).
+    let mut rhs_failed = false;
     let mut ev = 0;
     while ev < events.len() && events[ev] <= t0 {
         sys.event(ev, events[ev], &mut x);
         ev += 1;
+    }
+    if let Some(h) = sys.halted() {
+        return (halt_status(h, t0), stats);
     }
     if diverged(&x, opts.state_bound) {
         return (Status::Diverged { t: t0 }, stats);
@@ -397,6 +473,8 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     }
 
     let mut t = t0;
+    // Step size carried across events that keep it (`OdeSystem::keeps_step_size`).
+    let mut h_carry: Option<f64> = None;
     while t < t_end {
         // The current piece ends at the next event or at t_end.
         let tb = if ev < events.len() && events[ev] < t_end {
@@ -405,9 +483,13 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
             t_end
         };
         stepper.restart(sys, t, &x, &mut stats);
-        let mut h = match opts.h_init {
-            Some(h) => h,
-            None => initial_step(
+        if let Some(h) = sys.halted() {
+            return (halt_status(h, t), stats);
+        }
+        let mut h = match (h_carry.take(), opts.h_init) {
+            (Some(h), _) => h.min(tb - t),
+            (None, Some(h)) => h,
+            (None, None) => initial_step(
                 sys,
                 t,
                 &x,
@@ -426,12 +508,20 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
             }
             h = h.min(opts.h_max);
             let last = t + 1.01 * h >= tb;
+            let h_wanted = h;
             if last {
                 h = tb - t;
             } else if !(h >= 1e-14 * t.abs() && h >= f64::MIN_POSITIVE) {
-                return (Status::StepSizeTooSmall { t }, stats);
+                let status = if rhs_failed { Status::RhsFailed { t } } else { Status::StepSizeTooSmall { t } };
+                return (status, stats);
             }
-            match stepper.attempt(sys, t, &x, h, &mut x_new, &mut stats) {
+            let attempt = stepper.attempt(sys, t, &x, h, &mut x_new, &mut stats);
+            match sys.halted() {
+                Some(Halt::ControllerError) => return (Status::ControllerError { t }, stats),
+                Some(Halt::RhsFailed) => rhs_failed = true,
+                None => rhs_failed = false,
+            }
+            match attempt {
                 Attempt::Rejected { h_next } => {
                     stats.rejected += 1;
                     h = h_next;
@@ -440,7 +530,8 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                     stats.steps += 1;
                     let t_new = if last { tb } else { t + h };
                     if diverged(&x_new, opts.state_bound) {
-                        return (Status::Diverged { t: t_new }, stats);
+                        let status = if rhs_failed { Status::RhsFailed { t } } else { Status::Diverged { t: t_new } };
+                        return (status, stats);
                     }
                     while k < t_out.len() && t_out[k] < t_new {
                         stepper.dense((t_out[k] - t) / h, h, &x, &x_new, &mut x_out);
@@ -456,13 +547,22 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                     stepper.commit();
                     std::mem::swap(&mut x, &mut x_new);
                     t = t_new;
-                    h = h_next;
+                    // A step shortened to land on tb says little about the next one.
+                    h = if last { h_next.max(h_wanted) } else { h_next };
                 }
             }
         }
+        let mut keep = true;
         while ev < events.len() && events[ev] == tb {
             sys.event(ev, tb, &mut x);
+            keep &= sys.keeps_step_size(ev);
             ev += 1;
+        }
+        if keep && tb < t_end {
+            h_carry = Some(h);
+        }
+        if let Some(h) = sys.halted() {
+            return (halt_status(h, tb), stats);
         }
         if diverged(&x, opts.state_bound) {
             return (Status::Diverged { t }, stats);

@@ -1,0 +1,8 @@
+//! Implementations of [`super::Controller`]: the built-in laws and the linear
+//! state-space controller. (Python controllers are adapted in the bindings.)
+
+mod builtin;
+mod lti;
+
+pub use builtin::{Adaptive, JointPd, NonAdaptive, ObserverInit, ZeroTorque};
+pub use lti::StateSpace;
