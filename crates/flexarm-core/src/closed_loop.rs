@@ -13,12 +13,15 @@
 //! w (2 if the exosystem is on).
 //!
 //! **Sampled-data control** ([`ClosedLoopConfig::sample_period`] or a discrete-time
-//! controller): periodic events at t0 + kT (k = 0, 1, …). At each the loop measures,
-//! calls the controller's `output` and `update`, solves the θ̈ loop once and holds
-//! the joint torque (zero-order hold) until the next sample; before the first sample
-//! nothing is held (the first sample is at t0). Continuous controller states keep
-//! integrating with the measurement of the last sample held (see [`Controller`]).
-//! The integrator keeps its step size across sample events.
+//! controller): periodic events at t0 + kT (k = 0, 1, …; the first at t0). At each
+//! the loop measures, calls the controller's `output` and `update`, resolves the
+//! output's θ̈ feedthrough once with the plant (the algebraic loop solved at t_k) and
+//! holds the output y_k — τ, or ν — until the next sample (zero-order hold). A held
+//! ν still passes through the inner loop, which is a separate block of the diagram
+//! and runs in continuous time (τ = D̂_r⁻¹(ν_k − â_r(q(t))) + f̂(θ̇(t))), like an
+//! analog computed-torque servo under a digital outer loop. Continuous controller
+//! states keep integrating with the measurement of the last sample held (see
+//! [`Controller`]). The integrator keeps its step size across sample events.
 
 use std::sync::Arc;
 
@@ -189,9 +192,9 @@ struct ClosedLoop<'a> {
     meas: Measurement,
     /// Whether some block reads the tip position.
     needs_tip: bool,
-    /// Sampled-data control: the held torque and the measurement of the last sample.
+    /// Sampled-data control: the held output and the measurement of the last sample.
     sampled: bool,
-    held_tau: Option<Vector2<f64>>,
+    held: Option<Command>,
     held_meas: Measurement,
     events: Vec<(f64, Event)>,
     payload_segment: usize,
@@ -240,7 +243,7 @@ impl<'a> ClosedLoop<'a> {
             meas: Measurement::new(nc - 2),
             needs_tip,
             sampled: period.is_some(),
-            held_tau: None,
+            held: None,
             held_meas: Measurement::new(nc - 2),
             events,
             payload_segment: 0,
@@ -298,8 +301,8 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
-    /// The controller's output at the current measurement as τ(θ̈).
-    fn controller_torque(&mut self, xc: &[f64]) -> std::result::Result<TorqueAffine, Failure> {
+    /// The controller's output at the current measurement.
+    fn controller_output(&self, xc: &[f64]) -> std::result::Result<Command, Failure> {
         let ctrl = &self.cfg.controller;
         let cmd = ctrl.output(&self.meas, xc).map_err(controller_failure)?;
         if !cmd.is_finite() {
@@ -308,7 +311,7 @@ impl<'a> ClosedLoop<'a> {
                 detail: format!("non-finite output {:?} at t = {}", cmd.y0, self.meas.t),
             }));
         }
-        self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)
+        Ok(cmd)
     }
 
     /// Plant accelerations under τ = τ0 + Aθ̈ and the disturbance w: returns (θ̈, τ_d)
@@ -346,11 +349,12 @@ impl<'a> ClosedLoop<'a> {
         let (qd, rest) = rest.split_at(n);
         let (xc, w) = rest.split_at(nc);
         self.measure(t, q, qd);
-        let aff = match self.held_tau {
-            Some(tau) => TorqueAffine { tau0: tau, a: Matrix2::zeros() },
-            None if self.sampled => TorqueAffine { tau0: Vector2::zeros(), a: Matrix2::zeros() },
-            None => self.controller_torque(xc)?,
+        let cmd = match self.held {
+            Some(held) => held,
+            None if self.sampled => Command::torque([0.0; 2]),
+            None => self.controller_output(xc)?,
         };
+        let aff = self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)?;
         let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, &aff)?;
         let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
@@ -382,8 +386,8 @@ impl<'a> ClosedLoop<'a> {
         Ok(())
     }
 
-    /// A sample of a sampled-data controller at (t, x): measure (θ̈ under the torque
-    /// held so far), output, solve the θ̈ loop, hold τ, update the discrete states.
+    /// A sample of a sampled-data controller at (t, x): measure (θ̈ under the output
+    /// held so far), output, solve the θ̈ loop, hold y_k, update the discrete states.
     fn sample(&mut self, t: f64, x: &mut [f64]) -> std::result::Result<(), Failure> {
         let n = self.n();
         let nc = self.nc_states();
@@ -391,12 +395,16 @@ impl<'a> ClosedLoop<'a> {
         let (qd, rest) = rest.split_at_mut(n);
         let (xc, w) = rest.split_at_mut(nc);
         self.measure(t, q, qd);
-        let before = TorqueAffine { tau0: self.held_tau.unwrap_or_else(Vector2::zeros), a: Matrix2::zeros() };
-        let (acc_before, _) = self.solve_plant(q, qd, w, &before)?;
+        let before = self.held.unwrap_or(Command::torque([0.0; 2]));
+        let aff = self.inner.torque(&before, &self.qc, &self.qcd).map_err(rhs_failure)?;
+        let (acc_before, _) = self.solve_plant(q, qd, w, &aff)?;
         self.meas.theta_ddot = [acc_before[0], acc_before[1]];
-        let aff = self.controller_torque(xc)?;
+        let cmd = self.controller_output(xc)?;
+        let aff = self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)?;
         let (theta_ddot, _) = self.solve_plant(q, qd, w, &aff)?;
-        self.held_tau = Some(aff.tau0 + aff.a * theta_ddot);
+        let g = Matrix2::new(cmd.g[0][0], cmd.g[0][1], cmd.g[1][0], cmd.g[1][1]);
+        let y = Vector2::from(cmd.y0) + g * theta_ddot;
+        self.held = Some(Command { kind: cmd.kind, y0: [y[0], y[1]], g: [[0.0; 2]; 2] });
         self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
         self.cfg.controller.update(&self.meas, xc).map_err(controller_failure)?;
         if let Some(v) = xc.iter().find(|v| !v.is_finite()) {

@@ -101,12 +101,13 @@ impl Gain {
 ///
 /// **Sampled** (`ClosedLoopConfig::sample_period`, or a controller with its own
 /// [`Controller::discrete_period`]): at the sample times t_k = t0 + kT the loop
-/// measures, calls `output` (then `update`), solves the θ̈ loop once and holds the
-/// resulting joint torque until t_{k+1} (zero-order hold; with output ν the inner
-/// loop is evaluated at the sample too, on the digital side). Continuous controller
-/// states keep integrating, driven by the held measurement of t_k: ẋ_c = f(x_c, u_k),
-/// i.e. the exact ZOH discretisation of the controller's ODE, solved by the
-/// integrator.
+/// measures, calls `output` (then `update`), resolves the θ̈ feedthrough G once with
+/// the plant (θ̈ at t_k under the new output) and holds y_k = y0 + G θ̈(t_k) until
+/// t_{k+1} (zero-order hold). A held ν goes through the continuous-time inner loop.
+/// Continuous controller states keep integrating, driven by the held measurement of
+/// t_k: ẋ_c = f(x_c, u_k), i.e. the exact ZOH discretisation of the controller's
+/// ODE, solved by the integrator. Before `output`, `m.theta_ddot` holds θ̈(t_k) under
+/// the previous held output (for black-box controllers that read θ̈).
 ///
 /// Implementations must not allocate in `output` and `state_rhs` (they run inside the
 /// right-hand side). Errors end the run with the status "controller_error".
