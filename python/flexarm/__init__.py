@@ -2,7 +2,8 @@
 
 The physics runs in the Rust core (``flexarm._core``); this package is its Python
 front: ``ArmParams``, ``ArmModel``, ``link_frequencies``, ``simulate_open_loop``,
-closed-loop ``simulate``/``simulate_many`` of ``scenarios``, the exception tree of
+closed-loop ``simulate``/``simulate_many`` of ``scenarios`` (with your own
+controller: ``controllers``), the exception tree of
 ``flexarm.errors`` and the submodules ``analysis``, ``scenarios`` and ``optimize``.
 """
 
@@ -12,7 +13,7 @@ from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, Un
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
 from .linearize import linearize, to_control
-from . import analysis, scenarios, sweep
+from . import analysis, controllers, scenarios, sweep
 from . import plots
 from .animate import animate
 
@@ -31,6 +32,7 @@ __all__ = [
     "analysis",
     "animate",
     "clamped_free_frequencies_analytic",
+    "controllers",
     "linearize",
     "link_frequencies",
     "load",

@@ -18,7 +18,10 @@ import numpy as np
 from . import _core
 from .scenarios import Scenario
 
-__all__ = ["Result", "simulate", "simulate_many", "load"]
+__all__ = ["Result", "STATUSES", "simulate", "simulate_many", "load"]
+
+#: Every run status: "ok", or why the run stopped early.
+STATUSES = ("ok", "diverged", "step_size_too_small", "max_steps_exceeded", "rhs_failed", "controller_error")
 
 #: Array fields of a result, with their meaning (rows = output times).
 ARRAYS = {
@@ -44,10 +47,11 @@ ARRAYS = {
 class Result:
     """One closed-loop run on its output grid (M rows; M < the grid if it ended early).
 
-    Every entry of :data:`ARRAYS` is an attribute; ``status`` is "ok", "diverged",
-    "step_size_too_small" or "max_steps_exceeded" (``t_fail`` the time it stopped);
-    ``stats`` the integrator counters; ``validity`` the small-deflection monitor of
-    SPEC 1.7; ``scenario`` the scenario that produced it.
+    Every entry of :data:`ARRAYS` is an attribute; ``status`` is one of
+    :data:`STATUSES` (``t_fail`` the time it stopped; ``message`` the error text of
+    "rhs_failed" and "controller_error"); ``stats`` the integrator counters;
+    ``validity`` the small-deflection monitor of SPEC 1.7; ``signals`` the extra
+    recorded signals by name; ``scenario`` the scenario that produced it.
     """
 
     scenario: Scenario
@@ -74,6 +78,8 @@ class Result:
     reduction: str
     controller: str
     wall_time: float = field(default=float("nan"))
+    message: Optional[str] = None
+    signals: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -144,6 +150,7 @@ class Result:
             "reduction": self.reduction,
             "controller": self.controller,
             "wall_time": self.wall_time,
+            "message": self.message,
         }
         np.savez_compressed(
             path,
@@ -183,6 +190,8 @@ def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Res
         reduction=d["reduction"],
         controller=d["controller"],
         wall_time=wall_time,
+        message=d["message"],
+        signals=dict(d["signals"]),
     )
 
 
@@ -196,23 +205,35 @@ def _as_scenario(s) -> Scenario:
     raise TypeError(f"scenario: expected a flexarm.scenarios.Scenario or a scenario name, got {type(s).__name__}")
 
 
-def simulate(scenario) -> Result:
+def simulate(scenario, controller=None) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
-    "adaptive-case1"). Divergence is a status of the result, not an exception;
-    invalid values raise :class:`flexarm.ParameterError` naming the field."""
+    "adaptive-case1"), with ``controller`` instead of the scenario's own if given (a
+    python-control StateSpace/TransferFunction/nlsys or a :class:`flexarm.controllers.Protocol`
+    object, see :mod:`flexarm.controllers`). Divergence and controller failures are
+    statuses of the result, not exceptions; invalid values raise
+    :class:`flexarm.ParameterError` naming the field."""
     import time
 
+    from .controllers import to_spec
+
     s = _as_scenario(scenario)
+    spec = None if controller is None else to_spec(controller)
     t0 = time.perf_counter()
-    d = _core.simulate_scenario(s.to_dict())
+    d = _core.simulate_scenario(s.to_dict(), spec)
     return _result(s, d, time.perf_counter() - t0)
 
 
-def simulate_many(scenarios: Iterable, threads: Optional[int] = None) -> list:
+def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller=None) -> list:
     """Runs scenarios in parallel in Rust (``threads`` rayon threads, None = all
-    cores) with the GIL released; results in input order."""
+    cores) with the GIL released; results in input order. ``controller``: None, one
+    Rust-side controller (a state-space one, see :mod:`flexarm.controllers`) for every
+    scenario, or a list of them (None entries keep the scenario's own)."""
+    from .controllers import to_spec
+
     ss = [_as_scenario(s) for s in scenarios]
     if not ss:
         return []
-    out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads)
+    cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
+    specs = [None if c is None else to_spec(c) for c in cs]
+    out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, controllers=specs)
     return [_result(s, d) for s, d in zip(ss, out)]

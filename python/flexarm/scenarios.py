@@ -296,7 +296,9 @@ class Controller(_Node):
     ``vibration_gains``: K_f as 2 × n_flex row-major, empty = off (SPEC 3.1).
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
-    (resolved by the core), a :class:`Plant` otherwise.
+    (resolved by the core), a :class:`Plant` otherwise. ``sample_period``: run the
+    controller sampled with zero-order hold at this period [s] (None = continuous
+    time; see :mod:`flexarm.controllers` for what sampled means).
     """
 
     kind: str = "nonadaptive"
@@ -309,6 +311,7 @@ class Controller(_Node):
     pd_kd: float = 2.0
     vibration_gains: list[float] = field(default_factory=list)
     friction_compensation: bool = True
+    sample_period: Optional[float] = None
     model: Optional[Plant] = None
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)

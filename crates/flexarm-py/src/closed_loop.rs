@@ -21,6 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
+use crate::controllers::with_controller;
 use crate::errors::{to_py, IntoPy};
 use crate::model::{params_from_dict, parse_method, result_common, rows_to_py, vec_to_py};
 
@@ -250,22 +251,45 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
     Ok(out)
 }
 
-/// Runs one scenario (a dict from `Scenario.to_dict()`); the GIL is released while
-/// Rust integrates. Returns a dict of arrays (see `flexarm.Result`).
+/// Runs one scenario (a dict from `Scenario.to_dict()`), with `controller` (a spec
+/// dict from `flexarm.controllers`) instead of the scenario's own if given; the GIL is
+/// released while Rust integrates (a Python controller takes it per call). Returns a
+/// dict of arrays (see `flexarm.Result`).
 #[pyfunction]
-fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config_from_dict(scenario)?;
+#[pyo3(signature = (scenario, controller=None))]
+fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, controller: Option<Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let (cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
     let r = py.detach(|| simulate_closed_loop(&cfg)).py_err()?;
+    if let Some(e) = py_ctrl.and_then(|c| c.take_fatal()) {
+        return Err(to_py(e));
+    }
     result_to_dict(py, &cfg, r)
 }
 
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores), with
-/// the GIL released; results in input order. A scenario whose configuration is
-/// invalid raises; a run that fails numerically returns its status.
+/// the GIL released; results in input order. `controllers`: None, or one optional
+/// Rust-side controller spec (state space) per scenario. A scenario whose
+/// configuration is invalid raises; a run that fails numerically returns its status.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None))]
-fn simulate_scenarios<'py>(py: Python<'py>, scenarios: Vec<Bound<'py, PyDict>>, threads: Option<usize>) -> PyResult<Bound<'py, PyList>> {
-    let cfgs = scenarios.iter().map(config_from_dict).collect::<PyResult<Vec<_>>>()?;
+#[pyo3(signature = (scenarios, threads=None, controllers=None))]
+fn simulate_scenarios<'py>(
+    py: Python<'py>,
+    scenarios: Vec<Bound<'py, PyDict>>,
+    threads: Option<usize>,
+    controllers: Option<Vec<Option<Bound<'py, PyDict>>>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let specs = controllers.unwrap_or_else(|| vec![None; scenarios.len()]);
+    if specs.len() != scenarios.len() {
+        return Err(to_py(FlexError::shape("controllers", specs.len(), scenarios.len())));
+    }
+    let mut cfgs = Vec::with_capacity(scenarios.len());
+    for (s, c) in scenarios.iter().zip(&specs) {
+        let (cfg, py_ctrl) = with_controller(config_from_dict(s)?, c.as_ref())?;
+        if py_ctrl.is_some() {
+            return Err(PyTypeError::new_err("simulate_many runs Rust-side controllers only; run a Python controller with flexarm.simulate"));
+        }
+        cfgs.push(cfg);
+    }
     let results = py.detach(|| -> Result<Vec<_>, FlexError> {
         let run = || cfgs.par_iter().map(simulate_closed_loop).collect::<Vec<_>>();
         match threads {

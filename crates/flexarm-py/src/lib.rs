@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 
 mod closed_loop;
+mod controllers;
 mod errors;
 mod model;
 mod optim;
@@ -13,6 +14,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     model::register(m)?;
     closed_loop::register(m)?;
+    controllers::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
     Ok(())

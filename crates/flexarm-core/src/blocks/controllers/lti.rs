@@ -63,6 +63,9 @@ impl StateSpace {
         let input_names = inputs.iter().map(|s| s.name(model)).collect();
         let n = a.nrows();
         let m = inputs.len();
+        // A static controller (n = 0) may give B and C as empty arrays.
+        let empty = |mat: DMatrix<f64>, r: usize, c: usize| if n == 0 && mat.is_empty() { DMatrix::zeros(r, c) } else { mat };
+        let (b, c) = (empty(b, 0, m), empty(c, 2, 0));
         let shape = |field: &str, mat: &DMatrix<f64>, r: usize, c: usize| -> Result<()> {
             if mat.nrows() != r || mat.ncols() != c {
                 return Err(FlexError::shape(field, format!("{} x {}", mat.nrows(), mat.ncols()), format!("{r} x {c}")));

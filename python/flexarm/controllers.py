@@ -1,0 +1,192 @@
+"""Your own controller on the flexible arm.
+
+``flexarm.simulate(scenario, controller=c)`` runs ``c`` instead of the scenario's
+controller, on the scenario's plant, reference, disturbance and the controller's own
+model (``scenario.controller.model``; its basis names the flexible signals). ``c`` is
+one of:
+
+* a python-control ``StateSpace`` or ``TransferFunction`` (continuous, or discrete
+  with its ``dt``): runs in Rust as the core's state-space controller, so it also
+  works in :func:`flexarm.simulate_many`, sweeps and :func:`flexarm.optimize.tune`.
+  Its input names are flexarm signal names (below); its output names are ``tau1``,
+  ``tau2`` (joint torques [N m]) or ``nu1``, ``nu2`` (joint accelerations [rad/s²]
+  through the feedback-linearising inner loop on the controller's model); an output
+  it lacks is zero. :func:`statespace` builds the same from (A, B, C, D) arrays.
+  Tunable gains: ``gain`` (a scalar output gain, default 1) and every feedthrough
+  entry ``D[<output>,<input>]``.
+* a python-control ``control.nlsys(updfcn, outfcn, inputs=[...], outputs=[...],
+  states=..., dt=...)``: ``dt > 0`` is a **sampled** controller with zero-order hold,
+  x[k+1] = updfcn(t, x, u, params), y[k] = outfcn(t, x, u, params), called once per
+  sample; ``dt = 0`` is **continuous** time, ẋ = updfcn, y = outfcn, called in every
+  right-hand side evaluation of the integrator: exact, but slow (hundreds of Python
+  calls per millisecond of simulated time).
+* any object following flexarm's own protocol (:class:`Protocol`): the same, with
+  ``update(t, x, u)`` / ``output(t, x, u)`` methods.
+
+**Signals** (``inputs``): ``theta1``, ``theta2``, ``theta1_dot``, ``theta2_dot``,
+``theta1_ddot``, ``theta2_ddot``, ``theta_ref1`` (``_dot``, ``_ddot``), ``e1``, ``e2``
+(θ − θ_r), ``e1_dot``, ``e2_dot``, the controller model's flexible coordinates by name
+(``q3``, ``v_e``, ``q5`` for ``paper``) and their ``_dot`` rates, ``tip_x``, ``tip_y``
+and ``t``; the groups ``theta``, ``theta_dot``, ``theta_ddot``, ``theta_ref``, ``e``,
+``e_dot``, ``q_flex``, ``q_flex_dot`` and ``tip`` expand to their channels.
+:func:`signal_names` lists them for a scenario.
+
+**What "sampled" means** (any controller, also the built-ins, via
+``scenario.controller.sample_period``): at t_k = t0 + kT the loop measures u(t_k), calls
+the output (then the state update) and holds the output y_k until t_{k+1}. A held ν
+still passes through the inner loop, which runs in continuous time. The measured θ̈
+seen by a sampled Python controller is the acceleration just before the sample (under
+the output held so far); state-space and built-in controllers declare their θ̈
+feedthrough, which is solved exactly with the plant at t_k. Continuous controller
+states of a sampled controller integrate with the held u(t_k) (the exact zero-order-hold
+discretisation of their ODE). A continuous-time Python controller may not read θ̈.
+
+**Failures**: an exception inside the controller, or a non-finite output, ends the
+run with ``status == "controller_error"``, the exception text in ``Result.message`` and
+the trajectory up to that point; an output of the wrong shape raises
+:class:`flexarm.ShapeError` naming the controller.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from .errors import ParameterError
+
+__all__ = ["Protocol", "statespace", "to_spec", "signal_names", "gains"]
+
+_OUTPUTS = {"tau": ("tau1", "tau2"), "nu": ("nu1", "nu2")}
+
+
+class Protocol:
+    """flexarm's controller protocol (duck-typed: any object with these attributes).
+
+    ``inputs``: signal names (see the module doc). ``outputs``: ``("tau1", "tau2")`` or
+    ``("nu1", "nu2")``. ``nstates`` (default 0), ``x0`` (default zeros), ``states``
+    (names), ``dt``: sample period [s] (> 0: sampled with zero-order hold; 0:
+    continuous time, exact and slow). ``output(t, x, u)`` returns the 2 outputs;
+    ``update(t, x, u)`` returns x[k+1] (sampled) or ẋ (continuous); ``u`` is a float
+    array in the order of ``inputs``. ``name`` labels the run (default: class name).
+    """
+
+    inputs: Sequence[str] = ()
+    outputs: Sequence[str] = _OUTPUTS["tau"]
+    nstates: int = 0
+    dt: float = 0.0
+
+    def output(self, t: float, x: np.ndarray, u: np.ndarray):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def update(self, t: float, x: np.ndarray, u: np.ndarray):  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+def _output_kind(names, who: str) -> tuple:
+    """('tau' | 'nu', row index of each output name)."""
+    names = [str(n) for n in names]
+    for kind, channels in _OUTPUTS.items():
+        if names and all(n in channels for n in names) and len(set(names)) == len(names):
+            return kind, [channels.index(n) for n in names]
+    raise ParameterError(
+        f"invalid parameter `{who}.outputs` = {names!r}: must be named tau1, tau2 (joint torques) "
+        f"or nu1, nu2 (joint accelerations through the inner loop)"
+    )
+
+
+def _dt(dt, who: str) -> Optional[float]:
+    if dt is True:
+        raise ParameterError(f"invalid parameter `{who}.dt` = True: give the sample period in seconds")
+    if dt is None or dt == 0:
+        return None
+    return float(dt)
+
+
+def statespace(A, B, C, D, *, inputs: Sequence[str], outputs: Sequence[str] = ("tau1", "tau2"),
+               dt: Optional[float] = None, x0=None, states=None, name: str = "statespace") -> dict:
+    """A state-space controller spec ẋ = Ax + Bu, y = Cx + Du (``dt`` None/0) or
+    x[k+1] = Ax[k] + Bu[k], y[k] = Cx[k] + Du[k] (``dt`` > 0), run in Rust. ``outputs``
+    names the rows of C and D (``tau1``/``tau2`` or ``nu1``/``nu2``; a missing one is 0)."""
+    kind, rows = _output_kind(outputs, "controller")
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    n = 0 if A.size == 0 else A.shape[0]
+    m = len(inputs)
+    B = np.asarray(B, dtype=float).reshape(n, m)
+    C_in = np.asarray(C, dtype=float).reshape(len(rows), n)
+    D_in = np.asarray(D, dtype=float).reshape(len(rows), m)
+    C2, D2 = np.zeros((2, n)), np.zeros((2, m))
+    C2[rows], D2[rows] = C_in, D_in
+    return {
+        "kind": "statespace", "name": name, "A": A.reshape(n, n).tolist(), "B": B.tolist(),
+        "C": C2.tolist(), "D": D2.tolist(), "inputs": [str(i) for i in inputs], "output": kind,
+        "dt": _dt(dt, "controller"), "x0": None if x0 is None else np.asarray(x0, float).ravel().tolist(),
+        "states": None if states is None else [str(s) for s in states],
+    }
+
+
+def _from_control(sys) -> Optional[dict]:
+    try:
+        import control
+    except ImportError:  # pragma: no cover - python-control is optional
+        return None
+    if isinstance(sys, control.TransferFunction):
+        sys = control.ss(sys)
+    if isinstance(sys, control.StateSpace):
+        return statespace(sys.A, sys.B, sys.C, sys.D, inputs=sys.input_labels, outputs=sys.output_labels,
+                          dt=_dt(sys.dt, "controller"), states=sys.state_labels, name=sys.name)
+    if isinstance(sys, control.NonlinearIOSystem):
+        kind, rows = _output_kind(sys.output_labels, "controller")
+        if rows != [0, 1]:
+            raise ParameterError(f"invalid parameter `controller.outputs` = {sys.output_labels!r}: a nonlinear "
+                                 f"controller must have both outputs, in order ({', '.join(_OUTPUTS[kind])})")
+        return {
+            "kind": "python", "name": sys.name, "output_fn": sys.outfcn,
+            "update_fn": sys.updfcn if sys.nstates else None, "params": dict(sys.params or {}),
+            "inputs": list(sys.input_labels), "output": kind, "nstates": int(sys.nstates),
+            "x0": None, "states": list(sys.state_labels), "dt": _dt(sys.dt, "controller"),
+        }
+    return None
+
+
+def to_spec(controller: Any) -> dict:
+    """The core's spec dict of a controller (see the module doc for what is accepted)."""
+    if isinstance(controller, dict):
+        return controller
+    spec = _from_control(controller)
+    if spec is not None:
+        return spec
+    if hasattr(controller, "output") and hasattr(controller, "inputs"):
+        kind, rows = _output_kind(getattr(controller, "outputs", _OUTPUTS["tau"]), "controller")
+        if rows != [0, 1]:
+            raise ParameterError(f"invalid parameter `controller.outputs`: both outputs, in order ({', '.join(_OUTPUTS[kind])})")
+        n = int(getattr(controller, "nstates", 0))
+        x0 = getattr(controller, "x0", None)
+        return {
+            "kind": "python", "name": str(getattr(controller, "name", type(controller).__name__)),
+            "output_fn": controller.output, "update_fn": getattr(controller, "update", None) if n else None,
+            "params": None, "inputs": [str(i) for i in controller.inputs], "output": kind, "nstates": n,
+            "x0": None if x0 is None else np.asarray(x0, float).ravel().tolist(),
+            "states": getattr(controller, "states", None), "dt": _dt(getattr(controller, "dt", 0.0), "controller"),
+        }
+    raise TypeError(
+        "controller: expected a python-control StateSpace/TransferFunction/nlsys, an object with "
+        f"`inputs`, `outputs` and `output(t, x, u)` (flexarm.controllers.Protocol) or a spec dict, got {type(controller).__name__}"
+    )
+
+
+def signal_names(scenario) -> list:
+    """The signal names a controller may read in ``scenario`` (its controller model's)."""
+    from .closed_loop import _as_scenario
+
+    return list(_core.signal_names(_as_scenario(scenario).to_dict()))
+
+
+def gains(scenario, controller: Any = None) -> list:
+    """The tunable gains of ``controller`` (default: the scenario's): a list of dicts
+    ``name``, ``value``, ``unit``, ``lower``, ``upper``, ``lower_open``."""
+    from .closed_loop import _as_scenario
+
+    spec = None if controller is None else to_spec(controller)
+    return list(_core.controller_gains(_as_scenario(scenario).to_dict(), spec))

@@ -1,0 +1,253 @@
+"""Your own controller (flexarm.controllers): Python controllers against the built-in
+PD, zero-order hold against continuous time, python-control state space against the
+built-in PD, an LQR's designed eigenvalue in the nonlinear run, and the failure modes."""
+
+import math
+
+import numpy as np
+import pytest
+
+import flexarm
+from flexarm import scenarios as sc
+from flexarm.linearize import _plant_model, signal_names
+
+control = pytest.importorskip("control")
+
+KP, KD = 20.0, 2.0  # the built-in PD defaults (N m/rad, N m s/rad)
+
+
+def _pd_scenario(t_end=1.5):
+    """The quintic move with the built-in PD, constant payload, no Coulomb friction
+    (its ε = 1e-6 rad/s ramp would make an uncompensated torque loop stiff)."""
+    return sc.nonadaptive_smooth().replace(t_end=t_end, payload=sc.PayloadSchedule.constant()).with_values(
+        {"controller.kind": "pd", "plant.coulomb_friction": 0.0, "rtol": 1e-10, "atol": 1e-12}
+    )
+
+
+class PythonPD(flexarm.controllers.Protocol):
+    """τ = −Kp' e − Kd' ė, the built-in PD written in Python."""
+
+    inputs = ("e1", "e2", "e1_dot", "e2_dot")
+    outputs = ("tau1", "tau2")
+
+    def __init__(self, dt=0.0):
+        self.dt = dt
+
+    def output(self, t, x, u):
+        return -KP * u[:2] - KD * u[2:]
+
+
+@pytest.fixture(scope="module")
+def builtin_pd():
+    r = flexarm.simulate(_pd_scenario())
+    assert r.ok and r.controller == "pd"
+    return r
+
+
+def test_python_pd_in_continuous_time_reproduces_the_builtin(builtin_pd):
+    r = flexarm.simulate(_pd_scenario(), controller=PythonPD())
+    assert r.ok and r.controller == "PythonPD"
+    assert np.abs(r.theta - builtin_pd.theta).max() < 1e-9
+    np.testing.assert_allclose(r.tau, builtin_pd.tau, atol=1e-8)
+
+
+def test_sampled_python_pd_converges_at_first_order_in_the_period():
+    """ZOH delays the torque by T/2 on average: max|θ_T − θ| ∝ T (fitted order 1 ± 0.05).
+
+    The periods are short because the PD's rate loop sees joint 2 through the light
+    end-slope coordinate: Kd'·[M⁻¹B]_22 ≈ 2 · 7.7e3 ≈ 1.5e4 rad/s, so a held torque is
+    stable only for T ≲ 2/1.5e4 ≈ 1.3e-4 s (at 1 kHz the sampled PD diverges)."""
+    cont = flexarm.simulate(_pd_scenario(0.5))
+    periods = np.array([1e-4, 5e-5, 2.5e-5])
+    errs = []
+    for T in periods:
+        r = flexarm.simulate(_pd_scenario(0.5), controller=PythonPD(dt=T))
+        assert r.ok, r.status
+        errs.append(np.abs(r.theta - cont.theta).max())
+    order = np.polyfit(np.log(periods), np.log(errs), 1)[0]
+    assert abs(order - 1.0) < 0.05, (order, errs)
+    slow = flexarm.simulate(_pd_scenario(0.5), controller=PythonPD(dt=1e-3))
+    assert slow.status == "diverged"
+
+
+def test_nlsys_discrete_equals_the_protocol_controller():
+    """control.nlsys(dt > 0) is the same sampled controller as the protocol object,
+    here with a state: a discrete integrator of e on top of the PD."""
+    T, ki = 1e-4, 5.0
+
+    def upd(t, x, u, params):
+        return x + T * u[:2]
+
+    def out(t, x, u, params):
+        return -KP * u[:2] - KD * u[2:4] - params["ki"] * x
+
+    sys = control.nlsys(upd, out, inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"],
+                        states=2, dt=T, params={"ki": ki}, name="pid")
+
+    class Pid(PythonPD):
+        nstates = 2
+
+        def update(self, t, x, u):
+            return x + T * u[:2]
+
+        def output(self, t, x, u):
+            return -KP * u[:2] - KD * u[2:] - ki * x
+
+    s = _pd_scenario(0.05).replace(dt_out=T)
+    a = flexarm.simulate(s, controller=sys)
+    b = flexarm.simulate(s, controller=Pid(dt=T))
+    assert a.ok and a.controller == "pid" and a.controller_state.shape[1] == 2
+    np.testing.assert_array_equal(a.q, b.q)
+    # recorded after the update at t_k: x[k+1] = Σ_{j ≤ k} T e(t_j)
+    np.testing.assert_allclose(a.controller_state, np.cumsum(T * a.error, axis=0), rtol=1e-12, atol=1e-15)
+
+
+def test_static_state_space_equals_the_builtin_pd(builtin_pd):
+    D = np.hstack([-KP * np.eye(2), -KD * np.eye(2)])
+    ss = control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,
+                    inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"])
+    r = flexarm.simulate(_pd_scenario(), controller=ss)
+    assert r.ok and r.controller == "statespace"
+    assert np.abs(r.theta - builtin_pd.theta).max() < 1e-12
+    # batches run it in Rust too, one controller for all or one per scenario
+    many = flexarm.simulate_many([_pd_scenario(), _pd_scenario()], controller=[ss, None])
+    np.testing.assert_array_equal(many[0].q, r.q)
+    np.testing.assert_array_equal(many[1].q, builtin_pd.q)
+    # its gains are declared (output gain, D entries) and tunable
+    names = [g["name"] for g in flexarm.controllers.gains(_pd_scenario(), ss)]
+    assert names[:3] == ["gain", "D[tau1,e1]", "D[tau1,e2]"] and len(names) == 9
+
+
+def test_transfer_function_keeps_its_signal_names():
+    """A SISO PD as a TransferFunction: joint 1 only (tau2 absent → 0)."""
+    s = _pd_scenario(0.3)
+    # lead-filtered PD on e1: C(s) = −(Kp + Kd s/(τs + 1)), τ = 1 ms
+    tau_f = 1e-3
+    tf = control.tf([-(KP * tau_f + KD), -KP], [tau_f, 1.0], inputs=["e1"], outputs=["tau1"])
+    r = flexarm.simulate(s, controller=tf)
+    assert r.ok and r.controller_state.shape[1] == 1
+    assert np.all(r.tau[:, 1] == 0.0)
+    # the filter state follows ẋ = −x/τ_f + e1 (A, B of the realisation): tau1 matches C x + D e1
+    ss = control.ss(tf)
+    y = (np.asarray(ss.C) @ r.controller_state.T).ravel() + float(np.asarray(ss.D)[0, 0]) * r.error[:, 0]
+    np.testing.assert_allclose(r.tau[:, 0], y, rtol=1e-12, atol=1e-12)
+
+
+def test_lqr_decay_rate_matches_the_designed_eigenvalue():
+    """LQR on flexarm.linearize(paper) at θ*, run on the nonlinear plant from 1 mrad:
+    the modal coordinate z = wᵀδx of the slowest closed-loop eigenvalue λ (w its left
+    eigenvector) decays as e^{Re λ t}; the fitted rate matches Re λ within 1 %."""
+    target = (0.6, -0.4)
+    s = sc.Scenario(name="lqr").replace(
+        payload=sc.PayloadSchedule.constant(), t_end=3.0, rtol=1e-10, atol=1e-12,
+        q0=[target[0] + 1e-3, target[1] - 1e-3, 0.0, 0.0, 0.0],
+    ).with_values({"plant.coulomb_friction": 0.0, "reference.kind": "step", "reference.target": list(target)})
+    A, B, _, _ = flexarm.linearize(s)
+    n = A.shape[0] // 2
+    Q = np.diag([100.0, 100.0] + [1.0] * (n - 2) + [1.0] * n)
+    K, _, _ = control.lqr(A, B, Q, np.eye(2))
+    states, _, _ = signal_names(_plant_model(s))
+    coords = ["e1", "e2"] + states[2:n]
+    inputs = coords + [c + "_dot" for c in coords]
+    lqr = flexarm.controllers.statespace(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((2, 0)), -K,
+                                         inputs=inputs, outputs=("tau1", "tau2"))
+    r = flexarm.simulate(s, controller=lqr)
+    assert r.ok, r.status
+    lam, vl = np.linalg.eig((A - B @ K).T)  # left eigenvectors of A − BK
+    i = np.argmax(lam.real)
+    x = np.hstack([r.q - np.r_[target, np.zeros(n - 2)], r.qd])
+    z = np.abs(x @ vl[:, i])
+    keep = (r.t > 0.5) & (r.t < 2.5)
+    rate = np.polyfit(r.t[keep], np.log(z[keep]), 1)[0]
+    assert abs(rate / lam[i].real - 1.0) < 0.01, (rate, lam[i])
+
+
+# ------------------------------------------------------------------ failures
+
+
+class Raises(PythonPD):
+
+    def output(self, t, x, u):
+        if t >= 0.1:
+            raise RuntimeError("sensor fault at the elbow")
+        return super().output(t, x, u)
+
+
+def test_a_raising_controller_ends_the_run_with_its_own_status():
+    for dt in (1e-4, 0.0):
+        c = Raises()
+        c.dt = dt
+        r = flexarm.simulate(_pd_scenario(0.5), controller=c)
+        assert r.status == "controller_error" and not r.ok
+        assert "sensor fault at the elbow" in r.message and "RuntimeError" in r.message
+        assert r.t_fail == pytest.approx(0.1, abs=2e-3)
+        assert 95 <= len(r.t) <= 101 and np.all(np.isfinite(r.q))
+
+
+def test_wrong_output_shape_raises_a_shape_error_naming_the_controller():
+    class Three(PythonPD):
+        dt = 1e-4
+        name = "three-outputs"
+
+        def output(self, t, x, u):
+            return np.zeros(3)
+
+    with pytest.raises(flexarm.ShapeError, match="three-outputs") as ei:
+        flexarm.simulate(_pd_scenario(0.1), controller=Three())
+    assert "(2,)" in str(ei.value) and "(3,)" in str(ei.value)
+
+
+def test_nan_output_is_a_status_not_a_hang():
+    class Nan(PythonPD):
+        def output(self, t, x, u):
+            return np.array([math.nan, 0.0]) if t > 0.05 else super().output(t, x, u)
+
+    for dt in (1e-4, 0.0):
+        c = Nan(dt=dt)
+        r = flexarm.simulate(_pd_scenario(0.5), controller=c)
+        assert r.status == "controller_error" and "non-finite" in r.message
+        assert r.t_fail == pytest.approx(0.05, abs=2e-3)
+
+
+def test_bad_controller_specs_name_the_field():
+    with pytest.raises(flexarm.ParameterError, match="controller.outputs"):
+        flexarm.simulate(_pd_scenario(0.1), controller=control.ss([], [], [], [[1.0]], inputs=["e1"], outputs=["force"]))
+    with pytest.raises(flexarm.ParameterError, match=r"controller.inputs\[0\]"):
+        flexarm.simulate(_pd_scenario(0.1), controller=control.ss([], [], [], [[1.0]], inputs=["omega"], outputs=["tau1"]))
+
+    class Accel(PythonPD):
+        inputs = ("theta1_ddot", "e2", "e1_dot", "e2_dot")
+
+    with pytest.raises(flexarm.ParameterError, match="θ̈"):
+        flexarm.simulate(_pd_scenario(0.1), controller=Accel())
+    with pytest.raises(TypeError, match="simulate_many"):
+        flexarm.simulate_many([_pd_scenario(0.1)], controller=PythonPD(dt=1e-4))
+    with pytest.raises(TypeError, match="controller"):
+        flexarm.simulate(_pd_scenario(0.1), controller=42)
+
+
+def test_builtin_nonadaptive_sampled_holds_nu_and_rhs_failure_has_its_own_status():
+    """The paper's law sampled at 1 kHz on the exact model: the inner loop (continuous)
+    makes θ̈ = ν_k between samples, and the θ̈ loop at the sample gives
+    (1 + ka) ν_k = θ̈_r(1 + ka) − Kp e − Kd ė at t_k: θ̈ is piecewise constant."""
+    T = 1e-3
+    s = sc.nonadaptive_smooth().replace(t_end=0.5, dt_out=T / 4, payload=sc.PayloadSchedule.constant(),
+                                        rtol=1e-10, atol=1e-12).with_values({"controller.sample_period": T})
+    assert s.reference.kind == "quintic" and s.q0 is None
+    r = flexarm.simulate(s)
+    assert r.ok
+    c, D = s.controller, s.reference.duration
+    tau = np.clip(r.t / D, 0.0, 1.0)
+    move = np.asarray(s.reference.target)
+    vel_r = np.outer((30 * tau**2 - 60 * tau**3 + 30 * tau**4) / D, move)
+    acc_r = np.outer((60 * tau - 180 * tau**2 + 120 * tau**3) / D**2, move)
+    law = (acc_r * (1 + c.ka) - c.kp * r.error - c.kd * (r.qd[:, :2] - vel_r)) / (1 + c.ka)
+    samples = np.flatnonzero(np.rint(r.t / (T / 4)).astype(int) % 4 == 0)[:-1]
+    assert len(samples) == 500
+    scale = np.abs(r.theta_ddot).max()
+    assert scale > 1.0
+    for i in samples:
+        np.testing.assert_allclose(r.theta_ddot[i:i + 4], np.repeat(law[i][None], 4, 0), rtol=0, atol=1e-7 * scale)
+    bad = _pd_scenario(0.1).replace(q0=[0.0, 0.0, 1e160, 0.0, 0.0], state_bound=math.inf)
+    r = flexarm.simulate(bad)
+    assert r.status == "rhs_failed" and r.t_fail == 0.0 and r.message
