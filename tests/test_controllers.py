@@ -251,3 +251,33 @@ def test_builtin_nonadaptive_sampled_holds_nu_and_rhs_failure_has_its_own_status
     bad = _pd_scenario(0.1).replace(q0=[0.0, 0.0, 1e160, 0.0, 0.0], state_bound=math.inf)
     r = flexarm.simulate(bad)
     assert r.status == "rhs_failed" and r.t_fail == 0.0 and r.message
+
+
+def test_tune_reads_declared_gains_of_a_state_space_controller_and_of_a_factory():
+    """The same BB-BC run on a state-space PD's D entries (Rust path) and on a factory
+    gains → controller (evaluated from Python): same seed, same box, same runs, so the
+    same best gains and cost; re-simulating the tuned controller reproduces the cost."""
+    s = _pd_scenario(0.5)
+
+    def pd(kp, kd):
+        D = np.hstack([-kp * np.eye(2), -kd * np.eye(2)])
+        return control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,
+                          inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"])
+
+    opts = dict(population=6, iterations=3, seed=1, progress=False)
+    rust = flexarm.optimize.tune(s, ["D[tau1,e1]", "D[tau2,e2]"], [(-60.0, -5.0), (-60.0, -5.0)],
+                                 controller=pd(KP, KD), **opts)
+    assert rust.baseline_gains == {"D[tau1,e1]": -KP, "D[tau2,e2]": -KP}
+    assert rust.cost <= rust.baseline_cost and rust.nfail == 0
+    again = flexarm.simulate(s, controller=rust.controller)
+    assert flexarm.optimize.cost(again, rust.weights) == rust.cost
+    def factory(g):
+        D = np.hstack([np.diag([g["d11"], g["d22"]]), -KD * np.eye(2)])
+        return control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,
+                          inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"])
+
+    fac = flexarm.optimize.tune(s, ["d11", "d22"], [(-60.0, -5.0), (-60.0, -5.0)], controller=factory, **opts)
+    assert fac.cost == rust.cost
+    assert [fac.gains["d11"], fac.gains["d22"]] == [rust.gains["D[tau1,e1]"], rust.gains["D[tau2,e2]"]]
+    with pytest.raises(flexarm.ParameterError, match=r"has the gains gain, D\[tau1,e1\]"):
+        flexarm.optimize.tune(s, ["kp"], [(1.0, 2.0)], controller=pd(KP, KD), **opts)

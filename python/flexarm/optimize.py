@@ -212,15 +212,6 @@ def minimize(
 # tune(...): BB-BC tuning of controller gains on closed-loop simulations.
 # ---------------------------------------------------------------------------
 
-#: Tunable gains per controller kind (the scenario's ``controller.*`` fields).
-GAINS = {
-    "adaptive": ("kc1", "kc2", "ka"),
-    "nonadaptive": ("kp", "kd", "ka"),
-    "pd": ("pd_kp", "pd_kd"),
-    "none": (),
-}
-# Gains that must be > 0 (the others must be >= 0), as checked by the core.
-_POSITIVE_GAINS = {"kc1", "kp", "pd_kp"}
 
 #: Default weights of the cost functional (``flexarm_core::tuning::CostWeights``).
 DEFAULT_WEIGHTS = {
@@ -245,7 +236,9 @@ class TuneResult:
     (penalised); ``history``: per iteration (``best_f``, ``spread``, ``centre``,
     ``best_x``, ... as :class:`OptimizeHistory`; ``nfail`` counts failed runs);
     ``scenario``: the input scenario with ``gains`` set, ready for
-    :func:`flexarm.simulate`; ``weights``: the cost weights used.
+    :func:`flexarm.simulate` (unchanged when a ``controller`` was tuned);
+    ``weights``: the cost weights used; ``controller``: the tuned controller (a spec
+    dict for a Rust-side one, the factory's output for a factory), or None.
     """
 
     gains: dict
@@ -261,6 +254,7 @@ class TuneResult:
     params: tuple
     bounds: tuple
     weights: dict
+    controller: Any = None
 
 
 def _weights(weights: Optional[dict]) -> dict:
@@ -308,25 +302,45 @@ def cost(result, weights: Optional[dict] = None) -> float:
     return float(cost_terms(result, weights)["total"])
 
 
-def _check_params(scenario, params) -> tuple:
+def _check_params(declared: list, params, who: str) -> tuple:
+    """Gain names checked against the controller's declared gains (case-insensitive
+    where that is unambiguous)."""
     from .errors import ParameterError
 
     if isinstance(params, str):
         params = (params,)
-    names = tuple(str(p).lower() for p in params)
-    kind = scenario.controller.kind
-    valid = GAINS.get(kind)
-    if valid is None:  # unknown kind: let the core report it
-        return names
+    valid = [g["name"] for g in declared]
+    lower = {v.lower(): v for v in valid}
+    names = tuple(str(p) if str(p) in valid else lower.get(str(p).lower(), str(p)) for p in params)
     if not names:
         raise ParameterError("`params` has shape 0, expected at least 1 gain name")
     for n in names:
         if n not in valid:
             has = f"has the gains {', '.join(valid)}" if valid else "has no gains"
-            raise ParameterError(f"invalid parameter `params` = {n!r}: controller kind {kind!r} {has}")
+            raise ParameterError(f"invalid parameter `params` = {n!r}: controller {who!r} {has}")
     if len(set(names)) != len(names):
         raise ParameterError(f"invalid parameter `params` = {list(names)!r}: each gain may appear only once")
     return names
+
+
+def _check_bounds(declared: list, names, lower, upper) -> None:
+    """Both ends of each box edge inside the gain's declared range."""
+    from .errors import ParameterError
+
+    by_name = {g["name"]: g for g in declared}
+    for n, lo, hi in zip(names, lower, upper):
+        g = by_name[n]
+        for v in (lo, hi):
+            ok = np.isfinite(v) and (v > g["lower"] if g["lower_open"] else v >= g["lower"]) and v <= g["upper"]
+            if not ok:
+                br = "(" if g["lower_open"] else "["
+                raise ParameterError(f"invalid parameter `{n}` = {v}: must be finite and in {br}{g['lower']}, {g['upper']}]")
+
+
+def _spec_with(spec: dict, gains: dict) -> dict:
+    """A Rust-side controller spec with declared gains set (applied by the core's
+    ``with_gains`` when the controller is built)."""
+    return dict(spec, gains={**spec.get("gains", {}), **{k: float(v) for k, v in gains.items()}})
 
 
 def _set_gains(scenario, names, x):
@@ -348,6 +362,7 @@ def tune(
     progress: Optional[bool] = None,
     evaluator: Optional[Callable[[list], list]] = None,
     max_steps: Optional[int] = DEFAULT_MAX_STEPS,
+    controller: Any = None,
 ) -> TuneResult:
     """Tune controller gains of ``scenario`` with BB-BC on closed-loop runs (SPEC 5).
 
@@ -355,9 +370,11 @@ def tune(
     ----------
     scenario : a :class:`flexarm.scenarios.Scenario` or a SPEC 6 name
         ("adaptive-case1"). Its own gains are the baseline.
-    params : gain names of its controller, case-insensitive: adaptive ``kc1``,
-        ``kc2``, ``ka``; nonadaptive ``kp``, ``kd``, ``ka``; pd ``pd_kp``, ``pd_kd``.
-    bounds : (low, high) per name (as :func:`minimize`).
+    params : names of gains the controller declares (:func:`flexarm.controllers.gains`),
+        case-insensitive: adaptive ``kc1``, ``kc2``, ``ka``; nonadaptive ``kp``, ``kd``,
+        ``ka``; pd ``pd_kp``, ``pd_kd``; a state-space controller ``gain`` and
+        ``D[<output>,<input>]``.
+    bounds : (low, high) per name (as :func:`minimize`), inside each gain's declared range.
     population, iterations, alpha, seed, crunch : BB-BC options (see :func:`minimize`);
         elitism on, ``shift_epsilon`` 0.1.
     weights : cost weights (keys of :data:`DEFAULT_WEIGHTS`), see :func:`cost`.
@@ -368,29 +385,46 @@ def tune(
         (e.g. :func:`flexarm.simulate_many` or a Dask-backed map) evaluates each
         population instead; the costs are computed by :func:`cost`, so both paths give
         identical results for the same seed as long as the runs are the same.
-    max_steps : integrator step budget of every run on the Rust path (default
-        100 000 step attempts, ~7× what adaptive-case1 needs): chattering high-gain
-        candidates then stop early as "max_steps_exceeded" and are penalised instead of
-        taking millions of steps. None keeps the scenario's own ``max_steps``. The budget
-        is written into every candidate scenario, so the Rust path and an ``evaluator``
-        see the same runs; the returned ``scenario`` keeps the input's budget.
+    max_steps : integrator step budget of every run (default 100 000 step attempts,
+        ~7× what adaptive-case1 needs): chattering high-gain candidates then stop early
+        as "max_steps_exceeded" and are penalised instead of taking millions of steps.
+        None keeps the scenario's own ``max_steps``. The budget is written into every
+        candidate scenario, so all paths see the same runs; the returned ``scenario``
+        keeps the input's budget.
+    controller : None tunes the scenario's own controller. A Rust-side controller (a
+        python-control ``StateSpace``/``TransferFunction`` or a
+        :func:`flexarm.controllers.statespace` spec) is tuned over its declared gains on
+        the Rust path (``evaluator`` tunes scenario gains only). A callable ``factory(gains: dict) -> controller`` (any controller
+        :func:`flexarm.simulate` accepts, e.g. a Python one) is evaluated from Python, one
+        :func:`flexarm.simulate` per candidate; ``params`` then are the factory's own
+        names, ``bounds`` its box, and the baseline is the box centre.
 
     Returns
     -------
-    :class:`TuneResult`.
+    :class:`TuneResult` (``controller``: the tuned controller when one was given).
 
     Raises
     ------
     :class:`flexarm.ParameterError` (a ``ValueError``) for an unknown gain name (named
     in the message), bounds outside a gain's valid range, invalid options or weights.
     """
-    from .closed_loop import _as_scenario
+    from .closed_loop import _as_scenario, simulate
+    from .controllers import gains as declared_gains, to_spec
 
     original = _as_scenario(scenario)
-    # Both evaluation paths run every candidate with the same step budget.
+    # Every path runs every candidate with the same step budget.
     scen = original if max_steps is None else original.replace(max_steps=int(max_steps))
-    names = _check_params(scen, params)
+    factory = controller if callable(controller) and not hasattr(controller, "output") and not isinstance(controller, dict) \
+        and not _is_control_system(controller) else None
+    spec = None if controller is None or factory is not None else to_spec(controller)
+    if spec is not None and spec.get("kind") == "python":
+        raise TypeError("controller: a Python controller has no declared gains; pass a factory gains -> controller")
     lower, upper = _split_bounds(bounds)
+    if factory is not None:
+        names = (params,) if isinstance(params, str) else tuple(str(p) for p in params)
+    else:
+        declared = declared_gains(scen, spec)
+        names = _check_params(declared, params, spec["name"] if spec else scen.controller.kind)
     if len(lower) != len(names):
         from .errors import ShapeError
 
@@ -398,30 +432,48 @@ def tune(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"invalid parameter `seed` = {seed!r}: must be a non-negative integer")
     w = _weights(weights)
-    baseline_gains = {n: float(getattr(scen.controller, n)) for n in names}
+    if factory is not None:
+        baseline_gains = {n: 0.5 * (lo + hi) for n, lo, hi in zip(names, lower, upper)}
+    else:
+        _check_bounds(declared, names, lower, upper)
+        values = {g["name"]: g["value"] for g in declared}
+        baseline_gains = {n: float(values[n]) for n in names}
 
     bar = None
     nfail_hist: list = []
     failed = [0]
 
     def on_iteration(rec: dict) -> None:
-        if evaluator is not None:
+        if evaluator is not None or factory is not None:
             nfail_hist.append(failed[0])
         if bar is not None:
             bar.update(1)
             bar.set_postfix(best=f"{rec['best_f']:.4g}", spread=f"{rec['spread']:.2g}", refresh=False)
         return None
 
+    if factory is not None:
+        def run_all(X):
+            return [simulate(scen, controller=factory(dict(zip(names, map(float, x))))) for x in X]
+    elif evaluator is not None:
+        if spec is not None:
+            raise TypeError("evaluator: tunes scenario gains only; tune a Rust-side controller on the Rust path")
+
+        def run_all(X):
+            return evaluator([_set_gains(scen, names, x) for x in X])
+    else:
+        run_all = None
+
     if _want_progress(progress):
         from tqdm.auto import tqdm
 
         bar = tqdm(total=iterations, desc=f"tune {'/'.join(names)}", unit="it")
     try:
-        if evaluator is None:
+        if run_all is None:
             raw = _core.tune_scenario(
                 scen.to_dict(), list(names), lower, upper,
                 population=population, iterations=iterations, alpha=alpha, seed=int(seed),
                 crunch=crunch, weights=w, threads=threads, callback=on_iteration, max_steps=max_steps,
+                controller=spec,
             )
             gains = {n: float(v) for n, v in raw["gains"].items()}
             best, nfev, nfail = float(raw["best_f"]), int(raw["evaluations"]), int(raw["failed"])
@@ -430,16 +482,8 @@ def tune(
             h = raw["history"]
             hist_nfail = h["failed"]
         else:
-            for j, n in enumerate(names):  # the core checks these on the Rust path
-                lo_ok = lower[j] > 0 if n in _POSITIVE_GAINS else lower[j] >= 0
-                if not lo_ok:
-                    from .errors import ParameterError
-
-                    raise ParameterError(f"invalid parameter `{n}` = {lower[j]}: must be finite and "
-                                         f"{'> 0' if n in _POSITIVE_GAINS else '>= 0'}")
-
             def batch_fun(X: np.ndarray) -> list:
-                results = evaluator([_set_gains(scen, names, x) for x in X])
+                results = run_all(X)
                 if len(results) != len(X):
                     from .errors import ShapeError
 
@@ -452,7 +496,7 @@ def tune(
                     out.append(c["total"])
                 return out
 
-            baseline_cost = cost(evaluator([scen])[0], w)
+            baseline_cost = cost(run_all([[baseline_gains[n] for n in names]])[0], w)
             res = minimize(
                 batch_fun, list(zip(lower, upper)), population=population, iterations=iterations,
                 alpha=alpha, seed=seed, crunch=crunch, callback=on_iteration, progress=False, batch=True,
@@ -471,6 +515,12 @@ def tune(
         iteration=h["iteration"], best_f=h["best_f"], iteration_best_f=h["iteration_best_f"],
         spread=h["spread"], nfev=h["evaluations"], nfail=hist_nfail, best_x=h["best_x"], centre=h["centre"],
     )
+    if factory is not None:
+        tuned_controller, tuned_scenario = factory(gains), original
+    elif spec is not None:
+        tuned_controller, tuned_scenario = _spec_with(spec, gains), original
+    else:
+        tuned_controller, tuned_scenario = None, _set_gains(original, names, [gains[n] for n in names])
     return TuneResult(
         gains=gains,
         cost=best,
@@ -481,8 +531,17 @@ def tune(
         nit=nit,
         stop_reason=stop,
         history=history,
-        scenario=_set_gains(original, names, [gains[n] for n in names]),
+        scenario=tuned_scenario,
         params=names,
         bounds=tuple(zip(lower, upper)),
         weights=w,
+        controller=tuned_controller,
     )
+
+
+def _is_control_system(obj) -> bool:
+    try:
+        import control
+    except ImportError:  # pragma: no cover - python-control is optional
+        return False
+    return isinstance(obj, control.InputOutputSystem)

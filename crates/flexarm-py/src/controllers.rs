@@ -2,7 +2,8 @@
 //! objects into the spec dicts read here): conversion and error mapping only.
 //!
 //! * `{"kind": "statespace", "A", "B", "C", "D", "inputs", "output", "dt", "x0",
-//!   "states", "name"}` → the core's `StateSpace` (Rust speed; batches, tuning).
+//!   "states", "name", "gains"}` → the core's `StateSpace` (Rust speed; batches,
+//!   tuning); `gains` (optional, name → value) sets its declared gains.
 //! * `{"kind": "python", "output_fn", "update_fn", "params", "inputs", "output",
 //!   "nstates", "x0", "states", "dt", "name"}` → [`PyController`], which calls
 //!   `output_fn(t, x, u[, params])` and `update_fn(t, x, u[, params])` with the GIL.
@@ -175,9 +176,20 @@ fn period(d: &Bound<'_, PyDict>) -> PyResult<Option<f64>> {
     }
 }
 
-/// A controller from its spec dict, on the controller model `model`. The second
+/// A controller from its spec dict, on the controller model `model`, with the
+/// spec's `gains` (name → value, the controller's declared gains) applied. The second
 /// value is the Python controller, if it is one (to collect its fatal error).
 pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<(Arc<dyn Controller>, Option<Arc<PyController>>)> {
+    let (c, py) = build(d, model)?;
+    let gains: Vec<(String, f64)> = typed::<std::collections::BTreeMap<String, f64>>(d, "gains")?.unwrap_or_default().into_iter().collect();
+    if gains.is_empty() {
+        return Ok((c, py));
+    }
+    let values: Vec<(&str, f64)> = gains.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    Ok((c.with_gains(&values).py_err()?, py))
+}
+
+fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<(Arc<dyn Controller>, Option<Arc<PyController>>)> {
     let inputs: Vec<String> = typed(d, "inputs")?.unwrap_or_default();
     let output = OutputKind::parse("controller.output", &typed::<String>(d, "output")?.unwrap_or_else(|| "tau".into())).py_err()?;
     let states: Option<Vec<String>> = typed(d, "states")?;
