@@ -281,3 +281,26 @@ def test_tune_reads_declared_gains_of_a_state_space_controller_and_of_a_factory(
     assert [fac.gains["d11"], fac.gains["d22"]] == [rust.gains["D[tau1,e1]"], rust.gains["D[tau2,e2]"]]
     with pytest.raises(flexarm.ParameterError, match=r"has the gains gain, D\[tau1,e1\]"):
         flexarm.optimize.tune(s, ["kp"], [(1.0, 2.0)], controller=pd(KP, KD), **opts)
+
+
+def test_python_law_with_declared_accel_feedthrough_is_the_builtin_sampled_law():
+    """ν0 from Python plus accel_gain = −ka I is the paper's ν = ν0 − ka θ̈ with θ̈
+    solved at the sample: it reproduces the built-in law sampled at 1 kHz exactly,
+    through the payload switch at 1 s."""
+    s = sc.nonadaptive().replace(t_end=1.2)
+    c = s.controller
+
+    class Law(flexarm.controllers.Protocol):
+        inputs = ("e1", "e2", "e1_dot", "e2_dot", "theta_ref1_ddot", "theta_ref2_ddot")
+        outputs = ("nu1", "nu2")
+        dt = 1e-3
+        accel_gain = -c.ka * np.eye(2)
+
+        def output(self, t, x, u):
+            return (1 + c.ka) * u[4:6] - c.kp * u[:2] - c.kd * u[2:4]
+
+    a = flexarm.simulate(s, controller=Law())
+    b = flexarm.simulate(s.with_values({"controller.sample_period": 1e-3}))
+    assert a.ok and b.ok
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.tau, b.tau)

@@ -70,6 +70,11 @@ class Protocol:
     continuous time, exact and slow). ``output(t, x, u)`` returns the 2 outputs;
     ``update(t, x, u)`` returns x[k+1] (sampled) or ẋ (continuous); ``u`` is a float
     array in the order of ``inputs``. ``name`` labels the run (default: class name).
+
+    ``accel_gain`` (optional, 2 × 2): a declared feedthrough of the measured joint
+    acceleration, y = output(t, x, u) + G θ̈, which the loop solves exactly with the
+    plant (as the paper's −ka θ̈ term: G = −ka I); reading θ̈ among ``inputs`` instead
+    gives the value just before the sample.
     """
 
     inputs: Sequence[str] = ()
@@ -167,6 +172,8 @@ def to_spec(controller: Any) -> dict:
             "kind": "python", "name": str(getattr(controller, "name", type(controller).__name__)),
             "output_fn": controller.output, "update_fn": getattr(controller, "update", None) if n else None,
             "params": None, "inputs": [str(i) for i in controller.inputs], "output": kind, "nstates": n,
+            "accel_gain": None if getattr(controller, "accel_gain", None) is None
+            else np.asarray(controller.accel_gain, float).reshape(2, 2).tolist(),
             "x0": None if x0 is None else np.asarray(x0, float).ravel().tolist(),
             "states": getattr(controller, "states", None), "dt": _dt(getattr(controller, "dt", 0.0), "controller"),
         }

@@ -5,7 +5,7 @@
 //!   "states", "name", "gains"}` → the core's `StateSpace` (Rust speed; batches,
 //!   tuning); `gains` (optional, name → value) sets its declared gains.
 //! * `{"kind": "python", "output_fn", "update_fn", "params", "inputs", "output",
-//!   "nstates", "x0", "states", "dt", "name"}` → [`PyController`], which calls
+//!   "accel_gain", "nstates", "x0", "states", "dt", "name"}` → [`PyController`], which calls
 //!   `output_fn(t, x, u[, params])` and `update_fn(t, x, u[, params])` with the GIL.
 //!   `dt > 0`: sampled — called once per sample (x ← update_fn = x[k+1]); `dt = 0`:
 //!   continuous — called in every right-hand side (update_fn = ẋ; exact, slow).
@@ -37,6 +37,8 @@ pub(crate) struct PyController {
     params: Option<Py<PyAny>>,
     inputs: Vec<Signal>,
     kind: OutputKind,
+    /// Declared θ̈ feedthrough G (y = output + G θ̈, solved exactly with the plant).
+    accel_gain: [[f64; 2]; 2],
     x0: Vec<f64>,
     state_names: Vec<String>,
     dt: Option<f64>,
@@ -120,7 +122,7 @@ impl Controller for PyController {
                 *cache = u;
             }
         }
-        Ok(Command { kind: self.kind, y0: [y[0], y[1]], g: [[0.0; 2]; 2] })
+        Ok(Command { kind: self.kind, y0: [y[0], y[1]], g: self.accel_gain })
     }
     fn discrete_period(&self) -> Option<f64> {
         self.dt
@@ -214,6 +216,11 @@ fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<(Arc<dyn Controlle
                 params: item(d, "params")?.map(Bound::unbind),
                 inputs: Signal::parse_list("controller.inputs", &inputs, model).py_err()?,
                 kind: output,
+                accel_gain: match typed::<[[f64; 2]; 2]>(d, "accel_gain")? {
+                    Some(g) if g.iter().flatten().all(|v| v.is_finite()) => g,
+                    Some(g) => return Err(to_py(FlexError::param("controller.accel_gain", format!("{g:?}"), "must be finite"))),
+                    None => [[0.0; 2]; 2],
+                },
                 x0,
                 state_names,
                 dt: period(d)?,
