@@ -304,3 +304,21 @@ def test_python_law_with_declared_accel_feedthrough_is_the_builtin_sampled_law()
     assert a.ok and b.ok
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.tau, b.tau)
+
+
+def test_recorder_light_set_and_named_signals():
+    s = _pd_scenario(0.2)
+    full = flexarm.simulate(s, record=["e1_dot", "v_e_dot", "tip"])
+    light = flexarm.simulate(s, record="light")
+    np.testing.assert_array_equal(light.q, full.q)
+    np.testing.assert_array_equal(light.tau, full.tau)
+    assert light.energy is None and light.tip is None and light.theta_ddot is None
+    # the named signals are the measurement: ė1 = θ̇1 − θ̇_r1, v̇_e, the tip kinematics
+    assert set(full.signals) == {"e1_dot", "v_e_dot", "tip_x", "tip_y"}
+    np.testing.assert_array_equal(full.signals["v_e_dot"], full.qd[:, full.coordinate_names.index("v_e")])
+    np.testing.assert_array_equal(full.signals["tip_x"], full.tip[:, 0])
+    ref = flexarm.simulate(s, record=["theta_ref1_dot"])
+    np.testing.assert_allclose(full.signals["e1_dot"], full.qd[:, 0] - ref.signals["theta_ref1_dot"], atol=1e-15)
+    assert flexarm.optimize.cost(light) == flexarm.optimize.cost(full)
+    with pytest.raises(flexarm.ParameterError, match=r"record.signals\[0\]"):
+        flexarm.simulate(s, record=["omega"])

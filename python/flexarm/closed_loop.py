@@ -178,9 +178,12 @@ def load(path) -> Result:
 
 
 def _result(scenario: Scenario, d: dict, wall_time: float = float("nan")) -> Result:
+    m = len(d["t"])
+    # Arrays outside the recorded set (record="light") come back empty: None here.
+    arrays = {k: (None if d[k] is not None and m and len(d[k]) == 0 else d[k]) for k in ARRAYS}
     return Result(
         scenario=scenario,
-        **{k: d[k] for k in ARRAYS},
+        **arrays,
         status=d["status"],
         t_fail=d["t_fail"],
         stats=d["stats"],
@@ -205,12 +208,15 @@ def _as_scenario(s) -> Scenario:
     raise TypeError(f"scenario: expected a flexarm.scenarios.Scenario or a scenario name, got {type(s).__name__}")
 
 
-def simulate(scenario, controller=None) -> Result:
+def simulate(scenario, controller=None, record=None) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
     "adaptive-case1"), with ``controller`` instead of the scenario's own if given (a
     python-control StateSpace/TransferFunction/nlsys or a :class:`flexarm.controllers.Protocol`
-    object, see :mod:`flexarm.controllers`). Divergence and controller failures are
-    statuses of the result, not exceptions; invalid values raise
+    object, see :mod:`flexarm.controllers`). ``record``: None (every array of
+    :data:`ARRAYS`), ``"light"`` (t, q, qd, theta_ref, tau only; the others None, the
+    validity monitor off) or a list of signal names (see :mod:`flexarm.controllers`)
+    recorded in addition into ``Result.signals``. Divergence and controller failures
+    are statuses of the result, not exceptions; invalid values raise
     :class:`flexarm.ParameterError` naming the field."""
     import time
 
@@ -219,15 +225,16 @@ def simulate(scenario, controller=None) -> Result:
     s = _as_scenario(scenario)
     spec = None if controller is None else to_spec(controller)
     t0 = time.perf_counter()
-    d = _core.simulate_scenario(s.to_dict(), spec)
+    d = _core.simulate_scenario(s.to_dict(), spec, record)
     return _result(s, d, time.perf_counter() - t0)
 
 
-def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller=None) -> list:
+def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller=None, record=None) -> list:
     """Runs scenarios in parallel in Rust (``threads`` rayon threads, None = all
     cores) with the GIL released; results in input order. ``controller``: None, one
     Rust-side controller (a state-space one, see :mod:`flexarm.controllers`) for every
-    scenario, or a list of them (None entries keep the scenario's own)."""
+    scenario, or a list of them (None entries keep the scenario's own). ``record`` as
+    in :func:`simulate` (``"light"`` for sweeps that only need the tuning signals)."""
     from .controllers import to_spec
 
     ss = [_as_scenario(s) for s in scenarios]
@@ -235,5 +242,5 @@ def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller
         return []
     cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
     specs = [None if c is None else to_spec(c) for c in cs]
-    out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, controllers=specs)
+    out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, controllers=specs, record=record)
     return [_result(s, d) for s, d in zip(ss, out)]

@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
-use crate::controllers::with_controller;
+use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::model::{params_from_dict, parse_method, result_common, rows_to_py, vec_to_py};
 
@@ -256,9 +256,15 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
 /// released while Rust integrates (a Python controller takes it per call). Returns a
 /// dict of arrays (see `flexarm.Result`).
 #[pyfunction]
-#[pyo3(signature = (scenario, controller=None))]
-fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, controller: Option<Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
-    let (cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
+#[pyo3(signature = (scenario, controller=None, record=None))]
+fn simulate_scenario<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyDict>,
+    controller: Option<Bound<'py, PyDict>>,
+    record: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
+    cfg.record = record_from(record.as_ref())?;
     let r = py.detach(|| simulate_closed_loop(&cfg)).py_err()?;
     if let Some(e) = py_ctrl.and_then(|c| c.take_fatal()) {
         return Err(to_py(e));
@@ -271,20 +277,23 @@ fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, contro
 /// Rust-side controller spec (state space) per scenario. A scenario whose
 /// configuration is invalid raises; a run that fails numerically returns its status.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, controllers=None))]
+#[pyo3(signature = (scenarios, threads=None, controllers=None, record=None))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: Vec<Bound<'py, PyDict>>,
     threads: Option<usize>,
     controllers: Option<Vec<Option<Bound<'py, PyDict>>>>,
+    record: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
+    let rec = record_from(record.as_ref())?;
     let specs = controllers.unwrap_or_else(|| vec![None; scenarios.len()]);
     if specs.len() != scenarios.len() {
         return Err(to_py(FlexError::shape("controllers", specs.len(), scenarios.len())));
     }
     let mut cfgs = Vec::with_capacity(scenarios.len());
     for (s, c) in scenarios.iter().zip(&specs) {
-        let (cfg, py_ctrl) = with_controller(config_from_dict(s)?, c.as_ref())?;
+        let (mut cfg, py_ctrl) = with_controller(config_from_dict(s)?, c.as_ref())?;
+        cfg.record = rec.clone();
         if py_ctrl.is_some() {
             return Err(PyTypeError::new_err("simulate_many runs Rust-side controllers only; run a Python controller with flexarm.simulate"));
         }

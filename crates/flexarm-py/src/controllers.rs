@@ -17,7 +17,7 @@
 use std::sync::{Arc, Mutex};
 
 use flexarm_core::blocks::{Command, Controller, Measurement, OutputKind, Signal, StateSpace};
-use flexarm_core::closed_loop::ClosedLoopConfig;
+use flexarm_core::closed_loop::{ClosedLoopConfig, Record};
 use flexarm_core::model::ArmModel;
 use flexarm_core::{FlexError, Result};
 use nalgebra::DMatrix;
@@ -243,6 +243,21 @@ pub(crate) fn with_controller(mut cfg: ClosedLoopConfig, spec: Option<&Bound<'_,
     let (c, py) = controller_from(spec, &cfg.controller_model)?;
     cfg.controller = c;
     Ok((cfg, py))
+}
+
+/// What to record: None → today's full set; "light" → t, q, q̇, θ_r, τ; a list of
+/// signal names → the full set plus those signals (`Result.signals`).
+pub(crate) fn record_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Record> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(Record::default()) };
+    if let Ok(s) = obj.extract::<String>() {
+        return match s.as_str() {
+            "light" => Ok(Record::light()),
+            "full" => Ok(Record::default()),
+            other => Err(to_py(FlexError::param("record", format!("{other:?}"), "\"full\", \"light\" or a list of signal names"))),
+        };
+    }
+    let signals: Vec<String> = obj.extract().map_err(|_| PyTypeError::new_err("`record` must be \"full\", \"light\" or a list of signal names"))?;
+    Ok(Record { full: true, signals })
 }
 
 /// The declared gains of a scenario's controller (or of `controller`): a list of dicts
