@@ -86,7 +86,7 @@ def test_schema_field_names():
     assert names(sc.InternalModel) == ["k", "K", "gamma", "sat_level", "t_adapt", "sigma0", "f_poles"]
     assert names(sc.Controller) == [
         "kind", "kp", "kd", "ka", "kc1", "kc2", "pd_kp", "pd_kd", "vibration_gains",
-        "friction_compensation", "model", "observer", "internal_model",
+        "friction_compensation", "sample_period", "model", "observer", "internal_model",
     ]
     assert names(sc.Disturbance) == ["kind", "entry", "w0", "sigma_times", "sigma_values"]
     assert names(sc.Scenario) == [

@@ -224,6 +224,7 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyDict>) -> PyResult<ClosedLoopConf
 /// The result of one run as a dict of numpy arrays.
 fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult) -> PyResult<Bound<'py, PyDict>> {
     let n = r.ndof;
+    let m = r.t.len();
     let out = result_common(py, &cfg.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
     out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
     out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
@@ -232,7 +233,12 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
     out.set_item("sigma", vec_to_py(py, r.sigma))?;
     out.set_item("payload", vec_to_py(py, r.payload))?;
     out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
-    out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+    if r.n_controller == 0 {
+        // A controller without states has an (M, 0) state array.
+        out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+    } else {
+        out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+    }
     out.set_item("controller_state_names", PyList::new(py, &r.controller_state_names)?)?;
     if r.adapted_frequency.is_empty() {
         out.set_item("adapted_frequency", py.None())?;
