@@ -13,7 +13,7 @@ from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, Un
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
 from .linearize import linearize, to_control
-from . import analysis, controllers, scenarios, sweep
+from . import analysis, controllers, kinematics, scenarios, sweep
 from . import plots
 from .animate import animate
 
@@ -33,6 +33,7 @@ __all__ = [
     "animate",
     "clamped_free_frequencies_analytic",
     "controllers",
+    "kinematics",
     "linearize",
     "link_frequencies",
     "load",

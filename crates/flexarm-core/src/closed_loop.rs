@@ -161,7 +161,6 @@ enum Event {
 #[derive(Debug, Clone, Copy, Default)]
 struct Outputs {
     tau: [f64; 2],
-    tau_net: [f64; 2],
     tau_d: [f64; 2],
     theta_ddot: [f64; 2],
     reference: [f64; 2],
@@ -227,15 +226,30 @@ impl<'a> ClosedLoop<'a> {
         }
         // Stable: at equal times payload, σ and adaptation switch before the sample.
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // The controller's model is the plant's up to payload and friction: the plant's
+        // M and h are then the controller's plus the payload difference
+        // ([`ArmModel::add_payload_mass`]), so the links are evaluated once per RHS.
+        let shared_links = same_basis && {
+            let (mut pp, cp) = (cfg.plant.params().clone(), cfg.controller_model.params());
+            pp.payload_mass = cp.payload_mass;
+            pp.viscous_friction = cp.viscous_friction;
+            pp.coulomb_friction = cp.coulomb_friction;
+            pp.friction_epsilon = cp.friction_epsilon;
+            pp == *cp
+        };
         let nc = cfg.controller_model.ndof();
         let mut plant_data = cfg.plant.data();
         plant_data.payload_mass = cfg.payload.value_at_segment(0);
         let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
         let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
+        let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
+        if shared_links {
+            inner.keep_links();
+        }
         Ok(ClosedLoop {
             cfg,
             plant_data,
-            inner: InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation),
+            inner,
             proj,
             same_basis,
             qc: vec![0.0; nc],
@@ -314,13 +328,39 @@ impl<'a> ClosedLoop<'a> {
         Ok(cmd)
     }
 
+    /// The controller's command as τ(θ̈) through the inner loop; the flag says whether
+    /// the controller model's M̂, ĥ were evaluated at the current state.
+    fn torque(&mut self, cmd: &Command) -> std::result::Result<(TorqueAffine, bool), Failure> {
+        self.inner.torque(cmd, &self.qc, &self.qcd).map_err(rhs_failure)
+    }
+
     /// Plant accelerations under τ = τ0 + Aθ̈ and the disturbance w: returns (θ̈, τ_d)
     /// and leaves q̈ = rhs + Y(Aθ̈ + τ_d) in `plant_data` (rhs at τ0, Y = M⁻¹B).
-    fn solve_plant(&mut self, q: &[f64], qd: &[f64], w: &[f64], aff: &TorqueAffine) -> std::result::Result<(Vector2<f64>, Vector2<f64>), Failure> {
+    /// `model_fresh`: the inner loop just evaluated the controller model at this state.
+    fn solve_plant(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        w: &[f64],
+        (aff, model_fresh): (TorqueAffine, bool),
+    ) -> std::result::Result<(Vector2<f64>, Vector2<f64>), Failure> {
         let (tau0, a) = (aff.tau0, aff.a);
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        self.cfg.plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true).map_err(rhs_failure)?;
+        let plant = &self.cfg.plant;
+        if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
+            // Plant M and h from the controller's (same coordinates): copy, then add
+            // the payload difference.
+            let p = &mut self.plant_data;
+            p.mass.copy_from(mass);
+            p.bias.copy_from(bias);
+            let dm = p.payload_mass - payload;
+            plant.add_payload_mass(p, &self.qc, &self.qcd, dm);
+            plant.accel_and_input_gain_from_dynamics(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
+        } else {
+            plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
+        }
+        .map_err(rhs_failure)?;
         let pd = &self.plant_data;
         let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
@@ -354,8 +394,9 @@ impl<'a> ClosedLoop<'a> {
             None if self.sampled => Command::torque([0.0; 2]),
             None => self.controller_output(xc)?,
         };
-        let aff = self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)?;
-        let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, &aff)?;
+        let aff = self.torque(&cmd)?;
+        let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, aff)?;
+        let aff = aff.0;
         let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
         let pd = &self.plant_data;
@@ -375,10 +416,8 @@ impl<'a> ClosedLoop<'a> {
             return Err(rhs_failure(FlexError::Numerical { context: "closed-loop right-hand side".into(), detail: format!("component {i} is not finite at t = {t}") }));
         }
         let tau = [aff.tau0[0] + dtau[0], aff.tau0[1] + dtau[1]];
-        let p = self.cfg.plant.params();
         self.last = Outputs {
             tau,
-            tau_net: [tau[0] - joint_friction(p, qd[0]), tau[1] - joint_friction(p, qd[1])],
             tau_d: [tau_d[0], tau_d[1]],
             theta_ddot: [theta_ddot[0], theta_ddot[1]],
             reference: self.meas.reference.pos,
@@ -396,12 +435,12 @@ impl<'a> ClosedLoop<'a> {
         let (xc, w) = rest.split_at_mut(nc);
         self.measure(t, q, qd);
         let before = self.held.unwrap_or(Command::torque([0.0; 2]));
-        let aff = self.inner.torque(&before, &self.qc, &self.qcd).map_err(rhs_failure)?;
-        let (acc_before, _) = self.solve_plant(q, qd, w, &aff)?;
+        let aff = self.torque(&before)?;
+        let (acc_before, _) = self.solve_plant(q, qd, w, aff)?;
         self.meas.theta_ddot = [acc_before[0], acc_before[1]];
         let cmd = self.controller_output(xc)?;
-        let aff = self.inner.torque(&cmd, &self.qc, &self.qcd).map_err(rhs_failure)?;
-        let (theta_ddot, _) = self.solve_plant(q, qd, w, &aff)?;
+        let aff = self.torque(&cmd)?;
+        let (theta_ddot, _) = self.solve_plant(q, qd, w, aff)?;
         let g = Matrix2::new(cmd.g[0][0], cmd.g[0][1], cmd.g[1][0], cmd.g[1][1]);
         let y = Vector2::from(cmd.y0) + g * theta_ddot;
         self.held = Some(Command { kind: cmd.kind, y0: [y[0], y[1]], g: [[0.0; 2]; 2] });
@@ -575,7 +614,9 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         }
         energy_data.payload_mass = s.plant_data.payload_mass;
         rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
-        out.tau_net.extend_from_slice(&o.tau_net);
+        // τ − f(θ̇) only at the samples (the RHS does not need it).
+        let (pp, qd) = (plant.params(), &x[n..n + 2]);
+        out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));

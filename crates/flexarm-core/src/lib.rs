@@ -12,6 +12,8 @@ pub mod params;
 pub mod quadrature;
 pub mod simulate;
 pub mod integrate;
+pub mod kinematics;
+pub mod metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;
@@ -19,4 +21,5 @@ pub mod blocks;
 pub mod closed_loop;
 pub mod bbbc;
 pub mod control;
+pub mod schema;
 pub mod tuning;

@@ -265,7 +265,7 @@ pub(crate) fn record_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Record> {
 #[pyfunction]
 #[pyo3(signature = (scenario, controller=None))]
 fn controller_gains<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, controller: Option<Bound<'py, PyDict>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let (cfg, _) = with_controller(crate::closed_loop::config_from_dict(scenario)?, controller.as_ref())?;
+    let (cfg, _) = with_controller(crate::closed_loop::config_from_dict(scenario.as_any())?, controller.as_ref())?;
     cfg.controller
         .gains()
         .into_iter()
@@ -285,7 +285,7 @@ fn controller_gains<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, control
 /// The signal names a controller may read with the scenario's controller model.
 #[pyfunction]
 fn signal_names(scenario: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
-    let cfg = crate::closed_loop::config_from_dict(scenario)?;
+    let cfg = crate::closed_loop::config_from_dict(scenario.as_any())?;
     Ok(Signal::all(&cfg.controller_model).iter().map(|s| s.name(&cfg.controller_model)).collect())
 }
 

@@ -5,8 +5,10 @@ use pyo3::prelude::*;
 mod closed_loop;
 mod controllers;
 mod errors;
+mod kinematics;
 mod model;
 mod optim;
+mod scenario;
 mod tuning;
 
 #[pymodule]
@@ -17,5 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     controllers::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
+    scenario::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }

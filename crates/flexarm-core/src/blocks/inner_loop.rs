@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
@@ -26,22 +26,44 @@ pub struct InnerLoop {
     data: ArmData,
     /// Add f̂(θ̇) of the controller model to the torque.
     pub friction_compensation: bool,
+    /// M̂ and ĥ (before factorisation) at the last ν command, kept when the plant
+    /// reuses them ([`InnerLoop::keep_links`]).
+    links: Option<(DMatrix<f64>, DVector<f64>)>,
 }
 
 impl InnerLoop {
     pub fn new(model: Arc<ArmModel>, friction_compensation: bool) -> Self {
         let data = model.data();
-        InnerLoop { model, data, friction_compensation }
+        InnerLoop { model, data, friction_compensation, links: None }
     }
 
-    /// τ(θ̈) for a command; `qc`, `qcd`: the controller-model state.
-    pub fn torque(&mut self, cmd: &Command, qc: &[f64], qcd: &[f64]) -> Result<TorqueAffine> {
+    /// Keep M̂ and ĥ of every ν command for [`Self::links`] (the plant's links are the
+    /// controller model's up to payload and friction).
+    pub fn keep_links(&mut self) {
+        let n = self.model.ndof();
+        self.links = Some((DMatrix::zeros(n, n), DVector::zeros(n)));
+    }
+
+    /// M̂, ĥ and the payload mass of the last ν command (if kept), the payload term
+    /// included.
+    pub fn links(&self) -> Option<(&DMatrix<f64>, &DVector<f64>, f64)> {
+        self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass))
+    }
+
+    /// τ(θ̈) for a command; `qc`, `qcd`: the controller-model state. The flag says
+    /// whether the model's M̂, ĥ were evaluated at that state (ν commands).
+    pub fn torque(&mut self, cmd: &Command, qc: &[f64], qcd: &[f64]) -> Result<(TorqueAffine, bool)> {
         let g = Matrix2::new(cmd.g[0][0], cmd.g[0][1], cmd.g[1][0], cmd.g[1][1]);
         let y0 = Vector2::new(cmd.y0[0], cmd.y0[1]);
         match cmd.kind {
-            OutputKind::Torque => Ok(TorqueAffine { tau0: y0, a: g }),
+            OutputKind::Torque => Ok((TorqueAffine { tau0: y0, a: g }, false)),
             OutputKind::Acceleration => {
-                self.model.accel_and_input_gain_into(&mut self.data, qc, qcd, [0.0; 2], false)?;
+                self.model.compute_dynamics(&mut self.data, qc, qcd);
+                if let Some((m, h)) = &mut self.links {
+                    m.copy_from(&self.data.mass);
+                    h.copy_from(&self.data.bias);
+                }
+                self.model.accel_and_input_gain_from_dynamics(&mut self.data, qc, qcd, [0.0; 2], false)?;
                 let d = &self.data;
                 let a_r = Vector2::new(d.rhs[0], d.rhs[1]);
                 let d_r = Matrix2::new(d.input_gain[(0, 0)], d.input_gain[(0, 1)], d.input_gain[(1, 0)], d.input_gain[(1, 1)]);
@@ -55,7 +77,7 @@ impl InnerLoop {
                     tau0[0] += joint_friction(p, qcd[0]);
                     tau0[1] += joint_friction(p, qcd[1]);
                 }
-                Ok(TorqueAffine { tau0, a: d_inv * g })
+                Ok((TorqueAffine { tau0, a: d_inv * g }, true))
             }
         }
     }
