@@ -173,15 +173,18 @@ fn matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
 fn period(d: &Bound<'_, PyDict>) -> PyResult<Option<f64>> {
     match typed::<f64>(d, "dt")? {
         None => Ok(None),
-        Some(t) if t == 0.0 => Ok(None),
+        Some(0.0) => Ok(None),
         Some(t) => flexarm_core::error::check_positive("controller.dt", t).py_err().map(|_| Some(t)),
     }
 }
 
+/// A built controller and, if it is one, the Python controller behind it.
+type Built = (Arc<dyn Controller>, Option<Arc<PyController>>);
+
 /// A controller from its spec dict, on the controller model `model`, with the
 /// spec's `gains` (name → value, the controller's declared gains) applied. The second
 /// value is the Python controller, if it is one (to collect its fatal error).
-pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<(Arc<dyn Controller>, Option<Arc<PyController>>)> {
+pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Built> {
     let (c, py) = build(d, model)?;
     let gains: Vec<(String, f64)> = typed::<std::collections::BTreeMap<String, f64>>(d, "gains")?.unwrap_or_default().into_iter().collect();
     if gains.is_empty() {
@@ -191,7 +194,7 @@ pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResu
     Ok((c.with_gains(&values).py_err()?, py))
 }
 
-fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<(Arc<dyn Controller>, Option<Arc<PyController>>)> {
+fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Built> {
     let inputs: Vec<String> = typed(d, "inputs")?.unwrap_or_default();
     let output = OutputKind::parse("controller.output", &typed::<String>(d, "output")?.unwrap_or_else(|| "tau".into())).py_err()?;
     let states: Option<Vec<String>> = typed(d, "states")?;
