@@ -2,7 +2,8 @@
 
 The physics runs in the Rust core (``flexarm._core``); this package is its Python
 front: ``ArmParams``, ``ArmModel``, ``link_frequencies``, ``simulate_open_loop``,
-closed-loop ``simulate``/``simulate_many`` of ``scenarios``, the exception tree of
+closed-loop ``simulate``/``simulate_many`` of ``scenarios`` (with your own
+controller: ``controllers``), the exception tree of
 ``flexarm.errors`` and the submodules ``analysis``, ``scenarios`` and ``optimize``.
 
 Docstrings cite "SPEC x.y": sections of the project's specification, shipped with the
@@ -18,7 +19,7 @@ from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, Un
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
 from .linearize import linearize, to_control
-from . import analysis, kinematics, scenarios, sweep
+from . import analysis, controllers, kinematics, scenarios, sweep
 from . import plots
 from .animate import animate
 
@@ -37,6 +38,7 @@ __all__ = [
     "analysis",
     "animate",
     "clamped_free_frequencies_analytic",
+    "controllers",
     "kinematics",
     "linearize",
     "link_frequencies",

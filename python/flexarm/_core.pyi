@@ -137,8 +137,17 @@ def simulate_open_loop(
     h_max: float = ...,
     h_init: Optional[float] = None,
 ) -> dict[str, Any]: ...  # t [s] (N,), tau [N m] (N, 2)
-def simulate_scenario(scenario: dict[str, Any]) -> dict[str, Any]: ...
-def simulate_scenarios(scenarios: Sequence[dict[str, Any]], threads: Optional[int] = None) -> list[dict[str, Any]]: ...
+def simulate_scenario(
+    scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None, record: Any = None
+) -> dict[str, Any]: ...
+def simulate_scenarios(
+    scenarios: Sequence[dict[str, Any]],
+    threads: Optional[int] = None,
+    controllers: Optional[Sequence[Optional[dict[str, Any]]]] = None,
+    record: Any = None,
+) -> list[dict[str, Any]]: ...
+def controller_gains(scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None) -> list[dict[str, Any]]: ...
+def signal_names(scenario: dict[str, Any]) -> list[str]: ...
 def bbbc_minimize(
     fun: Callable[[_Array], float],
     lower: Sequence[float],
@@ -187,6 +196,7 @@ def tune_scenario(
     threads: Optional[int] = None,
     callback: Optional[Callable[[dict[str, Any]], Any]] = None,
     max_steps: Optional[int] = None,
+    controller: Optional[dict[str, Any]] = None,
 ) -> dict[str, Any]: ...
 def tune_cost(
     t: _Array,
@@ -196,6 +206,8 @@ def tune_cost(
     status: str,
     t_fail: Optional[float] = None,
     weights: Optional[dict[str, Any]] = None,
+    sigma: Optional[_Array] = None,
+    adapted_frequency: Optional[_Array] = None,
 ) -> dict[str, Any]: ...
 
 

@@ -21,7 +21,10 @@ import numpy as np
 from . import _core
 from .scenarios import Scenario
 
-__all__ = ["Result", "simulate", "simulate_many", "load"]
+__all__ = ["Result", "STATUSES", "simulate", "simulate_many", "load"]
+
+#: Every run status: "ok", or why the run stopped early.
+STATUSES = ("ok", "diverged", "step_size_too_small", "max_steps_exceeded", "rhs_failed", "controller_error")
 
 #: Array fields of a result, with their meaning (rows = output times).
 ARRAYS = {
@@ -47,14 +50,16 @@ ARRAYS = {
 class Result:
     """One closed-loop run on its output grid (M rows; M < the grid if it ended early).
 
-    Every entry of :data:`ARRAYS` is an attribute; ``status`` is "ok", "diverged",
-    "step_size_too_small" or "max_steps_exceeded" (``t_fail`` the time it stopped);
-    ``stats`` the integrator counters; ``validity`` the small-deflection monitor of
-    SPEC 1.7; ``scenario`` the scenario that produced it; ``wall_time`` the seconds
-    the core spent integrating it. From :func:`simulate_many`, a scenario that could
-    not run has status "invalid" (rejected at set-up, e.g. a value out of range) or
-    "error" (the core failed while running it), no samples, and ``message``
-    "ExceptionType: text" naming the scenario index and the field.
+    Every entry of :data:`ARRAYS` is an attribute; ``status`` is one of
+    :data:`STATUSES` (``t_fail`` the time it stopped; ``message`` the error text of
+    "rhs_failed" and "controller_error"); ``stats`` the integrator counters;
+    ``validity`` the small-deflection monitor of SPEC 1.7; ``signals`` the extra
+    recorded signals by name; ``scenario`` the scenario that produced it;
+    ``wall_time`` the seconds the core spent integrating it. From
+    :func:`simulate_many`, a scenario that could not run has status "invalid"
+    (rejected at set-up, e.g. a value out of range) or "error" (the core failed while
+    running it), no samples, and ``message`` "ExceptionType: text" naming the scenario
+    index and the field.
     """
 
     scenario: Scenario
@@ -85,6 +90,7 @@ class Result:
     #: Linear stability of the nominal loop predicted before the run (controllers with an
     #: internal model): ``{"stable", "max_real_part", "worst_sigma", "max_real_part_sigma0"}``.
     stability: Optional[dict] = None
+    signals: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
         span = f"t = {self.t[0]:g} … {self.t[-1]:g} s" if self.t.size else "no samples"
@@ -174,12 +180,15 @@ class Result:
             "controller": self.controller,
             "wall_time": self.wall_time,
             "message": self.message,
+            "stability": self.stability,
+            "signals": list(self.signals),
         }
         np.savez_compressed(
             path,
             scenario=np.array(json.dumps(self.scenario.to_dict())),
             meta=np.array(json.dumps(meta)),
             **arrays,
+            **{f"signal:{k}": v for k, v in self.signals.items()},
         )
 
 
@@ -209,12 +218,14 @@ def load(path) -> Result:
             scenario = Scenario.from_dict(json.loads(str(z["scenario"])))
             meta = json.loads(str(z["meta"]))
             arrays = {k: (z[k] if k in z.files else None) for k in ARRAYS}
+            signals = {k: z[f"signal:{k}"] for k in meta.pop("signals")}
         validity = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in meta.pop("validity").items()}
         return Result(
             scenario=scenario,
             validity=validity,
             coordinate_names=tuple(meta.pop("coordinate_names")),
             controller_state_names=tuple(meta.pop("controller_state_names")),
+            signals=signals,
             **meta,
             **arrays,
         )
@@ -233,9 +244,12 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
         if number is not None:
             text = f"scenario {number}: " + text.removeprefix(f"scenario {d['index']}: ")
         return failed_result(scenario, d["status"], f"{d['error_type']}: {text}")
+    m = len(d["t"])
+    # Arrays outside the recorded set (record="light") come back empty: None here.
+    arrays = {k: (None if d[k] is not None and m and len(d[k]) == 0 else d[k]) for k in ARRAYS}
     return Result(
         scenario=scenario,
-        **{k: d[k] for k in ARRAYS},
+        **arrays,
         status=d["status"],
         t_fail=d["t_fail"],
         stats=d["stats"],
@@ -246,6 +260,8 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
         controller=d["controller"],
         wall_time=d["wall_time"],
         stability=d.get("stability"),
+        message=d["message"],
+        signals=dict(d["signals"]),
     )
 
 
@@ -279,38 +295,54 @@ def _interrupted(e: KeyboardInterrupt, scenarios: list) -> None:
         e.partial = [_result(s, d) for s, d in zip(scenarios, p)]
 
 
-def simulate(scenario) -> Result:
+def simulate(scenario, controller=None, record=None) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
-    "adaptive-case1"). Divergence is a status of the result, not an exception;
-    invalid values raise :class:`flexarm.ParameterError` naming the field.
+    "adaptive-case1"), with ``controller`` instead of the scenario's own if given (a
+    python-control StateSpace/TransferFunction/nlsys or a :class:`flexarm.controllers.Protocol`
+    object, see :mod:`flexarm.controllers`). ``record``: None (every array of
+    :data:`ARRAYS`), ``"light"`` (t, q, qd, theta_ref, tau only; the others None, the
+    validity monitor off) or a list of signal names (see :mod:`flexarm.controllers`)
+    recorded in addition into ``Result.signals``. Divergence and controller failures
+    are statuses of the result, not exceptions; invalid values raise
+    :class:`flexarm.ParameterError` naming the field.
 
     Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
     its ``partial`` attribute is the :class:`Result` so far (status "interrupted")."""
+    from .controllers import to_spec
+
     s = _as_scenario(scenario)
+    spec = None if controller is None else to_spec(controller)
     try:
-        return _result(s, _core.simulate_scenario(s.to_dict()))
+        return _result(s, _core.simulate_scenario(s.to_dict(), spec, record))
     except KeyboardInterrupt as e:
         _interrupted(e, [s])
         raise
 
 
-def simulate_many(scenarios: Iterable, threads: Optional[int] = None) -> list:
+def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller=None, record=None) -> list:
     """Runs scenarios in parallel in Rust (``threads`` rayon threads, 1 … 1024, None =
     all cores) with the GIL released. Returns one :class:`Result` per scenario, in input
     order; a scenario that cannot run gives a Result with status "invalid" or "error"
-    and ``message`` (the others still run).
+    and ``message`` (the others still run). ``controller``: None, one Rust-side
+    controller (a state-space one, see :mod:`flexarm.controllers`) for every scenario,
+    or a list of them (None entries keep the scenario's own). ``record`` as in
+    :func:`simulate` (``"light"`` for sweeps that only need the tuning signals).
 
     Ctrl-C raises ``KeyboardInterrupt`` with ``partial`` = the list of results (status
     "interrupted" for the runs that were stopped)."""
-    return _simulate_many([_as_scenario(s) for s in scenarios], threads)
+    return _simulate_many([_as_scenario(s) for s in scenarios], threads, controller=controller, record=record)
 
 
-def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None) -> list:
+def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None) -> list:
     """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i)."""
+    from .controllers import to_spec
+
     if not ss:
         return []
+    cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
+    specs = [None if c is None else to_spec(c) for c in cs]
     try:
-        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads)
+        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, controllers=specs, record=record)
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise

@@ -564,29 +564,6 @@ class BBBC:
 # tune(...): BB-BC tuning of controller gains on closed-loop simulations.
 # ---------------------------------------------------------------------------
 
-#: Tunable gains per controller kind (the scenario's ``controller.*`` fields).
-GAINS = {
-    "adaptive": ("kc1", "kc2", "ka"),
-    # the SIM structure's stabiliser gain, k, ka and gradient (``controller.sim.*``; the
-    # core also tunes its F poles as f_re{i}/f_im{i}, not offered here: they are negative)
-    "sim": ("k_s", "k", "ka", "gamma", "mu"),
-    "nonadaptive": ("kp", "kd", "ka"),
-    "pd": ("pd_kp", "pd_kd"),
-    "none": (),
-}
-# Gains that must be > 0 (the others must be >= 0), as checked by the core.
-_POSITIVE_GAINS = {"kc1", "kp", "pd_kp", "k_s", "k", "mu"}
-
-#: Default weights of the cost functional (``flexarm_core::tuning::CostWeights``).
-DEFAULT_WEIGHTS = {
-    "itae": 1.0,
-    "control_energy": 1e-4,
-    "overshoot": 0.01,
-    "adaptation": 0.0,
-    "horizon": None,
-    "diverged_penalty": 1e6,
-}
-
 #: Integrator step budget of each candidate run on the Rust path (see ``tune``).
 DEFAULT_MAX_STEPS = 100_000
 
@@ -601,8 +578,10 @@ class TuneResult:
     (penalised); ``history``: per iteration (``best_f``, ``spread``, ``centre``,
     ``best_x``, ... as :class:`OptimizeHistory`; ``nfail`` counts failed runs);
     ``scenario``: the input scenario with ``gains`` set, ready for
-    :func:`flexarm.simulate`; ``weights``: the cost weights used; ``optimizer``,
-    ``success`` and ``message`` as in :class:`OptimizeResult`.
+    :func:`flexarm.simulate` (unchanged when a ``controller`` was tuned); ``weights``:
+    the cost weights used; ``optimizer``, ``success`` and ``message`` as in
+    :class:`OptimizeResult`; ``controller``: the tuned controller (a spec dict for a
+    Rust-side one, the factory's output for a factory), or None.
     """
 
     gains: dict
@@ -621,6 +600,7 @@ class TuneResult:
     optimizer: str = "bbbc"
     success: bool = True
     message: str = ""
+    controller: Any = None
 
     def __repr__(self) -> str:
         gains = ", ".join(f"{k}={v:.6g}" for k, v in self.gains.items())
@@ -675,33 +655,46 @@ def cost(result, weights: Optional[dict] = None) -> float:
     return float(cost_terms(result, weights)["total"])
 
 
-def _check_params(scenario, params) -> tuple:
+def _check_params(declared: list, params, who: str) -> tuple:
+    """Gain names checked against the controller's declared gains (case-insensitive
+    where that is unambiguous)."""
     if isinstance(params, str):
         params = (params,)
-    names = tuple(str(p).lower() for p in params)
-    kind = scenario.controller.kind
-    valid = GAINS.get(kind)
-    if valid is None:  # unknown kind: let the core report it
-        return names
+    valid = [g["name"] for g in declared]
+    lower = {v.lower(): v for v in valid}
+    names = tuple(str(p) if str(p) in valid else lower.get(str(p).lower(), str(p)) for p in params)
     if not names:
         raise ParameterError("`params` has shape 0, expected at least 1 gain name")
     for n in names:
         if n not in valid:
             has = f"has the gains {', '.join(valid)}" if valid else "has no gains"
-            raise ParameterError(f"invalid parameter `params` = {n!r}: controller kind {kind!r} {has}")
+            raise ParameterError(f"invalid parameter `params` = {n!r}: controller {who!r} {has}")
     if len(set(names)) != len(names):
         raise ParameterError(f"invalid parameter `params` = {list(names)!r}: each gain may appear only once")
     return names
 
 
+def _check_bounds(declared: list, names, lower, upper) -> None:
+    """Both ends of each box edge inside the gain's declared range."""
+    by_name = {g["name"]: g for g in declared}
+    for n, lo, hi in zip(names, lower, upper):
+        g = by_name[n]
+        for v in (lo, hi):
+            ok = np.isfinite(v) and (v > g["lower"] if g["lower_open"] else v >= g["lower"]) and v <= g["upper"]
+            if not ok:
+                br = "(" if g["lower_open"] else "["
+                raise ParameterError(f"invalid parameter `{n}` = {v}: must be finite and in {br}{g['lower']}, {g['upper']}]")
+
+
+def _spec_with(spec: dict, gains: dict) -> dict:
+    """A Rust-side controller spec with declared gains set (applied by the core's
+    ``with_gains`` when the controller is built)."""
+    return dict(spec, gains={**spec.get("gains", {}), **{k: float(v) for k, v in gains.items()}})
+
+
 def _gain_path(kind, name):
     """The scenario field of gain ``name``: ``controller.sim.*`` for the SIM structure's own."""
     return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
-
-
-def _get_gain(scenario, name):
-    c = scenario.controller
-    return getattr(c.sim if c.kind == "sim" and name != "ka" else c, name)
 
 
 def _set_gains(scenario, names, x):
@@ -725,16 +718,20 @@ def tune(
     evaluator: Optional[Callable[[list], list]] = None,
     max_steps: Optional[int] = DEFAULT_MAX_STEPS,
     optimizer: str = "bbbc",
+    controller: Any = None,
 ) -> TuneResult:
-    """Tune controller gains of ``scenario`` with BB-BC on closed-loop runs (SPEC 5).
+    """Tune controller gains of ``scenario`` on closed-loop runs (SPEC 5).
 
     Parameters
     ----------
     scenario : a :class:`flexarm.scenarios.Scenario` or a SPEC 6 name
         ("adaptive-case1"). Its own gains are the baseline.
-    params : gain names of its controller, case-insensitive: adaptive ``kc1``,
-        ``kc2``, ``ka``; nonadaptive ``kp``, ``kd``, ``ka``; pd ``pd_kp``, ``pd_kd``.
-    bounds : (low, high) per name (as :func:`minimize`).
+    params : names of gains the controller declares (:func:`flexarm.controllers.gains`),
+        case-insensitive: adaptive ``kc1`` [1/s²], ``kc2`` [1/s], ``ka``; nonadaptive
+        ``kp`` [1/s²], ``kd`` [1/s], ``ka``; pd ``pd_kp`` [N m/rad], ``pd_kd``
+        [N m s/rad]; sim ``k_s``, ``k``, ``ka``, ``gamma``, ``mu`` (``controller.sim.*``);
+        a state-space controller ``gain`` and ``D[<output>,<input>]``.
+    bounds : (low, high) per name (as :func:`minimize`), inside each gain's declared range.
     population, iterations, alpha, seed, crunch : optimiser options (see
         :func:`minimize`; ``alpha``, ``crunch`` are BB-BC's); BB-BC with elitism on,
         ``shift_epsilon`` 0.1. The budget is ``population × iterations`` runs for every
@@ -748,18 +745,26 @@ def tune(
         (e.g. :func:`flexarm.simulate_many` or a Dask-backed map) evaluates each
         population instead; the costs are computed by :func:`cost`, so both paths give
         identical results for the same seed as long as the runs are the same.
-    max_steps : integrator step budget of every run on the Rust path (default
-        100 000 step attempts, ~7× what adaptive-case1 needs): chattering high-gain
-        candidates then stop early as "max_steps_exceeded" and are penalised instead of
-        taking millions of steps. None keeps the scenario's own ``max_steps``. The budget
-        is written into every candidate scenario, so the Rust path and an ``evaluator``
-        see the same runs; the returned ``scenario`` keeps the input's budget.
+    max_steps : integrator step budget of every run (default 100 000 step attempts,
+        ~7× what adaptive-case1 needs): chattering high-gain candidates then stop early
+        as "max_steps_exceeded" and are penalised instead of taking millions of steps.
+        None keeps the scenario's own ``max_steps``. The budget is written into every
+        candidate scenario, so all paths see the same runs; the returned ``scenario``
+        keeps the input's budget.
     optimizer : "bbbc" (default, the paper's Big Bang - Big Crunch), "cma" (CMA-ES,
         ``pip install 'flexarm[cma]'``) or "de" (SciPy's differential evolution,
         ``pip install 'flexarm[de]'``), through :func:`minimize`. "cma" and "de" run
         each population through ``evaluator`` (None: :func:`flexarm.simulate_many` on
         ``threads``, Rust, GIL released) and score it with :func:`cost`, the same
         functional as the Rust path.
+    controller : None tunes the scenario's own controller. A Rust-side controller (a
+        python-control ``StateSpace``/``TransferFunction`` or a
+        :func:`flexarm.controllers.statespace` spec) is tuned over its declared gains
+        (``evaluator`` tunes scenario gains only). A callable ``factory(gains: dict) ->
+        controller`` (any controller :func:`flexarm.simulate` accepts, e.g. a Python one)
+        is evaluated from Python, one :func:`flexarm.simulate` per candidate; ``params``
+        then are the factory's own names, ``bounds`` its box, and the baseline is the
+        box centre.
 
     Warns
     -----
@@ -773,42 +778,78 @@ def tune(
 
     Returns
     -------
-    :class:`TuneResult`.
+    :class:`TuneResult` (``controller``: the tuned controller when one was given).
 
     Raises
     ------
     :class:`flexarm.ParameterError` (a ``ValueError``) for an unknown gain name (named
     in the message), bounds outside a gain's valid range, invalid options or weights.
     """
-    from .closed_loop import _as_scenario
+    from .closed_loop import _as_scenario, simulate, simulate_many
+    from .controllers import gains as declared_gains, to_spec
 
     original = _as_scenario(scenario)
-    # Both evaluation paths run every candidate with the same step budget.
+    # Every path runs every candidate with the same step budget.
     scen = original if max_steps is None else original.replace(max_steps=int(max_steps))
-    names = _check_params(scen, params)
+    factory = controller if callable(controller) and not hasattr(controller, "output") and not isinstance(controller, dict) \
+        and not _is_control_system(controller) else None
+    spec = None if controller is None or factory is not None else to_spec(controller)
+    if spec is not None and spec.get("kind") == "python":
+        raise TypeError("controller: a Python controller has no declared gains; pass a factory gains -> controller")
     lower, upper = _split_bounds(bounds)
+    if factory is not None:
+        names = (params,) if isinstance(params, str) else tuple(str(p) for p in params)
+    else:
+        declared = declared_gains(scen, spec)
+        names = _check_params(declared, params, spec["name"] if spec else scen.controller.kind)
     if len(lower) != len(names):
         from .errors import ShapeError
 
         raise ShapeError(f"`bounds` has {len(lower)} rows, expected {len(names)} (one per name in `params`)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"invalid parameter `seed` = {seed!r}: must be a non-negative integer")
-    w = _weights(weights)
-    baseline_gains = {n: float(_get_gain(scen, n)) for n in names}
-
     if optimizer not in METHODS:
         raise ParameterError(f"invalid parameter `optimizer` = {optimizer!r}: one of {', '.join(map(repr, METHODS))}")
-    if optimizer != "bbbc" and evaluator is None:
-        from .closed_loop import simulate_many
+    w = _weights(weights)
+    if factory is not None:
+        baseline_gains = {n: 0.5 * (lo + hi) for n, lo, hi in zip(names, lower, upper)}
+    else:
+        _check_bounds(declared, names, lower, upper)
+        values = {g["name"]: g["value"] for g in declared}
+        baseline_gains = {n: float(values[n]) for n in names}
 
-        def evaluator(ss: list) -> list:
-            return simulate_many(ss, threads=threads)
+    # How a population of gain vectors is run: None = on the Rust path (BB-BC only).
+    if factory is not None:
+        def run_all(X):
+            return [simulate(scen, controller=factory(dict(zip(names, map(float, x))))) for x in X]
+    elif evaluator is not None:
+        if spec is not None:
+            raise TypeError("evaluator: tunes scenario gains only; tune a Rust-side controller on the Rust path")
+
+        def run_all(X):
+            return evaluator([_set_gains(scen, names, x) for x in X])
+    elif optimizer != "bbbc":
+        def run_all(X):
+            if spec is None:
+                return simulate_many([_set_gains(scen, names, x) for x in X], threads=threads)
+            return simulate_many([scen] * len(X), threads=threads,
+                                 controller=[_spec_with(spec, dict(zip(names, x))) for x in X])
+    else:
+        run_all = None
+
+    def tuned(gains: dict):
+        """(scenario, controller) of the tuned result."""
+        if factory is not None:
+            return original, factory(gains)
+        if spec is not None:
+            return original, _spec_with(spec, gains)
+        return _set_gains(original, names, [gains[n] for n in names]), None
 
     nfail_hist: list = []
     failed = [0]
 
     def on_iteration(rec) -> None:
-        if evaluator is not None:
+        if run_all is not None:
             nfail_hist.append(failed[0])
         if bar is not None:
             bar.update(1)
@@ -817,17 +858,18 @@ def tune(
 
     def outcome(raw: dict) -> TuneResult:
         gains = {n: float(v) for n, v in raw["gains"].items()}
-        return _tune_result(original, names, lower, upper, w, gains, float(raw["best_f"]), baseline_gains,
+        return _tune_result(*tuned(gains), names, lower, upper, w, gains, float(raw["best_f"]), baseline_gains,
                             float(raw["baseline_cost"]), _from_core(raw), _history(raw["history"]))
 
     bar = _progress.bar(progress, iterations, f"tune {'/'.join(names)}")
     try:
-        if evaluator is None:
+        if run_all is None:
             try:
                 raw = _core.tune_scenario(
                     scen.to_dict(), list(names), lower, upper,
                     population=population, iterations=iterations, alpha=alpha, seed=int(seed),
                     crunch=crunch, weights=w, threads=threads, callback=on_iteration, max_steps=max_steps,
+                    controller=spec,
                 )
             except KeyboardInterrupt as e:
                 p = getattr(e, "partial", None)
@@ -835,15 +877,9 @@ def tune(
                 raise
             result = outcome(raw)
         else:
-            for j, n in enumerate(names):  # the core checks these on the Rust path
-                lo_ok = lower[j] > 0 if n in _POSITIVE_GAINS else lower[j] >= 0
-                if not lo_ok:
-                    raise ParameterError(f"invalid parameter `{n}` = {lower[j]}: must be finite and "
-                                         f"{'> 0' if n in _POSITIVE_GAINS else '>= 0'}")
-
             def batch_fun(X: np.ndarray) -> list:  # X: (d, S), SciPy's vectorized layout
                 X = X.T
-                results = evaluator([_set_gains(scen, names, x) for x in X])
+                results = run_all(X)
                 if len(results) != len(X):
                     from .errors import ShapeError
 
@@ -856,7 +892,7 @@ def tune(
                     out.append(c["total"])
                 return out
 
-            baseline_cost = cost(evaluator([scen])[0], w)
+            baseline_cost = cost(run_all([[baseline_gains[n] for n in names]])[0], w)
             x0 = [baseline_gains[n] for n in names] if optimizer == "cma" else None
             if x0 is not None and not all(lo <= v <= hi for v, lo, hi in zip(x0, lower, upper)):
                 x0 = None
@@ -871,8 +907,8 @@ def tune(
                 iteration=hh.iteration, best_f=hh.best_f, iteration_best_f=hh.iteration_best_f, spread=hh.spread,
                 nfev=hh.nfev, nfail=np.asarray(nfail_hist, dtype=np.int64), best_x=hh.best_x, centre=hh.centre)
             gains = {n: float(v) for n, v in zip(names, res.x)}
-            result = _tune_result(original, names, lower, upper, w, gains, res.fun, baseline_gains, baseline_cost,
-                                  res, history)
+            result = _tune_result(*tuned(gains), names, lower, upper, w, gains, res.fun, baseline_gains,
+                                  baseline_cost, res, history)
     finally:
         if bar is not None:
             bar.close()
@@ -880,8 +916,8 @@ def tune(
     return result
 
 
-def _tune_result(original, names, lower, upper, w, gains, best, baseline_gains, baseline_cost,
-                 res: OptimizeResult, history: OptimizeHistory) -> "TuneResult":
+def _tune_result(tuned_scenario, tuned_controller, names, lower, upper, w, gains, best, baseline_gains,
+                 baseline_cost, res: OptimizeResult, history: OptimizeHistory) -> "TuneResult":
     return TuneResult(
         gains=gains,
         cost=best,
@@ -892,13 +928,14 @@ def _tune_result(original, names, lower, upper, w, gains, best, baseline_gains, 
         nit=res.nit,
         stop_reason=res.stop_reason,
         history=history,
-        scenario=_set_gains(original, names, [gains[n] for n in names]),
+        scenario=tuned_scenario,
         params=names,
         bounds=tuple(zip(lower, upper)),
         weights=w,
         optimizer=res.method,
         success=bool(res.success),
         message=res.message,
+        controller=tuned_controller,
     )
 
 
@@ -912,3 +949,11 @@ def _warn_cost(r: "TuneResult") -> None:
         warnings.warn(f"tune: the tuned cost {r.cost:.6g} equals the baseline cost {r.baseline_cost:.6g} to 5 "
                       f"digits: the cost is flat in {', '.join(r.params)} over these bounds (or the budget of "
                       f"{r.nfev} runs is too small)", FlatCostWarning, stacklevel=3)
+
+
+def _is_control_system(obj) -> bool:
+    try:
+        import control
+    except ImportError:  # pragma: no cover - python-control is optional
+        return False
+    return isinstance(obj, control.InputOutputSystem)

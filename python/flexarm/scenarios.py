@@ -366,7 +366,9 @@ class Controller(_Node):
     "adaptive") use it, any other kind refuses it.
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
-    (resolved by the core), a :class:`Plant` otherwise.
+    (resolved by the core), a :class:`Plant` otherwise. ``sample_period``: run the
+    controller sampled with zero-order hold at this period [s] (None = continuous
+    time; see :mod:`flexarm.controllers` for what sampled means).
     """
 
     kind: str = _d("controller.kind")
@@ -379,6 +381,7 @@ class Controller(_Node):
     pd_kd: float = _d("controller.pd_kd")
     vibration_gains: list[float] = _d("controller.vibration_gains")
     friction_compensation: bool = _d("controller.friction_compensation")
+    sample_period: Optional[float] = _d("controller.sample_period")
     model: Optional[Plant] = _d("controller.model")
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)

@@ -55,7 +55,6 @@ fn run(c: &Case, controller: Arc<dyn Controller>) -> (ClosedLoopResult, f64) {
         controller_model: ctrl_model,
         controller,
         friction_compensation: true,
-        vibration: VibrationFeedback::off(),
         reference: Reference::quintic([0.0; 2], [FRAC_PI_2, -FRAC_PI_2], 1.5).unwrap(),
         exosystem: Some(Exosystem::new([c.w0, -c.w0], c.sigma.clone()).unwrap().with_harmonic(10, c.harmonic).unwrap()),
         disturbance_entry: DisturbanceEntry::Acceleration,
@@ -64,6 +63,8 @@ fn run(c: &Case, controller: Arc<dyn Controller>) -> (ClosedLoopResult, f64) {
         qd0: None,
         integrator: IntegratorOptions { rtol: 1e-8, atol: 1e-10, ..Default::default() },
         envelope: ValidityEnvelope::default(),
+        sample_period: None,
+        record: Record::default(),
     };
     let t0 = Instant::now();
     let r = simulate_closed_loop(&cfg).unwrap();
@@ -81,7 +82,7 @@ fn no_im(c: &SimController) -> Arc<dyn Controller> {
     let im = InternalModel::new(InternalModelParams { k: p.k, k_zeta: 0.0, gamma: 0.0, ..Default::default() }).unwrap();
     let gains = AdaptiveGains::new(p.k * p.k_s, p.k_s, p.ka).unwrap();
     let ctrl = AdaptiveController::new(c.observer, im, gains).unwrap();
-    Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError })
+    Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError, vibration: VibrationFeedback::off() })
 }
 
 fn max_err(r: &ClosedLoopResult, a: f64, b: f64) -> f64 {
@@ -187,7 +188,7 @@ fn main() {
         AdaptiveGains::new(50.0, 10.0, 1.0).unwrap(),
     )
     .unwrap();
-    let (r, w) = run(&case([1.0, 2.0], 30.0), Arc::new(Adaptive { ctrl: paper, observer_init: ObserverInit::MeasuredError }));
+    let (r, w) = run(&case([1.0, 2.0], 30.0), Arc::new(Adaptive { ctrl: paper, observer_init: ObserverInit::MeasuredError, vibration: VibrationFeedback::off() }));
     let dev = (0..r.t.len()).map(|i| (r.adapted_frequency[4 * i] - 1.0).abs().max((r.adapted_frequency[4 * i + 2] - 1.0).abs())).fold(0.0, f64::max);
     println!("{}", row("paper's law K = 0.001, γ = 1, Kc 50/10 (t_f = 30, window [28, 30])", &r, w, 30.0, [28.0, 30.0]));
     println!("\ncase 1: error ratio without / with SIM internal model = {:.0}", e_none / e_sim);
@@ -200,7 +201,7 @@ fn main() {
     let d_set = |gamma: f64, k_zeta: f64| {
         let im = InternalModel::new(InternalModelParams { k_zeta, gamma, f_poles: [-3.0, -5.0, -5.0, -5.0], ..Default::default() }).unwrap();
         let ctrl = AdaptiveController::new(HighGainObserver::default(), im, AdaptiveGains::new(20.0, 40.0, 1.0).unwrap()).unwrap();
-        Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError }) as Arc<dyn Controller>
+        Arc::new(Adaptive { ctrl, observer_init: ObserverInit::MeasuredError, vibration: VibrationFeedback::off() }) as Arc<dyn Controller>
     };
     let flat = Case { sigma: PiecewiseConstant::constant(1.0).unwrap(), ..case([1.0, 1.0], 60.0) };
     for (name, c, ctl) in [

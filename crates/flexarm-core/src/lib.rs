@@ -18,6 +18,7 @@ pub mod metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;
+pub mod blocks;
 pub mod closed_loop;
 pub mod bbbc;
 pub mod control;

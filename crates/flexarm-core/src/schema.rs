@@ -11,8 +11,8 @@
 //!
 //! Deserialising (`serde`, every struct `#[serde(default, deny_unknown_fields)]`)
 //! fills missing keys with the defaults and rejects unknown ones. [`Scenario::build`]
-//! validates everything and returns the core's [`ClosedLoopConfig`] and
-//! [`ControllerSpec`]; its errors name the field by its dotted path as the user wrote
+//! validates everything and returns the core's [`ClosedLoopConfig`] (its controller a
+//! [`crate::blocks::Controller`]); its errors name the field by its dotted path as the user wrote
 //! it (`controller.internal_model.K`, `controller.pd_kp`, `q0[2]`,
 //! `payload.masses[1]`), its value and the allowed range.
 //!
@@ -34,19 +34,20 @@
 //! The controller section is flat: one `kind` and every kind's gains side by side, so
 //! a file stays readable and a sweep can edit `controller.<gain>` directly. To add a
 //! kind: (1) add its fields to [`Controller`] with their defaults (taken from the
-//! kind's own `Default`); (2) add a variant to [`ControllerSpec`] (with its gain names);
-//! (3) add its name to [`CONTROLLER_KINDS`] and an arm to [`Controller::spec`] that
-//! builds the variant, relabelling the gain struct's errors with [`at`]; (4) if it
-//! commands joint accelerations and so can use vibration feedback, list it in
-//! [`VIBRATION_KINDS`]. The Python dataclass gains the new fields from
-//! `scenario_defaults()` once they are declared there.
+//! kind's own `Default`); (2) implement [`crate::blocks::Controller`] for it (its
+//! gains declared there); (3) add its name to [`CONTROLLER_KINDS`] and an arm to
+//! [`Controller::build`] that builds it, relabelling the gain struct's errors with
+//! [`at`]; (4) if it uses vibration feedback, list it in [`VIBRATION_KINDS`]. The
+//! Python dataclass gains the new fields from `scenario_defaults()` once they are
+//! declared there.
 
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use crate::basis::Reduction;
-use crate::closed_loop::{ClosedLoopConfig, ControllerSpec, DisturbanceEntry, ObserverInit};
+use crate::blocks::{Adaptive, JointPd, NonAdaptive, SimAdaptive, ZeroTorque};
+use crate::closed_loop::{ClosedLoopConfig, DisturbanceEntry, ObserverInit, Record};
 use crate::control::{
     self, AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModelParams, NonAdaptiveGains,
     PdGains, PiecewiseConstant, SimController, SimInternalModel, SimParams, VibrationFeedback,
@@ -60,8 +61,9 @@ use crate::simulate::ValidityEnvelope;
 /// The controller kinds a scenario may name in `controller.kind`.
 pub const CONTROLLER_KINDS: [&str; 5] = ["nonadaptive", "adaptive", "sim", "pd", "none"];
 
-/// The kinds that command a joint acceleration and so accept `controller.vibration_gains`.
-pub const VIBRATION_KINDS: [&str; 2] = ["nonadaptive", "adaptive"];
+/// The kinds with vibration feedback (`controller.vibration_gains`): subtracted from ν
+/// by the acceleration laws, from τ by the PD.
+pub const VIBRATION_KINDS: [&str; 3] = ["nonadaptive", "adaptive", "pd"];
 
 /// Largest number of output intervals `t_end / dt_out` accepted (refused before
 /// allocating): every sample holds tens of floats (≈ 50 for the adaptive loop, 0.4 GB
@@ -418,8 +420,9 @@ impl Sim {
 /// `pd_kp`, `pd_kd`; "none" nothing. `vibration_gains`: K_f, 2 × n_flex row-major
 /// (joint 1's row first) over the controller model's flexible rates, empty = off,
 /// only for [`VIBRATION_KINDS`]. `friction_compensation`: f̂(θ̇) in the inner loop.
-/// `model`: the controller's own model; `None` = the plant's structure with the
-/// nominal Table I payload.
+/// `sample_period`: run the controller sampled with zero-order hold at this period [s]
+/// (`None` = continuous time; see [`crate::closed_loop`]). `model`: the controller's
+/// own model; `None` = the plant's structure with the nominal Table I payload.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Controller {
@@ -433,6 +436,7 @@ pub struct Controller {
     pub pd_kd: f64,
     pub vibration_gains: Vec<f64>,
     pub friction_compensation: bool,
+    pub sample_period: Option<f64>,
     pub model: Option<Plant>,
     pub observer: Observer,
     pub internal_model: InternalModel,
@@ -454,6 +458,7 @@ impl Default for Controller {
             pd_kd: pd.kd,
             vibration_gains: vec![],
             friction_compensation: true,
+            sample_period: None,
             model: None,
             observer: Observer::default(),
             internal_model: InternalModel::default(),
@@ -463,26 +468,33 @@ impl Default for Controller {
 }
 
 impl Controller {
-    /// The controller as data; errors name `controller.<field>`.
-    pub fn spec(&self) -> Result<ControllerSpec> {
+    /// The controller for a controller model with `n_flex` flexible coordinates, with
+    /// its vibration feedback; errors name `controller.<field>`.
+    pub fn build(&self, n_flex: usize) -> Result<Arc<dyn crate::blocks::Controller>> {
         let rel = at("controller.", &[]);
+        if !CONTROLLER_KINDS.contains(&self.kind.as_str()) {
+            return Err(FlexError::param("controller.kind", format!("{:?}", self.kind), one_of(&CONTROLLER_KINDS)));
+        }
+        let vibration = self.vibration(n_flex)?;
         Ok(match self.kind.as_str() {
-            "none" => ControllerSpec::None,
-            "pd" => ControllerSpec::Pd(PdGains::new(self.pd_kp, self.pd_kd).map_err(at("controller.", &[("kp", "pd_kp"), ("kd", "pd_kd")]))?),
-            "nonadaptive" => ControllerSpec::NonAdaptive(NonAdaptiveGains::new(self.kp, self.kd, self.ka).map_err(rel)?),
+            "pd" => Arc::new(JointPd {
+                gains: PdGains::new(self.pd_kp, self.pd_kd).map_err(at("controller.", &[("kp", "pd_kp"), ("kd", "pd_kd")]))?,
+                vibration,
+            }),
+            "nonadaptive" => Arc::new(NonAdaptive { gains: NonAdaptiveGains::new(self.kp, self.kd, self.ka).map_err(rel)?, vibration }),
             "adaptive" => {
                 let (observer, observer_init) = self.observer.build()?;
                 let gains = AdaptiveGains::new(self.kc1, self.kc2, self.ka).map_err(rel)?;
                 let ctrl = AdaptiveController::new(observer, self.internal_model.build()?, gains).map_err(at("controller.", &[]))?;
-                ControllerSpec::Adaptive { ctrl, observer_init }
+                Arc::new(Adaptive { ctrl, observer_init, vibration })
             }
             "sim" => {
                 crate::error::check_nonneg("controller.ka", self.ka)?;
                 let (observer, observer_init) = self.observer.build()?;
                 let ctrl = SimController::new(observer, self.sim.build(self.ka)?).map_err(at("controller.", &[]))?;
-                ControllerSpec::Sim { ctrl, observer_init }
+                Arc::new(SimAdaptive { ctrl, observer_init })
             }
-            other => return Err(FlexError::param("controller.kind", format!("{other:?}"), one_of(&CONTROLLER_KINDS))),
+            _ => Arc::new(ZeroTorque), // "none" (the kind was checked above)
         })
     }
 
@@ -625,9 +637,9 @@ impl Default for Scenario {
 }
 
 impl Scenario {
-    /// Validates the scenario and builds the run's configuration and its controller as
-    /// data (`cfg.controller` is `spec.build()`). Errors name the dotted field.
-    pub fn build(&self) -> Result<(ClosedLoopConfig, ControllerSpec)> {
+    /// Validates the scenario and builds the run's configuration. Errors name the
+    /// dotted field.
+    pub fn build(&self) -> Result<ClosedLoopConfig> {
         let plant = Arc::new(self.plant.model("plant.")?);
         let payload = self.payload.build(plant.params().payload_mass)?;
         let controller_model = match &self.controller.model {
@@ -643,8 +655,7 @@ impl Scenario {
                 }
             }
         };
-        let spec = self.controller.spec()?;
-        let vibration = self.controller.vibration(controller_model.ndof() - 2)?;
+        let controller = self.controller.build(controller_model.ndof() - 2)?;
         // Initial state first: a quintic reference starts from q0's joint angles.
         let q0 = crate::simulate::initial_state(&plant, "q0", self.q0.as_deref())?;
         crate::simulate::initial_state(&plant, "qd0", self.qd0.as_deref())?;
@@ -659,9 +670,9 @@ impl Scenario {
             plant,
             payload,
             controller_model,
-            controller: spec.build(),
+            controller,
             friction_compensation: self.controller.friction_compensation,
-            vibration,
+            sample_period: self.controller.sample_period,
             reference,
             exosystem,
             disturbance_entry,
@@ -670,9 +681,10 @@ impl Scenario {
             qd0: self.qd0.clone(),
             integrator,
             envelope: ValidityEnvelope::default(),
+            record: Record::default(),
         };
         cfg.validate()?;
-        Ok((cfg, spec))
+        Ok(cfg)
     }
 
     /// The output grid 0, dt_out, 2 dt_out, …, t_end (the last step may be shorter).
@@ -720,17 +732,23 @@ mod tests {
     fn defaults_are_the_core_defaults() {
         let s = Scenario::default();
         assert_eq!(s.plant.params("plant.").unwrap(), ArmParams::default());
-        let (cfg, spec) = s.build().unwrap();
-        assert_eq!(spec, ControllerSpec::NonAdaptive(NonAdaptiveGains::default()));
+        let cfg = s.build().unwrap();
+        let gains: Vec<f64> = cfg.controller.gains().iter().map(|g| g.value).collect();
+        let na = NonAdaptiveGains::default();
+        assert_eq!((cfg.controller.name(), gains), ("nonadaptive", vec![na.kp, na.kd, na.ka]));
+        assert_eq!(cfg.sample_period, None);
         assert_eq!(cfg.integrator, IntegratorOptions::default());
         assert_eq!(cfg.reference, control::Reference::default());
         assert!(cfg.exosystem.is_none());
-        let adaptive = with(|s| s.controller.kind = "adaptive".into()).build().unwrap().1;
-        let ControllerSpec::Adaptive { ctrl, observer_init } = adaptive else { panic!("{adaptive:?}") };
+        let c = with(|s| s.controller.kind = "adaptive".into()).controller;
+        let (observer, observer_init) = c.observer.build().unwrap();
+        let ctrl = AdaptiveController::new(observer, c.internal_model.build().unwrap(), AdaptiveGains::new(c.kc1, c.kc2, c.ka).unwrap()).unwrap();
         assert_eq!((ctrl.gains, ctrl.observer, observer_init), (AdaptiveGains::default(), HighGainObserver::default(), ObserverInit::MeasuredError));
         assert_eq!(*ctrl.internal_model.params(), InternalModelParams::default());
         assert!(ctrl.gains.nominal_loop_is_stable(&ctrl.observer), "the default adaptive gains pass Routh");
-        let exo = with(|s| s.disturbance.kind = "exosystem".into()).build().unwrap().0.exosystem.unwrap();
+        let adaptive = with(|s| s.controller.kind = "adaptive".into()).build().unwrap().controller;
+        assert_eq!(adaptive.gains().iter().map(|g| g.value).collect::<Vec<_>>(), vec![ctrl.gains.kc1, ctrl.gains.kc2, ctrl.gains.ka]);
+        let exo = with(|s| s.disturbance.kind = "exosystem".into()).build().unwrap().exosystem.unwrap();
         assert_eq!(exo, Exosystem::default());
     }
 
@@ -752,11 +770,11 @@ mod tests {
 
     #[test]
     fn no_payload_schedule_means_constant_plant_payload_mass() {
-        let (cfg, _) = with(|s| s.plant.payload_mass = 0.8).build().unwrap();
+        let cfg = with(|s| s.plant.payload_mass = 0.8).build().unwrap();
         assert_eq!(cfg.payload, PiecewiseConstant::constant(0.8).unwrap());
         // the controller keeps the nominal Table I payload in its own model
         assert_eq!(cfg.controller_model.params().payload_mass, 0.2);
-        let (cfg, _) = with(|s| s.payload.masses = vec![0.7]).build().unwrap();
+        let cfg = with(|s| s.payload.masses = vec![0.7]).build().unwrap();
         assert_eq!(cfg.payload.values(), &[0.7]);
     }
 
@@ -823,19 +841,21 @@ mod tests {
 
     #[test]
     fn vibration_gains_length_and_kind() {
-        // the paper model has 3 flexible coordinates: 2 × 3 gains
-        let ok = with(|s| s.controller.vibration_gains = vec![0.0, 0.1, 0.0, 0.2, 0.0, 0.3]).build().unwrap().0;
-        assert_eq!(ok.vibration.n_f, 3);
+        // the paper model has 3 flexible coordinates: 2 × 3 gains, read as q̇_f signals
+        let ok = with(|s| s.controller.vibration_gains = vec![0.0, 0.1, 0.0, 0.2, 0.0, 0.3]).build().unwrap();
+        assert_eq!(ok.controller.inputs().iter().filter(|s| matches!(s, crate::blocks::Signal::FlexDot(_))).count(), 3);
+        let pd = with(|s| (s.controller.kind, s.controller.vibration_gains) = ("pd".into(), vec![0.1; 6])).build().unwrap();
+        assert_eq!(pd.controller.name(), "pd");
         let e = err(&with(|s| s.controller.vibration_gains = vec![1.0; 5]));
         assert_eq!(field(&e), "controller.vibration_gains");
         let msg = e.to_string();
         assert!(msg.contains("5 entries") && msg.contains("2 × 3 = 6") && msg.contains("joint"), "{msg}");
-        for kind in ["pd", "none"] {
-            let e = err(&with(|s| (s.controller.kind, s.controller.vibration_gains) = (kind.into(), vec![1.0; 6])));
-            let msg = e.to_string();
-            assert_eq!(field(&e), "controller.vibration_gains");
-            assert!(msg.contains(kind) && msg.contains("\"nonadaptive\"") && msg.contains("\"adaptive\""), "{msg}");
-        }
+        let e = err(&with(|s| (s.controller.kind, s.controller.vibration_gains) = ("none".into(), vec![1.0; 6])));
+        let msg = e.to_string();
+        assert_eq!(field(&e), "controller.vibration_gains");
+        assert!(msg.contains("none") && msg.contains("\"nonadaptive\"") && msg.contains("\"pd\""), "{msg}");
+        let e = err(&with(|s| s.controller.sample_period = Some(0.0)));
+        assert_eq!(field(&e), "controller.sample_period");
         let e = err(&with(|s| s.controller.vibration_gains = vec![0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]));
         assert_eq!(field(&e), "controller.vibration_gains[2]");
     }
@@ -846,13 +866,13 @@ mod tests {
             s.reference.kind = "quintic".into();
             s.q0 = Some(vec![0.3, -0.2, 0.0, 0.0, 0.0]);
         });
-        let r = s.build().unwrap().0.reference;
+        let r = s.build().unwrap().reference;
         assert_eq!(r, control::Reference::quintic([0.3, -0.2], s.reference.target, 1.5).unwrap());
     }
 
     #[test]
     fn output_grid_ends_at_t_end() {
-        let (cfg, _) = with(|s| (s.t_end, s.dt_out) = (0.25, 0.1)).build().unwrap();
+        let cfg = with(|s| (s.t_end, s.dt_out) = (0.25, 0.1)).build().unwrap();
         assert_eq!(cfg.t_out, vec![0.0, 0.1, 0.2, 0.25]);
     }
 
@@ -868,7 +888,7 @@ mod tests {
             s.reference.kind = "quintic".into();
             (s.t_end, s.dt_out, s.rtol) = (8.0, 0.01, 1e-6);
         });
-        let (cfg, _) = s.build().unwrap();
+        let cfg = s.build().unwrap();
         let r = simulate_closed_loop(&cfg).unwrap();
         assert_eq!(r.status, crate::integrate::Status::Ok);
         let last = r.t.len() - 1;

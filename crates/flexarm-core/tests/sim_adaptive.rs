@@ -214,7 +214,6 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
         controller_model: plant,
         controller: Arc::new(SimAdaptive { ctrl: c, observer_init: ObserverInit::Zero }),
         friction_compensation: true,
-        vibration: VibrationFeedback::off(),
         reference: Reference::quintic([0.0; 2], [FRAC_PI_2, -FRAC_PI_2], 1.5).unwrap(),
         exosystem: Some(Exosystem::new([A0, -A0], PiecewiseConstant::new(vec![7.0], vec![1.0, 2.0]).unwrap()).unwrap()),
         disturbance_entry: DisturbanceEntry::Acceleration,
@@ -223,6 +222,8 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
         qd0: None,
         integrator: IntegratorOptions { rtol: 1e-10, atol: 1e-12, ..Default::default() },
         envelope: ValidityEnvelope::default(),
+        sample_period: None,
+        record: Record::default(),
     };
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);

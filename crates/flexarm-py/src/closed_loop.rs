@@ -5,28 +5,29 @@
 
 use std::time::Instant;
 
-use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, ControllerSpec};
+use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult};
 use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
+use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
 use crate::model::{result_common, rows_to_py, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
 
-/// Parses and validates a scenario dict: the run's configuration and its controller
-/// as data (`cfg.controller` is `spec.build()`, for gain tuning). Missing keys take the
-/// core defaults; errors name the dotted field.
-pub(crate) fn config_and_spec_from_dict(s: &Bound<'_, PyAny>) -> PyResult<(ClosedLoopConfig, ControllerSpec)> {
+/// Parses and validates a scenario dict into the run's configuration. Missing keys
+/// take the core defaults; errors name the dotted field.
+pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfig> {
     scenario_from_py(s)?.build().py_err()
 }
 
 /// The result of one run as a dict of numpy arrays.
 fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64) -> PyResult<Bound<'py, PyDict>> {
     let n = r.ndof;
+    let m = r.t.len();
     let out = result_common(py, &cfg.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
     out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
     out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
@@ -35,7 +36,12 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
     out.set_item("sigma", vec_to_py(py, r.sigma))?;
     out.set_item("payload", vec_to_py(py, r.payload))?;
     out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
-    out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+    if r.n_controller == 0 {
+        // A controller without states has an (M, 0) state array.
+        out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+    } else {
+        out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+    }
     out.set_item("controller_state_names", PyList::new(py, &r.controller_state_names)?)?;
     if r.adapted_frequency.is_empty() {
         out.set_item("adapted_frequency", py.None())?;
@@ -54,6 +60,13 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
         }
     }
     out.set_item("controller", cfg.controller.name())?;
+    out.set_item("message", r.message)?;
+    let signals = PyDict::new(py);
+    let k = r.signal_names.len();
+    for (j, name) in r.signal_names.iter().enumerate() {
+        signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
+    }
+    out.set_item("signals", signals)?;
     out.set_item("ndof", n)?;
     out.set_item("wall_time", wall_time)?;
     Ok(out)
@@ -67,12 +80,25 @@ fn timed_run(cfg: &ClosedLoopConfig) -> (Result<ClosedLoopResult, FlexError>, f6
 }
 
 /// Runs one scenario (a dict from `Scenario.to_dict()`; missing keys take the core
-/// defaults); the GIL is released while Rust integrates. Returns a dict of arrays (see
-/// `flexarm.Result`) with `wall_time`, the seconds spent integrating.
+/// defaults), with `controller` (a spec dict from `flexarm.controllers`) instead of the
+/// scenario's own if given and the `record` set (see `controllers::record_from`); the
+/// GIL is released while Rust integrates (a Python controller takes it per call).
+/// Returns a dict of arrays (see `flexarm.Result`) with `wall_time`, the seconds spent
+/// integrating.
 #[pyfunction]
-fn simulate_scenario<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let (cfg, _) = config_and_spec_from_dict(scenario)?;
+#[pyo3(signature = (scenario, controller=None, record=None))]
+fn simulate_scenario<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    controller: Option<Bound<'py, PyDict>>,
+    record: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
+    cfg.record = record_from(record.as_ref())?;
     let ((r, wall), raised) = guard::run(py, || timed_run(&cfg));
+    if let Some(e) = py_ctrl.and_then(|c| c.take_fatal()) {
+        return Err(to_py(e));
+    }
     match (r, raised) {
         (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall)?)),
         (_, Some(e)) => Err(e),
@@ -97,9 +123,17 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
 /// the result dict of `simulate_scenario`, or for a scenario that could not run an
 /// error entry (`status` "invalid" or "error", `error_type`, `message`, `index`); the
 /// other scenarios still run. A run that fails numerically returns its status.
+/// `controllers`: None, or one optional Rust-side controller spec (state space) per
+/// scenario (a Python controller raises TypeError); `record` as `simulate_scenario`.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None))]
-fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threads: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (scenarios, threads=None, controllers=None, record=None))]
+fn simulate_scenarios<'py>(
+    py: Python<'py>,
+    scenarios: &Bound<'py, PyAny>,
+    threads: Option<Bound<'py, PyAny>>,
+    controllers: Option<Vec<Option<Bound<'py, PyDict>>>>,
+    record: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
         None => None,
         Some(t) => {
@@ -109,8 +143,24 @@ fn simulate_scenarios<'py>(py: Python<'py>, scenarios: &Bound<'py, PyAny>, threa
             Some(t)
         }
     };
-    let parsed: Vec<PyResult<ClosedLoopConfig>> =
-        scenarios.try_iter()?.map(|s| s.and_then(|s| config_and_spec_from_dict(&s)).map(|(cfg, _)| cfg)).collect();
+    let rec = record_from(record.as_ref())?;
+    let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
+    let specs = controllers.unwrap_or_else(|| vec![None; items.len()]);
+    if specs.len() != items.len() {
+        return Err(to_py(FlexError::shape("controllers", specs.len(), items.len())));
+    }
+    if specs.iter().flatten().any(|c| c.get_item("kind").ok().flatten().and_then(|k| k.extract::<String>().ok()).as_deref() == Some("python")) {
+        return Err(pyo3::exceptions::PyTypeError::new_err("simulate_many runs Rust-side controllers only; run a Python controller with flexarm.simulate"));
+    }
+    let parsed: Vec<PyResult<ClosedLoopConfig>> = items
+        .iter()
+        .zip(&specs)
+        .map(|(s, c)| {
+            let (mut cfg, _) = with_controller(config_from_dict(s)?, c.as_ref())?;
+            cfg.record = rec.clone();
+            Ok(cfg)
+        })
+        .collect();
     let valid: Vec<&ClosedLoopConfig> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
     let (runs, raised) = guard::run(py, || {
         guard::with_threads(threads, || valid.par_iter().map(interrupt::inherit(|cfg: &&ClosedLoopConfig| timed_run(cfg))).collect::<Vec<_>>())

@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 
 mod closed_loop;
+mod controllers;
 mod errors;
 mod guard;
 mod kinematics;
@@ -16,6 +17,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     model::register(m)?;
     closed_loop::register(m)?;
+    controllers::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
     scenario::register(m)?;

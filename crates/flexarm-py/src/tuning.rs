@@ -21,7 +21,8 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::closed_loop::config_and_spec_from_dict;
+use crate::closed_loop::config_from_dict;
+use crate::controllers::with_controller;
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
@@ -71,11 +72,12 @@ fn weights_dict<'py>(py: Python<'py>, w: &CostWeights) -> PyResult<Bound<'py, Py
 /// `failed` (runs that did not finish ok), `iterations`, `stop_reason`, `weights`
 /// (as used) and `history` (as `bbbc_minimize`; `failed` = cumulative failed runs).
 /// `max_steps` overrides the scenario's integrator step budget for every run
-/// (baseline included); `threads` = rayon threads (None = all cores).
+/// (baseline included); `threads` = rayon threads (None = all cores); `controller`: a
+/// Rust-side controller spec (`flexarm.controllers`) tuned instead of the scenario's own.
 #[pyfunction]
 #[pyo3(signature = (
     scenario, params, lower, upper, population=20, iterations=15, alpha=1.0, seed=0,
-    crunch="centre", weights=None, threads=None, callback=None, max_steps=None
+    crunch="centre", weights=None, threads=None, callback=None, max_steps=None, controller=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn tune_scenario<'py>(
@@ -93,8 +95,12 @@ fn tune_scenario<'py>(
     threads: Option<usize>,
     callback: Option<Py<PyAny>>,
     max_steps: Option<usize>,
+    controller: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (mut cfg, spec) = config_and_spec_from_dict(scenario)?;
+    let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
+    if py_ctrl.is_some() {
+        return Err(pyo3::exceptions::PyTypeError::new_err("tune_scenario tunes Rust-side controllers; tune a Python controller through a factory (flexarm.optimize.tune(controller=...))"));
+    }
     if let Some(m) = max_steps {
         cfg.integrator.max_steps = m;
     }
@@ -111,10 +117,8 @@ fn tune_scenario<'py>(
     guard::check_threads(threads).py_err()?;
     let error = PyErrorSlot::new();
     let (outcome, raised) = guard::run(py, || {
-        guard::with_threads(threads, || {
-            tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error))
-        })
-        .and_then(|r| r)
+        guard::with_threads(threads, || tuning::tune(&cfg, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error)))
+            .and_then(|r| r)
     });
     if let Some(e) = raised {
         return Err(match outcome {
@@ -182,16 +186,7 @@ fn tune_cost<'py>(
         }
     }
     let tf = t_fail.unwrap_or(f64::NAN);
-    let st = match status {
-        "ok" => Status::Ok,
-        "diverged" => Status::Diverged { t: tf },
-        "step_size_too_small" => Status::StepSizeTooSmall { t: tf },
-        "max_steps_exceeded" => Status::MaxStepsExceeded { t: tf },
-        "interrupted" => Status::Interrupted { t: tf },
-        other => {
-            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\", \"interrupted\"")))
-        }
-    };
+    let st = Status::from_name(status, tf).py_err()?;
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };
     let r = ClosedLoopResult {
         ndof: n,
@@ -212,8 +207,11 @@ fn tune_cost<'py>(
         controller_state_names: vec![],
         adapted_frequency,
         stability: None,
+        signals: vec![],
+        signal_names: vec![],
         validity: ValidityMonitor::default(),
         status: st,
+        message: None,
         stats: Stats::default(),
     };
     let c = tuning::cost_terms(&r, &w);
