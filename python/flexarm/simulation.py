@@ -20,9 +20,11 @@ class OpenLoopResult:
     ``t`` (M,) [s]; ``q``, ``qd`` (M, n) in the model's coordinates
     (``coordinate_names``); ``theta`` = ``q[:, :2]`` [rad]; ``tip`` (M, 2) world tip
     position [m]; ``energy`` (M,) T + V [J]; ``status`` "ok", "diverged",
-    "step_size_too_small" or "max_steps_exceeded" with ``t_fail`` the time it stopped
-    (None when ok); ``stats`` integrator counters (steps, rejected, rhs_evals,
-    jacobian_evals, factorizations); ``validity`` the small-deflection monitor of
+    "step_size_too_small", "max_steps_exceeded" or "stiff" with ``t_fail`` the time it
+    stopped and ``message`` what happened and what to do (both None when ok);
+    ``stats`` integrator counters (steps, rejected, rhs_evals, jacobian_evals,
+    factorizations, stiff_switches and switch_time of ``method="auto"``);
+    ``validity`` the small-deflection monitor of
     SPEC 1.7 (peak_slope (2,), peak_deflection_ratio (2,), peak_rate_ratio,
     within_envelope).
     """
@@ -35,6 +37,7 @@ class OpenLoopResult:
     energy: np.ndarray
     status: str
     t_fail: Optional[float]
+    message: Optional[str]
     stats: dict
     validity: dict
     coordinate_names: tuple
@@ -74,7 +77,7 @@ def simulate_open_loop(
     qd0=None,
     rtol: float = 1e-9,
     atol: float = 1e-12,
-    method: str = "dopri5",
+    method: str = "auto",
     max_steps: int = 2_000_000,
     state_bound: float = 1e8,
     envelope: Sequence[float] = (0.1, 0.05),
@@ -85,9 +88,11 @@ def simulate_open_loop(
     strictly increasing output grid ``t`` (N,) [s] (linear interpolation between
     samples), from ``q0``/``qd0`` (zeros by default).
 
-    ``method`` is "dopri5" (explicit, reduced models) or "radau5" (implicit, needed
-    for the stiff "full" model over long horizons: dopri5 is refused there with an
-    ``UnsupportedError``). ``envelope`` = (max |slope| [rad], max |w|/L). The run
+    ``method`` is "auto" (default: explicit Dormand–Prince, switching to radau5 for
+    the rest of the run when its stiffness test fires, see ``stats``), "dopri5"
+    (explicit only: a run that turns stiff ends early with status "stiff"; refused
+    with an ``UnsupportedError`` on the stiff "full" model over long horizons) or
+    "radau5" (implicit). ``envelope`` = (max |slope| [rad], max |w|/L). The run
     releases the GIL. Divergence (non-finite state or |x| > ``state_bound``) is not
     an error: the result has status "diverged" and the partial trajectory.
     """
@@ -116,6 +121,7 @@ def simulate_open_loop(
         energy=r["energy"],
         status=r["status"],
         t_fail=r["t_fail"],
+        message=r["message"],
         stats=r["stats"],
         validity=r["validity"],
         coordinate_names=tuple(r["coordinate_names"]),

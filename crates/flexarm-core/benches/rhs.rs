@@ -131,10 +131,7 @@ fn main() {
     for (r, opts, reps) in cases {
         let m = ArmModel::new(params.clone(), r).unwrap();
         let (wall, s, status) = run_time(&m, &opts, reps);
-        let method = match opts.method {
-            Method::Dopri5 => "dopri5",
-            Method::Radau5 => "radau5",
-        };
+        let method = opts.method.as_str();
         println!(
             "| {r} | {method} | {:.0e} / {:.0e} | {:.1} | {} | {} | {} | {} | {} | {status} |",
             opts.rtol,

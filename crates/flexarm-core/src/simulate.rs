@@ -1,6 +1,7 @@
 //! Running the arm model in time: the open-loop system, the trajectory recorder
 //! with the validity monitor of SPEC 1.7, and the stiffness guard of SPEC 4.2.
 
+use crate::basis::Reduction;
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
 use crate::model::{ArmData, ArmModel};
@@ -120,23 +121,41 @@ impl Recorder {
 /// crosses it for horizons beyond ~1.9 s; the reduced models stay far below it.
 pub const EXPLICIT_STEP_LIMIT: f64 = 5e4;
 
-/// Rejects an explicit method on a model whose highest frequency would force an
-/// excessive number of steps (SPEC 4.2: no silent crawl), naming the stiff method.
+/// Stiffness ratio ω_max/ω_min (joints free) above which a model counts as stiff: its
+/// fastest modes are far from the motion of interest, so an explicit method's step is
+/// set by their stability, not by accuracy. The FEM `full` model has ≈ 1.4e3; `paper`,
+/// `modal(3,3)` and `cb(3,3)` have 6.5, 38 and 83.
+pub const STIFFNESS_RATIO: f64 = 100.0;
+
+/// Rejects an explicitly chosen explicit method on a stiff model (SPEC 4.2: no silent
+/// crawl): one whose stiffness ratio exceeds [`STIFFNESS_RATIO`] and whose highest
+/// frequency alone would force more than [`EXPLICIT_STEP_LIMIT`] steps over `horizon`.
+/// The user's `max_steps` plays no part (a small budget ends the run with
+/// `max_steps_exceeded`). The message names the implicit and automatic methods and
+/// only reductions other than the one in use. `Method::Auto` and `Radau5` pass.
 pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
     if opts.method != Method::Dopri5 {
         return Ok(());
     }
-    let w_max = model.linear_frequencies(false)?.last().copied().unwrap_or(0.0);
+    let w = model.linear_frequencies(false)?;
+    let (Some(&w_min), Some(&w_max)) = (w.first(), w.last()) else { return Ok(()) };
     // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
     let steps = w_max * horizon / 3.3;
-    if steps > EXPLICIT_STEP_LIMIT.min(opts.max_steps as f64) {
-        return Err(FlexError::Unsupported(format!(
-            "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
-             for {horizon} s; use method='radau5' (implicit) or a reduced model such as 'paper' or 'modal(m1,m2)'",
-            model.reduction()
-        )));
+    if w_max <= STIFFNESS_RATIO * w_min || steps <= EXPLICIT_STEP_LIMIT {
+        return Ok(());
     }
-    Ok(())
+    let reduced = match model.reduction() {
+        Reduction::Paper => "",
+        Reduction::Modal(..) => ", or the reduced model 'paper' or a modal(m1,m2) with fewer modes",
+        Reduction::CraigBampton(..) => ", or a reduced model such as 'paper' or 'modal(m1,m2)', or a cb(m1,m2) with fewer modes",
+        Reduction::Full => ", or a reduced model such as 'paper' or 'modal(m1,m2)'",
+    };
+    Err(FlexError::Unsupported(format!(
+        "model '{}' is stiff (highest frequency {w_max:.3e} rad/s, {:.0}× its lowest): method 'dopri5' would need about \
+         {steps:.1e} steps for {horizon} s by stability alone; use method='auto' or 'radau5' (implicit){reduced}",
+        model.reduction(),
+        w_max / w_min
+    )))
 }
 
 /// Checks that an initial state has length n and is finite.

@@ -129,7 +129,7 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
     }
     match r.status {
         Status::Ok => {}
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => return failed(t, t0),
+        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } | Status::Stiff { t } => return failed(t, t0),
     }
     let m = match w.horizon {
         None => m_all,

@@ -183,9 +183,28 @@ fn explicit_method_refuses_the_full_model() {
     let m = ArmModel::new(ArmParams::default(), Reduction::Full).unwrap();
     let t = grid(5.0, 11);
     let tau = vec![[0.0, 0.0]; 11];
-    let err = simulate_open_loop(&m, &t, &tau, None, None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
+    let o = IntegratorOptions { method: Method::Dopri5, ..Default::default() };
+    let err = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap_err();
     assert!(matches!(err, FlexError::Unsupported(_)));
-    assert!(err.to_string().contains("radau5"), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("radau5") && msg.contains("'auto'") && msg.contains("'paper'"), "{msg}");
+    assert!(!msg.contains("'full'") || msg.starts_with("model 'full'"), "recommends the model in use: {msg}");
+}
+
+/// A small step budget is not stiffness: the non-stiff paper model over a long horizon
+/// with max_steps = 50 runs and stops with max_steps_exceeded and its partial trajectory.
+#[test]
+fn small_max_steps_is_not_refused_as_stiff() {
+    let m = ArmModel::new(ArmParams { coulomb_friction: 0.0, ..Default::default() }, Reduction::Paper).unwrap();
+    let t = grid(1000.0, 100_001);
+    let tau = vec![[0.01, 0.0]; t.len()];
+    for method in [Method::Dopri5, Method::Auto] {
+        let o = IntegratorOptions { method, max_steps: 50, ..Default::default() };
+        let tr = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap();
+        let Status::MaxStepsExceeded { t: tf } = tr.status else { panic!("{method:?}: {:?}", tr.status) };
+        assert_eq!(tr.stats.steps + tr.stats.rejected, 50);
+        assert!(!tr.t.is_empty() && *tr.t.last().unwrap() <= tf, "partial trajectory up to {tf}");
+    }
 }
 
 #[test]

@@ -657,27 +657,25 @@ fn clamped_free_frequencies_analytic<'py>(
     Ok(vec_to_py(py, w))
 }
 
+/// A method name ("auto", "dopri5", "radau5"; `Method::from_str`).
 pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
-    match s.to_ascii_lowercase().as_str() {
-        "dopri5" => Ok(Method::Dopri5),
-        "radau5" => Ok(Method::Radau5),
-        _ => Err(FlexError::param("method", format!("{s:?}"), "must be \"dopri5\" (explicit) or \"radau5\" (implicit, stiff)")),
-    }
+    s.parse()
 }
 
 /// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
 /// `t` (N,) (linear interpolation between samples), from (q0, qd0) (zeros by default).
 ///
 /// Returns a dict: t (M,), q (M, n), qd (M, n), tip (M, 2), energy (M,), status ("ok",
-/// "diverged", "step_size_too_small", "max_steps_exceeded"), t_fail (None when ok),
-/// stats {steps, rejected, rhs_evals, jacobian_evals, factorizations}, validity
+/// "diverged", "step_size_too_small", "max_steps_exceeded", "stiff"), t_fail (None
+/// when ok), message (None when ok), stats {steps, rejected, rhs_evals,
+/// jacobian_evals, factorizations, stiff_switches, switch_time}, validity
 /// {peak_slope (2,), peak_deflection_ratio (2,), peak_rate_ratio, within_envelope},
 /// coordinate_names, reduction. M = N unless the run ended early (partial trajectory).
 /// `envelope` = (max |slope| [rad], max |w|/L), default (0.1, 0.05) (SPEC 1.7).
 /// The integration runs with the GIL released.
 #[pyfunction]
 #[pyo3(signature = (
-    model, t, tau, q0=None, qd0=None, rtol=1e-9, atol=1e-12, method="dopri5",
+    model, t, tau, q0=None, qd0=None, rtol=1e-9, atol=1e-12, method="auto",
     max_steps=2_000_000, state_bound=1e8, envelope=None, h_max=f64::INFINITY, h_init=None
 ))]
 #[allow(clippy::too_many_arguments)]
@@ -748,8 +746,9 @@ fn simulate_open_loop<'py>(
     result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
 }
 
-/// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, stats,
-/// validity, coordinate_names, reduction.
+/// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, message
+/// (what happened and what to do, None when ok), stats, validity, coordinate_names,
+/// reduction.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn result_common<'py>(
     py: Python<'py>,
@@ -771,17 +770,16 @@ pub(crate) fn result_common<'py>(
     out.set_item("tip", rows_to_py(py, tip, 2)?)?;
     out.set_item("energy", vec_to_py(py, energy))?;
     out.set_item("status", status.as_str())?;
-    let t_fail = match status {
-        Status::Ok => None,
-        Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } => Some(t),
-    };
-    out.set_item("t_fail", t_fail)?;
+    out.set_item("t_fail", status.t_fail())?;
+    out.set_item("message", status.message())?;
     let stats = PyDict::new(py);
     stats.set_item("steps", s.steps)?;
     stats.set_item("rejected", s.rejected)?;
     stats.set_item("rhs_evals", s.rhs_evals)?;
     stats.set_item("jacobian_evals", s.jacobian_evals)?;
     stats.set_item("factorizations", s.factorizations)?;
+    stats.set_item("stiff_switches", s.stiff_switches)?;
+    stats.set_item("switch_time", s.switch_time)?;
     out.set_item("stats", stats)?;
     let validity = PyDict::new(py);
     validity.set_item("peak_slope", vec_to_py(py, v.peak_slope.to_vec()))?;

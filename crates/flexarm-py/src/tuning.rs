@@ -161,15 +161,10 @@ fn tune_cost<'py>(
         }
     }
     let tf = t_fail.unwrap_or(f64::NAN);
-    let st = match status {
-        "ok" => Status::Ok,
-        "diverged" => Status::Diverged { t: tf },
-        "step_size_too_small" => Status::StepSizeTooSmall { t: tf },
-        "max_steps_exceeded" => Status::MaxStepsExceeded { t: tf },
-        other => {
-            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\"")))
-        }
-    };
+    let st = Status::from_name(status, tf).ok_or_else(|| {
+        let names: Vec<String> = Status::NAMES.iter().map(|n| format!("{n:?}")).collect();
+        to_py(FlexError::param("status", format!("{status:?}"), format!("one of {}", names.join(", "))))
+    })?;
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };
     let r = ClosedLoopResult {
         ndof: n,

@@ -1,7 +1,11 @@
 //! Dormand–Prince 5(4): explicit 7-stage Runge–Kutta pair, first-same-as-last,
-//! local extrapolation (the 5th-order solution is propagated), PI step-size control
-//! and Shampine's 4th-order continuous extension for dense output
-//! (Hairer, Nørsett & Wanner, Solving ODEs I, II.4–II.6).
+//! local extrapolation (the 5th-order solution is propagated), PI step-size control,
+//! Shampine's 4th-order continuous extension for dense output
+//! (Hairer, Nørsett & Wanner, Solving ODEs I, II.4–II.6) and Hairer's stiffness test
+//! (Solving ODEs II, IV.2): stages 6 and 7 are both evaluated at t + h, so
+//! h·‖k7 − k6‖/‖x_new − y6‖ estimates h·|λ| of the dominant eigenvalue; near the
+//! boundary of the stability region (≈ 3.3) on many consecutive accepted steps the
+//! step size is limited by stability, i.e. the problem is stiff.
 
 use super::{eval, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
 
@@ -52,10 +56,58 @@ const FAC_MAX: f64 = 10.0;
 const BETA: f64 = 0.04;
 const EXPO1: f64 = 0.2 - BETA * 0.75;
 
+/// Stiffness test: h·|λ| above which an accepted step counts as stability-limited.
+const STIFF_HLAMBDA: f64 = 3.25;
+
+/// Hairer's stiffness counter over accepted steps: `limit` stability-limited steps
+/// (h·|λ| > threshold) without `reset` consecutive unlimited ones in between mean stiff.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StiffnessTest {
+    threshold: f64,
+    limited: usize,
+    unlimited: usize,
+}
+
+impl StiffnessTest {
+    const LIMIT: usize = 15;
+    const RESET: usize = 6;
+
+    pub(super) fn new(threshold: f64) -> Self {
+        StiffnessTest { threshold, limited: 0, unlimited: 0 }
+    }
+
+    /// Feeds one accepted step with the h·|λ| estimate h·sqrt(num/den).
+    pub(super) fn update(&mut self, h: f64, num: f64, den: f64) {
+        if den > 0.0 && h * (num / den).sqrt() > self.threshold {
+            self.unlimited = 0;
+            self.limited += 1;
+        } else {
+            self.unlimited += 1;
+            if self.unlimited == Self::RESET {
+                self.limited = 0;
+            }
+        }
+    }
+
+    pub(super) fn fired(&self) -> bool {
+        self.limited >= Self::LIMIT
+    }
+}
+
+/// (Σ (a_i − b_i)², Σ (c_i − d_i)²): the numerator and denominator of the h·|λ| estimate.
+pub(super) fn stiffness_ratio_terms(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
+    let num = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
+    let den = c.iter().zip(d).map(|(x, y)| (x - y) * (x - y)).sum();
+    (num, den)
+}
+
 /// Dormand–Prince 5(4) stepper with preallocated stages k1..k7.
 pub(super) struct Dopri5 {
     k: [Vec<f64>; 7],
     y: Vec<f64>,
+    /// Stage-6 point (at t + h), for the stiffness test.
+    y6: Vec<f64>,
+    stiffness: StiffnessTest,
     atol: f64,
     rtol: f64,
     /// Error of the last accepted step (the "I" memory of the PI controller).
@@ -68,6 +120,8 @@ impl Dopri5 {
         Dopri5 {
             k: std::array::from_fn(|_| vec![0.0; n]),
             y: vec![0.0; n],
+            y6: vec![0.0; n],
+            stiffness: StiffnessTest::new(STIFF_HLAMBDA),
             atol: opts.atol,
             rtol: opts.rtol,
             err_old: 1e-4,
@@ -85,12 +139,19 @@ impl Dopri5 {
 }
 
 impl Stepper for Dopri5 {
-    const ORDER: i32 = 4;
+    fn order(&self) -> i32 {
+        4
+    }
+
+    fn stiff(&self) -> bool {
+        self.stiffness.fired()
+    }
 
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         eval(sys, stats, t, x, &mut self.k[0]);
         self.err_old = 1e-4;
         self.last_rejected = false;
+        self.stiffness = StiffnessTest::new(STIFF_HLAMBDA);
     }
 
     fn deriv(&self) -> &[f64] {
@@ -116,6 +177,7 @@ impl Stepper for Dopri5 {
         eval(sys, stats, t + C5 * h, &self.y, &mut self.k[4]);
         self.stage_point(x, h, &[(A61, 0), (A62, 1), (A63, 2), (A64, 3), (A65, 4)]);
         eval(sys, stats, t + h, &self.y, &mut self.k[5]);
+        self.y6.copy_from_slice(&self.y);
         self.stage_point(x, h, &[(B1, 0), (B3, 2), (B4, 3), (B5, 4), (B6, 5)]);
         x_new.copy_from_slice(&self.y);
         eval(sys, stats, t + h, x_new, &mut self.k[6]);
@@ -144,6 +206,8 @@ impl Stepper for Dopri5 {
             }
             self.err_old = err.max(1e-4);
             self.last_rejected = false;
+            let (num, den) = stiffness_ratio_terms(&self.k[6], &self.k[5], x_new, &self.y6);
+            self.stiffness.update(h, num, den);
             Attempt::Accepted { h_next }
         } else {
             self.last_rejected = true;

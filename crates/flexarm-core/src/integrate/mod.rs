@@ -1,6 +1,7 @@
 //! Time integration (SPEC 4.2): an explicit adaptive Dormand–Prince 5(4) method with
-//! dense output for non-stiff reduced models and an implicit method for stiff ones,
-//! both stopping exactly at time events and output times.
+//! dense output for non-stiff reduced models, an implicit method for stiff ones and
+//! an automatic choice that starts explicit and switches to the implicit method when
+//! a stiffness test fires, all stopping exactly at time events and output times.
 //!
 //! [`integrate`] is the single driver: it splits `[t0, t_end]` at the time events,
 //! runs the chosen one-step method ([`Method`]) on each piece with adaptive step
@@ -10,10 +11,12 @@
 // Index loops mirror the formulas; `!(a >= b)` comparisons deliberately reject NaN.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+mod auto;
 mod dopri5;
 mod radau5;
 
 use crate::error::{FlexError, Result};
+use auto::Auto;
 use dopri5::Dopri5;
 use radau5::Radau5;
 
@@ -33,12 +36,49 @@ pub trait OdeSystem {
 /// One-step method used by [`integrate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// Explicit Dormand–Prince 5(4), FSAL, with 4th-order dense output. Non-stiff problems.
+    /// Starts with the explicit method and switches to `Radau5` for the rest of the run
+    /// when the explicit method's stiffness test fires (the switch is counted in
+    /// [`Stats`]). The default: never crawls on a stiff problem.
+    Auto,
+    /// Explicit Dormand–Prince 5(4), FSAL, with 4th-order dense output. Non-stiff
+    /// problems; a run that turns stiff ends with [`Status::Stiff`].
     Dopri5,
     /// Implicit Radau IIA, 3 stages, order 5 (L-stable, stiffly accurate), simplified
     /// Newton with a finite-difference Jacobian, embedded order-3 error estimate and
     /// dense output from the collocation polynomial. Stiff problems.
     Radau5,
+}
+
+impl Method {
+    /// Every method name accepted by [`Method::from_str`](std::str::FromStr), in order.
+    pub const NAMES: [&'static str; 3] = ["auto", "dopri5", "radau5"];
+
+    /// Lower-case name ("auto", "dopri5", "radau5"), the one `FromStr` parses.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Method::Auto => "auto",
+            Method::Dopri5 => "dopri5",
+            Method::Radau5 => "radau5",
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = FlexError;
+
+    /// Parses a method name (case-insensitive); the error names the field `method`.
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "auto" => Ok(Method::Auto),
+            "dopri5" => Ok(Method::Dopri5),
+            "radau5" => Ok(Method::Radau5),
+            _ => Err(FlexError::param(
+                "method",
+                format!("{s:?}"),
+                "must be \"auto\" (explicit, switching to radau5 when stiff), \"dopri5\" (explicit) or \"radau5\" (implicit, stiff)",
+            )),
+        }
+    }
 }
 
 /// Options of [`integrate`].
@@ -63,7 +103,7 @@ pub struct IntegratorOptions {
 impl Default for IntegratorOptions {
     fn default() -> Self {
         IntegratorOptions {
-            method: Method::Dopri5,
+            method: Method::Auto,
             rtol: 1e-8,
             atol: 1e-10,
             h_init: None,
@@ -122,7 +162,7 @@ impl IntegratorOptions {
 }
 
 /// Work counters of one [`integrate`] call.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stats {
     /// Accepted steps.
     pub steps: usize,
@@ -135,6 +175,10 @@ pub struct Stats {
     /// LU decompositions of the Newton matrix (Radau5: the real and the complex
     /// matrix of one step size count as one).
     pub factorizations: usize,
+    /// Switches from the explicit to the implicit method (`Method::Auto` only: 0 or 1).
+    pub stiff_switches: usize,
+    /// Time of the first such switch, `None` when the run never switched.
+    pub switch_time: Option<f64>,
 }
 
 /// How an [`integrate`] run ended. Except for `Ok`, `t` is where it stopped.
@@ -148,17 +192,61 @@ pub enum Status {
     StepSizeTooSmall { t: f64 },
     /// `max_steps` step attempts were used up.
     MaxStepsExceeded { t: f64 },
+    /// An explicit method (`Dopri5` chosen explicitly) found its step size limited by
+    /// stability rather than accuracy (Hairer's test, h·|λ| at the boundary of the
+    /// stability region for 15 accepted steps): the problem is stiff there.
+    Stiff { t: f64 },
 }
 
 impl Status {
-    /// Stable lower-case name ("ok", "diverged", "step_size_too_small", "max_steps_exceeded").
+    /// Every status name, in the order of the variants.
+    pub const NAMES: [&'static str; 5] = ["ok", "diverged", "step_size_too_small", "max_steps_exceeded", "stiff"];
+
+    /// Stable lower-case name ("ok", "diverged", "step_size_too_small",
+    /// "max_steps_exceeded", "stiff").
     pub fn as_str(&self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::Diverged { .. } => "diverged",
             Status::StepSizeTooSmall { .. } => "step_size_too_small",
             Status::MaxStepsExceeded { .. } => "max_steps_exceeded",
+            Status::Stiff { .. } => "stiff",
         }
+    }
+
+    /// The time where the run stopped, `None` for `Ok`.
+    pub fn t_fail(&self) -> Option<f64> {
+        match *self {
+            Status::Ok => None,
+            Status::Diverged { t } | Status::StepSizeTooSmall { t } | Status::MaxStepsExceeded { t } | Status::Stiff { t } => Some(t),
+        }
+    }
+
+    /// The status with its stopping time `t` (`Ok` ignores `t`): the inverse of
+    /// ([`as_str`](Self::as_str), [`t_fail`](Self::t_fail)). `None` for an unknown name.
+    pub fn from_name(name: &str, t: f64) -> Option<Status> {
+        Some(match name {
+            "ok" => Status::Ok,
+            "diverged" => Status::Diverged { t },
+            "step_size_too_small" => Status::StepSizeTooSmall { t },
+            "max_steps_exceeded" => Status::MaxStepsExceeded { t },
+            "stiff" => Status::Stiff { t },
+            _ => return None,
+        })
+    }
+
+    /// One sentence on what happened and what to do, `None` for `Ok`.
+    pub fn message(&self) -> Option<String> {
+        Some(match *self {
+            Status::Ok => return None,
+            Status::Diverged { t } => format!("the state became non-finite or exceeded state_bound at t = {t}"),
+            Status::StepSizeTooSmall { t } => format!("the step size fell below 1e-14·|t| at t = {t} (a singularity or a discontinuity the integrator cannot pass)"),
+            Status::MaxStepsExceeded { t } => format!("max_steps was used up at t = {t}; raise max_steps or loosen rtol/atol"),
+            Status::Stiff { t } => format!(
+                "the problem turned stiff at t = {t}: the explicit method's step size is limited by stability, not accuracy; \
+                 use method='auto' (switches to radau5 by itself) or method='radau5'"
+            ),
+        })
     }
 }
 
@@ -174,7 +262,12 @@ enum Attempt {
 /// the constructor; no method allocates.
 trait Stepper {
     /// Order used for the initial step-size estimate (exponent 1/(order+1)).
-    const ORDER: i32;
+    fn order(&self) -> i32;
+    /// True when the stepper's stiffness test has fired (explicit methods; checked by
+    /// the driver after every accepted step).
+    fn stiff(&self) -> bool {
+        false
+    }
     /// Fresh start at (t, x) (initial point or just after an event): evaluates
     /// f(t, x) and forgets all history (FSAL stage, Jacobian, step-size memory).
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats);
@@ -301,6 +394,16 @@ pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     check_sorted("t_out", t_out, Some(t0))?;
     check_sorted("events", events, None)?;
     let result = match opts.method {
+        Method::Auto => drive(
+            &mut Auto::new(Dopri5::new(n, opts), Radau5::new(n, opts)),
+            sys,
+            t0,
+            x0,
+            t_out,
+            events,
+            opts,
+            record,
+        ),
         Method::Dopri5 => drive(
             &mut Dopri5::new(n, opts),
             sys,
@@ -412,7 +515,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                 t,
                 &x,
                 stepper.deriv(),
-                M::ORDER,
+                stepper.order(),
                 tb - t,
                 opts,
                 &mut x_out,
@@ -421,6 +524,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
             ),
         };
         while t < tb {
+            // Checks before every step attempt (budget).
             if stats.steps + stats.rejected >= opts.max_steps {
                 return (Status::MaxStepsExceeded { t }, stats);
             }
@@ -457,6 +561,9 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                     std::mem::swap(&mut x, &mut x_new);
                     t = t_new;
                     h = h_next;
+                    if stepper.stiff() {
+                        return (Status::Stiff { t }, stats);
+                    }
                 }
             }
         }

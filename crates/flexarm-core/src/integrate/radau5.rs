@@ -519,7 +519,9 @@ impl Radau5 {
 }
 
 impl Stepper for Radau5 {
-    const ORDER: i32 = 3;
+    fn order(&self) -> i32 {
+        3
+    }
 
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         eval(sys, stats, t, x, &mut self.f0);
@@ -747,8 +749,8 @@ mod tests {
         }
     }
 
-    /// Returns (max error of the slow part a, b, u, v; max |p|, |q|/1e5; stats).
-    fn run_stiff(method: Method) -> (f64, f64, Stats) {
+    /// Returns (status, max error of the slow part a, b, u, v; max |p|, |q|/1e5; stats).
+    fn run_stiff(method: Method) -> (Status, f64, f64, Stats) {
         let mut sys = StiffLinear::new();
         let mut y0 = [0.0; 6];
         sys.apply(&[1.0, 2.0, 0.0, 0.0, 1.0, 0.0], &mut y0);
@@ -770,35 +772,25 @@ mod tests {
             fast = fast.max(z[2].abs()).max(z[3].abs() / 1e5);
         })
         .unwrap();
-        assert_eq!(status, Status::Ok);
-        (slow, fast, stats)
+        (status, slow, fast, stats)
     }
 
     #[test]
-    fn stiff_linear_system_radau_needs_few_steps_dopri_many() {
-        let (slow_r, fast_r, radau) = run_stiff(Method::Radau5);
-        let (slow_d, fast_d, dopri) = run_stiff(Method::Dopri5);
-        eprintln!(
-            "stiff linear on [0, 2]: radau5 {radau:?} slow err {slow_r:.2e} fast {fast_r:.1e}"
-        );
-        eprintln!(
-            "stiff linear on [0, 2]: dopri5 {dopri:?} slow err {slow_d:.2e} fast {fast_d:.1e}"
-        );
-        assert!(
-            slow_r < 1e-5 && slow_d < 1e-5,
-            "slow-part errors {slow_r} {slow_d}"
-        );
-        assert!(
-            fast_r < 1e-9 && fast_d < 1e-6,
-            "fast mode must stay at rounding level: {fast_r} {fast_d}"
-        );
+    fn stiff_linear_system_radau_and_auto_need_few_steps_dopri_stops_as_stiff() {
+        let (st_r, slow_r, fast_r, radau) = run_stiff(Method::Radau5);
+        let (st_a, slow_a, fast_a, auto) = run_stiff(Method::Auto);
+        let (st_d, _, _, dopri) = run_stiff(Method::Dopri5);
+        eprintln!("stiff linear on [0, 2]: radau5 {radau:?} slow err {slow_r:.2e} fast {fast_r:.1e}");
+        eprintln!("stiff linear on [0, 2]: auto {auto:?} slow err {slow_a:.2e} fast {fast_a:.1e}");
+        assert_eq!((st_r, st_a), (Status::Ok, Status::Ok));
+        assert!(slow_r < 1e-5 && slow_a < 1e-5, "slow-part errors {slow_r} {slow_a}");
+        assert!(fast_r < 1e-9 && fast_a < 1e-6, "fast mode must stay at rounding level: {fast_r} {fast_a}");
         assert!(radau.steps < 200, "radau steps {}", radau.steps);
-        assert!(
-            dopri.steps > 1000 * radau.steps,
-            "dopri {} vs radau {}",
-            dopri.steps,
-            radau.steps
-        );
+        assert_eq!(auto.stiff_switches, 1);
+        assert!(auto.steps < 300, "auto steps {}", auto.steps);
+        // Stability alone bounds an explicit step by 3.3/1e5 s: 6e4 steps on [0, 2].
+        assert!(matches!(st_d, Status::Stiff { .. }), "{st_d:?}");
+        assert!(dopri.steps < 300, "dopri stopped after {} steps", dopri.steps);
     }
 
     /// Robertson's chemical kinetics (Hairer & Wanner II, IV.1).
