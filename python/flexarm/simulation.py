@@ -83,10 +83,18 @@ def simulate_open_loop(
     envelope: Sequence[float] = (0.1, 0.05),
     h_max: float = float("inf"),
     h_init: Optional[float] = None,
+    interp: str = "cubic",
 ) -> OpenLoopResult:
     """Integrates ``model`` under joint torques ``tau`` (N, 2) [N m] sampled on the
-    strictly increasing output grid ``t`` (N,) [s] (linear interpolation between
-    samples), from ``q0``/``qd0`` (zeros by default).
+    strictly increasing output grid ``t`` (N,) [s], from ``q0``/``qd0`` (zeros by
+    default).
+
+    ``interp`` says how the samples are joined, with the names of
+    ``scipy.interpolate.interp1d``'s ``kind``: "cubic" (default; the C² not-a-knot
+    spline of ``scipy.interpolate.CubicSpline``, no kinks for the integrator to
+    resolve), "linear" or "previous" (zero-order hold, τ(t) = τ_k on [t_k, t_k+1)).
+    For the last two every sample time is a breakpoint: the integrator stops there,
+    so the piecewise input is integrated exactly.
 
     ``method`` is "auto" (default: explicit Dormand–Prince, switching to radau5 for
     the rest of the run when its stiffness test fires, see ``stats``), "dopri5"
@@ -110,6 +118,7 @@ def simulate_open_loop(
         envelope=tuple(envelope),
         h_max=h_max,
         h_init=h_init,
+        interp=interp,
     )
     q = r["q"]
     return OpenLoopResult(

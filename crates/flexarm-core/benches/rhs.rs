@@ -14,7 +14,8 @@ use flexarm_core::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method};
 use flexarm_core::model::ArmModel;
 use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::{simulate_open_loop, ValidityEnvelope};
+use flexarm_core::input::{Interp, SampledTorque};
+use flexarm_core::simulate::{simulate_open_loop, Torques, ValidityEnvelope};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -71,7 +72,7 @@ fn pulse_run() -> (Vec<f64>, Vec<[f64; 2]>) {
 /// Final state (q, q̇) of the 2 s open-loop run.
 fn final_state(model: &ArmModel, opts: &IntegratorOptions) -> (Vec<f64>, Vec<f64>) {
     let (t, tau) = pulse_run();
-    let tr = simulate_open_loop(model, &t, &tau, None, None, opts, ValidityEnvelope::default()).unwrap();
+    let tr = simulate_open_loop(model, &t, Torques::Sampled(SampledTorque::new(&t, &tau, Interp::Linear).unwrap()), None, None, opts, ValidityEnvelope::default()).unwrap();
     let n = model.ndof();
     let k = t.len() - 1;
     (tr.q[k * n..(k + 1) * n].to_vec(), tr.qd[k * n..(k + 1) * n].to_vec())
@@ -85,7 +86,7 @@ fn run_time(model: &ArmModel, opts: &IntegratorOptions, reps: usize) -> (f64, fl
     let mut last = None;
     for _ in 0..reps {
         let t0 = Instant::now();
-        let tr = simulate_open_loop(model, &t, &tau, None, None, opts, ValidityEnvelope::default()).unwrap();
+        let tr = simulate_open_loop(model, &t, Torques::Sampled(SampledTorque::new(&t, &tau, Interp::Linear).unwrap()), None, None, opts, ValidityEnvelope::default()).unwrap();
         times.push(t0.elapsed().as_secs_f64());
         last = Some((tr.stats, tr.status.as_str()));
     }

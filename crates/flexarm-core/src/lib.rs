@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod fem;
+pub mod input;
 pub mod model;
 pub mod params;
 pub mod quadrature;

@@ -1,8 +1,10 @@
-//! Running the arm model in time: the open-loop system, the trajectory recorder
-//! with the validity monitor of SPEC 1.7, and the stiffness guard of SPEC 4.2.
+//! Running the arm model in time: the open-loop system (sampled or analytic torques,
+//! [`Torques`]), the trajectory recorder with the validity monitor of SPEC 1.7, and the
+//! stiffness guard of SPEC 4.2.
 
 use crate::basis::Reduction;
 use crate::error::{FlexError, Result};
+use crate::input::SampledTorque;
 use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
 use crate::model::{ArmData, ArmModel};
 
@@ -173,29 +175,29 @@ pub fn initial_state(model: &ArmModel, field: &str, v: Option<&[f64]>) -> Result
     }
 }
 
-/// Open-loop arm driven by joint torques interpolated linearly between samples
-/// (held constant outside the sample times). State x = (q, q̇).
+/// Joint torques of an open-loop run.
+pub enum Torques<'a> {
+    /// Samples with their interpolant; linear and held inputs stop the integrator at
+    /// every interior sample time (time events), the C² spline does not.
+    Sampled(SampledTorque),
+    /// An analytic τ(t).
+    Function(&'a dyn Fn(f64) -> [f64; 2]),
+}
+
+impl Torques<'_> {
+    fn value(&self, t: f64) -> [f64; 2] {
+        match self {
+            Torques::Sampled(s) => s.value(t),
+            Torques::Function(f) => f(t),
+        }
+    }
+}
+
+/// Open-loop arm under joint torques τ(t). State x = (q, q̇).
 struct OpenLoop<'a> {
     model: &'a ArmModel,
     data: ArmData,
-    t: &'a [f64],
-    tau: &'a [[f64; 2]],
-}
-
-impl OpenLoop<'_> {
-    fn torque(&self, t: f64) -> [f64; 2] {
-        let ts = self.t;
-        let k = ts.partition_point(|&s| s <= t);
-        if k == 0 {
-            return self.tau[0];
-        }
-        if k == ts.len() {
-            return self.tau[ts.len() - 1];
-        }
-        let s = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
-        let (a, b) = (self.tau[k - 1], self.tau[k]);
-        [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]
-    }
+    torques: Torques<'a>,
 }
 
 impl OdeSystem for OpenLoop<'_> {
@@ -205,7 +207,7 @@ impl OdeSystem for OpenLoop<'_> {
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
         let n = self.model.ndof();
-        let tau = self.torque(t);
+        let tau = self.torques.value(t);
         let (q, qd) = x.split_at(n);
         dx[..n].copy_from_slice(qd);
         match self.model.accel_into(&mut self.data, q, qd, tau) {
@@ -213,14 +215,21 @@ impl OdeSystem for OpenLoop<'_> {
             Err(_) => dx[n..].fill(f64::NAN), // non-SPD mass matrix: the run diverges
         }
     }
+
+    /// Event k is the interior sample time t_{k+1} of a piecewise input.
+    fn event(&mut self, index: usize, _t: f64, _x: &mut [f64]) {
+        if let Torques::Sampled(s) = &mut self.torques {
+            s.set_segment(index + 1);
+        }
+    }
 }
 
-/// Integrates the arm under sampled joint torques `tau` (N × 2, one row per `t`),
-/// recording on the grid `t`. Returns the trajectory with status and statistics.
+/// Integrates the arm under the joint torques `torques`, recording on the grid `t`
+/// (N ≥ 2, strictly increasing). Returns the trajectory with status and statistics.
 pub fn simulate_open_loop(
     model: &ArmModel,
     t: &[f64],
-    tau: &[[f64; 2]],
+    torques: Torques<'_>,
     q0: Option<&[f64]>,
     qd0: Option<&[f64]>,
     opts: &IntegratorOptions,
@@ -232,21 +241,19 @@ pub fn simulate_open_loop(
     if t.iter().any(|x| !x.is_finite()) || t.windows(2).any(|w| w[1] <= w[0]) {
         return Err(FlexError::param("t", "grid", "must be finite and strictly increasing"));
     }
-    if tau.len() != t.len() {
-        return Err(FlexError::shape("tau", format!("({}, 2)", tau.len()), format!("({}, 2)", t.len())));
-    }
-    if tau.iter().flatten().any(|x| !x.is_finite()) {
-        return Err(FlexError::param("tau", "samples", "must be finite"));
-    }
     opts.validate()?;
     check_stiffness(model, opts, t[t.len() - 1] - t[0])?;
     let n = model.ndof();
     let mut x0 = initial_state(model, "q0", q0)?;
     x0.extend(initial_state(model, "qd0", qd0)?);
-    let mut sys = OpenLoop { model, data: model.data(), t, tau };
+    let events = match &torques {
+        Torques::Sampled(s) => s.breakpoints().to_vec(),
+        Torques::Function(_) => Vec::new(),
+    };
+    let mut sys = OpenLoop { model, data: model.data(), torques };
     let mut rec = Recorder::new(model, envelope, t.len())?;
     let mut energy_data = model.data();
-    let (status, stats) = integrate(&mut sys, t[0], &x0, t, &[], opts, |_, ti, x| {
+    let (status, stats) = integrate(&mut sys, t[0], &x0, t, &events, opts, |_, ti, x| {
         rec.push(model, &mut energy_data, ti, &x[..n], &x[n..]);
     })?;
     Ok(rec.finish(status, stats))

@@ -4,7 +4,8 @@ use flexarm_core::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
 use flexarm_core::model::ArmModel;
 use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, ValidityEnvelope};
+use flexarm_core::input::{Interp, SampledTorque};
+use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 
 fn frictionless() -> ArmParams {
@@ -41,9 +42,13 @@ fn deflected_start(m: &ArmModel) -> Vec<f64> {
     q
 }
 
+/// Linearly interpolated samples.
+fn linear(t: &[f64], tau: &[[f64; 2]]) -> Torques<'static> {
+    Torques::Sampled(SampledTorque::new(t, tau, Interp::Linear).unwrap())
+}
+
 fn run(m: &ArmModel, t: &[f64], tau: &dyn Fn(f64) -> [f64; 2], q0: Option<&[f64]>, o: &IntegratorOptions) -> ArmTrajectory {
-    let samples: Vec<[f64; 2]> = t.iter().map(|&s| tau(s)).collect();
-    let tr = simulate_open_loop(m, t, &samples, q0, None, o, ValidityEnvelope::default()).unwrap();
+    let tr = simulate_open_loop(m, t, Torques::Function(tau), q0, None, o, ValidityEnvelope::default()).unwrap();
     assert_eq!(tr.status, Status::Ok, "{:?}", tr.status);
     tr
 }
@@ -162,7 +167,7 @@ fn reductions_agree_on_a_slow_manoeuvre() {
     // cannot carry link 1's end load, SPEC 1.5), cb(3,3) 1.8e-7.
     for (red, tol) in [("paper", 5e-5), ("modal(3,3)", 1.5e-3), ("cb(3,3)", 1e-6)] {
         let m = ArmModel::new(frictionless(), red.parse().unwrap()).unwrap();
-        let tr = run(&m, &t, &tau, None, &opts(Method::Dopri5, 1e-9, 1e-12));
+        let tr = run(&m, &t, &tau, None, &opts(Method::Auto, 1e-9, 1e-12));
         let n = m.ndof();
         let mut err = 0.0f64;
         let mut tip_err = 0.0f64;
@@ -184,7 +189,7 @@ fn explicit_method_refuses_the_full_model() {
     let t = grid(5.0, 11);
     let tau = vec![[0.0, 0.0]; 11];
     let o = IntegratorOptions { method: Method::Dopri5, ..Default::default() };
-    let err = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap_err();
+    let err = simulate_open_loop(&m, &t, linear(&t, &tau), None, None, &o, ValidityEnvelope::default()).unwrap_err();
     assert!(matches!(err, FlexError::Unsupported(_)));
     let msg = err.to_string();
     assert!(msg.contains("radau5") && msg.contains("'auto'") && msg.contains("'paper'"), "{msg}");
@@ -200,7 +205,7 @@ fn small_max_steps_is_not_refused_as_stiff() {
     let tau = vec![[0.01, 0.0]; t.len()];
     for method in [Method::Dopri5, Method::Auto] {
         let o = IntegratorOptions { method, max_steps: 50, ..Default::default() };
-        let tr = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap();
+        let tr = simulate_open_loop(&m, &t, linear(&t, &tau), None, None, &o, ValidityEnvelope::default()).unwrap();
         let Status::MaxStepsExceeded { t: tf } = tr.status else { panic!("{method:?}: {:?}", tr.status) };
         assert_eq!(tr.stats.steps + tr.stats.rejected, 50);
         assert!(!tr.t.is_empty() && *tr.t.last().unwrap() <= tf, "partial trajectory up to {tf}");
@@ -213,7 +218,7 @@ fn runaway_torque_returns_partial_trajectory_as_diverged() {
     let t = grid(2.0, 201);
     let tau: Vec<[f64; 2]> = t.iter().map(|&s| [1e4 * s, -1e4 * s]).collect();
     let o = IntegratorOptions { state_bound: 1e4, ..Default::default() };
-    let tr = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap();
+    let tr = simulate_open_loop(&m, &t, linear(&t, &tau), None, None, &o, ValidityEnvelope::default()).unwrap();
     match tr.status {
         Status::Diverged { t: td } => {
             assert!(td < 2.0 && !tr.t.is_empty() && *tr.t.last().unwrap() <= td);
@@ -229,14 +234,14 @@ fn bad_inputs_are_rejected_with_the_field_named() {
     let m = ArmModel::new(ArmParams::default(), Reduction::Paper).unwrap();
     let t = grid(1.0, 5);
     let ok_tau = vec![[0.0, 0.0]; 5];
-    let e = simulate_open_loop(&m, &t, &ok_tau[..3], None, None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
+    let e = SampledTorque::new(&t, &ok_tau[..3], Interp::Cubic).unwrap_err();
     assert!(e.to_string().contains("tau"), "{e}");
-    let e = simulate_open_loop(&m, &t, &ok_tau, Some(&[0.0; 4]), None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
+    let e = simulate_open_loop(&m, &t, linear(&t, &ok_tau), Some(&[0.0; 4]), None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
     assert!(e.to_string().contains("q0"), "{e}");
-    let e = simulate_open_loop(&m, &[0.0, 1.0, 0.5], &ok_tau[..3], None, None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
+    let e = simulate_open_loop(&m, &[0.0, 1.0, 0.5], linear(&t[..3], &ok_tau[..3]), None, None, &IntegratorOptions::default(), ValidityEnvelope::default()).unwrap_err();
     assert!(e.to_string().contains("`t`"), "{e}");
     let o = IntegratorOptions { rtol: -1.0, ..Default::default() };
-    let e = simulate_open_loop(&m, &t, &ok_tau, None, None, &o, ValidityEnvelope::default()).unwrap_err();
+    let e = simulate_open_loop(&m, &t, linear(&t, &ok_tau), None, None, &o, ValidityEnvelope::default()).unwrap_err();
     assert!(e.to_string().contains("rtol"), "{e}");
     let e = ArmModel::new(ArmParams { area: 0.0, ..Default::default() }, Reduction::Paper).unwrap_err();
     assert!(e.to_string().contains("area"), "{e}");

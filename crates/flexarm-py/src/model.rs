@@ -19,7 +19,8 @@ use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::params::{ArmParams, Damping};
-use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, ValidityEnvelope};
+use flexarm_core::input::{Interp, SampledTorque};
+use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
@@ -663,7 +664,9 @@ pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
 }
 
 /// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
-/// `t` (N,) (linear interpolation between samples), from (q0, qd0) (zeros by default).
+/// `t` (N,), interpolated by `interp` ("cubic": C² not-a-knot spline, "linear",
+/// "previous": zero-order hold; the last two stop the integrator at every sample), from
+/// (q0, qd0) (zeros by default).
 ///
 /// Returns a dict: t (M,), q (M, n), qd (M, n), tip (M, 2), energy (M,), status ("ok",
 /// "diverged", "step_size_too_small", "max_steps_exceeded", "stiff"), t_fail (None
@@ -676,7 +679,8 @@ pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
 #[pyfunction]
 #[pyo3(signature = (
     model, t, tau, q0=None, qd0=None, rtol=1e-9, atol=1e-12, method="auto",
-    max_steps=2_000_000, state_bound=1e8, envelope=None, h_max=f64::INFINITY, h_init=None
+    max_steps=2_000_000, state_bound=1e8, envelope=None, h_max=f64::INFINITY, h_init=None,
+    interp="cubic"
 ))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_open_loop<'py>(
@@ -694,6 +698,7 @@ fn simulate_open_loop<'py>(
     envelope: Option<&Bound<'py, PyAny>>,
     h_max: f64,
     h_init: Option<f64>,
+    interp: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = model
         .cast::<PyArmModel>()
@@ -739,8 +744,9 @@ fn simulate_open_loop<'py>(
         state_bound,
     };
 
+    let sampled = SampledTorque::new(&t_vec, &tau_vec, interp.parse::<Interp>().py_err()?).py_err()?;
     let traj = py
-        .detach(|| core_simulate_open_loop(&model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope))
+        .detach(|| core_simulate_open_loop(&model, &t_vec, Torques::Sampled(sampled), q0.as_deref(), qd0.as_deref(), &opts, envelope))
         .py_err()?;
 
     result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
