@@ -5,8 +5,9 @@
 use crate::basis::Reduction;
 use crate::error::{FlexError, Result};
 use crate::input::SampledTorque;
-use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
-use crate::model::{ArmData, ArmModel};
+use crate::integrate::{fd_delta, integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
+use crate::model::{solve_spd, ArmData, ArmModel};
+use nalgebra::DMatrix;
 
 /// Small-deflection envelope (SPEC 1.7): a run whose peaks exceed it is flagged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,6 +199,17 @@ struct OpenLoop<'a> {
     model: &'a ArmModel,
     data: ArmData,
     torques: Torques<'a>,
+    /// Jacobian workspace: [K | C] → M⁻¹[K | C] (n × 2n), a perturbed state and its f.
+    minv_kc: DMatrix<f64>,
+    xp: Vec<f64>,
+    fp: Vec<f64>,
+}
+
+impl<'a> OpenLoop<'a> {
+    fn new(model: &'a ArmModel, torques: Torques<'a>) -> Self {
+        let n = model.ndof();
+        OpenLoop { model, data: model.data(), torques, minv_kc: DMatrix::zeros(n, 2 * n), xp: vec![0.0; 2 * n], fp: vec![0.0; 2 * n] }
+    }
 }
 
 impl OdeSystem for OpenLoop<'_> {
@@ -214,6 +226,47 @@ impl OdeSystem for OpenLoop<'_> {
             Ok(()) => dx[n..].copy_from_slice(self.data.rhs.as_slice()),
             Err(_) => dx[n..].fill(f64::NAN), // non-SPD mass matrix: the run diverges
         }
+    }
+
+    /// J = [[0, I], [−M⁻¹K, −M⁻¹C]] for the flexible columns, the stiff part of
+    /// q̈ = M⁻¹(Bτ − h − Kq − Cq̇ − B f(θ̇)) (the q- and q̇-dependence of M and h through
+    /// the small flexible coordinates is dropped), and finite differences for the four
+    /// joint columns θ, θ̇, where M(q), h and the friction f(θ̇) vary. 4 RHS evaluations
+    /// and one Cholesky factorisation instead of 2n evaluations.
+    fn jacobian(&mut self, t: f64, x: &[f64], f0: &[f64], jac: &mut [f64]) -> Option<usize> {
+        let n = self.model.ndof();
+        let nx = 2 * n;
+        let (q, qd) = x.split_at(n);
+        self.model.compute_dynamics(&mut self.data, q, qd);
+        self.minv_kc.columns_mut(0, n).copy_from(self.model.stiffness());
+        self.minv_kc.columns_mut(n, n).copy_from(self.model.damping());
+        if solve_spd(&mut self.data.mass, &mut self.data.rhs, Some(&mut self.minv_kc)).is_err() {
+            return None;
+        }
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[i + (n + i) * nx] = 1.0;
+        }
+        for j in 0..nx {
+            for i in 0..n {
+                jac[n + i + j * nx] = -self.minv_kc[(i, j)];
+            }
+        }
+        self.xp.copy_from_slice(x);
+        for j in [0, 1, n, n + 1] {
+            let delta = fd_delta(x[j]);
+            self.xp[j] = x[j] + delta;
+            let mut fp = std::mem::take(&mut self.fp);
+            let xp = std::mem::take(&mut self.xp);
+            self.rhs(t, &xp, &mut fp);
+            self.xp = xp;
+            for i in n..nx {
+                jac[i + j * nx] = (fp[i] - f0[i]) / delta;
+            }
+            self.fp = fp;
+            self.xp[j] = x[j];
+        }
+        Some(4)
     }
 
     /// Event k is the interior sample time t_{k+1} of a piecewise input.
@@ -250,11 +303,54 @@ pub fn simulate_open_loop(
         Torques::Sampled(s) => s.breakpoints().to_vec(),
         Torques::Function(_) => Vec::new(),
     };
-    let mut sys = OpenLoop { model, data: model.data(), torques };
+    let mut sys = OpenLoop::new(model, torques);
     let mut rec = Recorder::new(model, envelope, t.len())?;
     let mut energy_data = model.data();
     let (status, stats) = integrate(&mut sys, t[0], &x0, t, &events, opts, |_, ti, x| {
         rec.push(model, &mut energy_data, ti, &x[..n], &x[n..]);
     })?;
     Ok(rec.finish(status, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::Reduction;
+    use crate::params::{ArmParams, Damping};
+
+    /// The structured Jacobian against central differences at an undeflected state at
+    /// rest with τ = 0, where the dropped terms vanish exactly (h is quadratic in q̇ and
+    /// M⁻¹(Bτ − h − Kq) = 0): −M⁻¹K and −M⁻¹C are then the true flexible columns.
+    #[test]
+    fn structured_jacobian_is_exact_where_the_dropped_terms_vanish() {
+        let p = ArmParams { damping: Damping::Rayleigh { alpha: 0.0, beta: 1e-4 }, coulomb_friction: 0.0, ..ArmParams::default() };
+        let m = ArmModel::new(p, Reduction::CraigBampton(3, 3)).unwrap();
+        let n = m.ndof();
+        let x: Vec<f64> = (0..2 * n).map(|i| if i < 2 { 0.3 + 0.2 * i as f64 } else { 0.0 }).collect();
+        let f = |_: f64| [0.0, 0.0];
+        let mut sys = OpenLoop::new(&m, Torques::Function(&f));
+        let nx = 2 * n;
+        let mut f0 = vec![0.0; nx];
+        sys.rhs(0.3, &x, &mut f0);
+        let mut jac = vec![0.0; nx * nx];
+        assert_eq!(sys.jacobian(0.3, &x, &f0, &mut jac), Some(4));
+        let (mut xp, mut fp) = (x.clone(), vec![0.0; nx]);
+        let mut worst = 0.0f64;
+        for j in 0..nx {
+            // Central differences as the independent reference.
+            let d = 1e-6 * x[j].abs().max(1e-3);
+            xp[j] = x[j] + d;
+            sys.rhs(0.3, &xp, &mut fp);
+            let fplus = fp.clone();
+            xp[j] = x[j] - d;
+            sys.rhs(0.3, &xp, &mut fp);
+            xp[j] = x[j];
+            let col_scale = (0..nx).map(|i| ((fplus[i] - fp[i]) / (2.0 * d)).abs()).fold(1.0, f64::max);
+            for i in 0..nx {
+                let fd = (fplus[i] - fp[i]) / (2.0 * d);
+                worst = worst.max((jac[i + j * nx] - fd).abs() / col_scale);
+            }
+        }
+        assert!(worst < 1e-6, "relative column error {worst:e}");
+    }
 }

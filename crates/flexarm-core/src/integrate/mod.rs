@@ -31,6 +31,20 @@ pub trait OdeSystem {
     /// the `events` slice given to [`integrate`]) exactly at time `t`. The system
     /// switches its discrete mode here; it may also modify the state `x`.
     fn event(&mut self, _index: usize, _t: f64, _x: &mut [f64]) {}
+    /// Optionally writes an approximation of ∂f/∂x at (t, x) (`f0` = f(t, x)) into the
+    /// column-major n × n `jac` and returns the number of right-hand-side evaluations it
+    /// used. `None` (the default): Radau5 uses finite differences (n evaluations). An
+    /// approximation suffices: it only drives simplified Newton, the error control keeps
+    /// the accuracy.
+    fn jacobian(&mut self, _t: f64, _x: &[f64], _f0: &[f64], _jac: &mut [f64]) -> Option<usize> {
+        None
+    }
+}
+
+/// Finite-difference increment for a state component of value `x`:
+/// δ = sqrt(ε·max(1e-5, |x|)).
+pub fn fd_delta(x: f64) -> f64 {
+    (f64::EPSILON * x.abs().max(1e-5)).sqrt()
 }
 
 /// One-step method used by [`integrate`].

@@ -2,8 +2,9 @@
 //! for stiff systems, following the design of Hairer & Wanner's RADAU5 (Solving
 //! ODEs II, IV.8):
 //!
-//! * stage increments Z = h (A ⊗ I) F(x + Z) solved by simplified Newton with a
-//!   finite-difference Jacobian J; the Newton matrix h⁻¹A⁻¹ ⊗ I − I ⊗ J is
+//! * stage increments Z = h (A ⊗ I) F(x + Z) solved by simplified Newton with the
+//!   system's own approximate Jacobian J ([`OdeSystem::jacobian`]) or a
+//!   finite-difference one; the Newton matrix h⁻¹A⁻¹ ⊗ I − I ⊗ J is
 //!   block-diagonalised by the eigenvectors of A⁻¹ into one real n×n system
 //!   (γ/h − J) and one complex n×n system ((α + iβ)/h − J);
 //! * J is reused across steps while Newton contracts fast (rate ≤ 0.1) and the LU
@@ -11,8 +12,8 @@
 //!   LU factors) when the controller proposes an increase by a factor in [1, 1.2]
 //!   (Hairer–Wanner's QUOT1/QUOT2 rule);
 //! * second-order structure (Hairer–Wanner's M1 = M2 option, detected here from J):
-//!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of the
-//!   finite-difference J are exactly e_{i+m}ᵀ, as for x = (q, q̇, …) — the linear
+//!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of J are
+//!   exactly e_{i+m}ᵀ, as for x = (q, q̇, …) — the linear
 //!   systems (σ − J) u = r are condensed to the last n − m unknowns (u_i = (r_i +
 //!   u_{i+m})/σ for i < m), so each LU works on an (n − m)² matrix instead of n²
 //!   (8× fewer flops for x = (q, q̇));
@@ -29,7 +30,7 @@
 //! oscillation whose amplitude matters at the requested tolerance is resolved
 //! step by step, like an explicit method would (at a higher cost per step).
 
-use super::{eval, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
+use super::{eval, fd_delta, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
 use nalgebra::{Complex, ComplexField, Matrix3, Vector3};
 
 /// Maximum Newton iterations per step.
@@ -345,18 +346,23 @@ impl Radau5 {
         }
     }
 
-    /// J_ij ≈ (f_i(x + δ_j e_j) − f_i(x))/δ_j with δ_j = sqrt(ε·max(1e-5, |x_j|)).
+    /// J from the system's own approximation ([`OdeSystem::jacobian`]) or by finite
+    /// differences J_ij ≈ (f_i(x + δ_j e_j) − f_i(x))/δ_j, δ_j = [`fd_delta`](x_j).
     fn jacobian<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         let n = self.n;
-        self.tmp.copy_from_slice(x);
-        for j in 0..n {
-            let delta = (f64::EPSILON * x[j].abs().max(1e-5)).sqrt();
-            self.tmp[j] = x[j] + delta;
-            eval(sys, stats, t, &self.tmp, &mut self.ftmp);
-            for i in 0..n {
-                self.jac[i + j * n] = (self.ftmp[i] - self.f0[i]) / delta;
+        if let Some(evals) = sys.jacobian(t, x, &self.f0, &mut self.jac) {
+            stats.rhs_evals += evals;
+        } else {
+            self.tmp.copy_from_slice(x);
+            for j in 0..n {
+                let delta = fd_delta(x[j]);
+                self.tmp[j] = x[j] + delta;
+                eval(sys, stats, t, &self.tmp, &mut self.ftmp);
+                for i in 0..n {
+                    self.jac[i + j * n] = (self.ftmp[i] - self.f0[i]) / delta;
+                }
+                self.tmp[j] = x[j];
             }
-            self.tmp[j] = x[j];
         }
         stats.jacobian_evals += 1;
         self.m2 = second_order_shift(&self.jac, n);
