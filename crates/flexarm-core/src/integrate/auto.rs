@@ -149,33 +149,6 @@ mod tests {
         assert!(status.message().unwrap().contains("method='auto'"));
     }
 
-    /// Van der Pol, ẍ = μ(1 − x²)ẋ − x, μ = 1000 (stiff on its slow branches).
-    struct VanDerPol;
-
-    impl OdeSystem for VanDerPol {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-            dy[0] = y[1];
-            dy[1] = 1000.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
-        }
-    }
-
-    #[test]
-    fn auto_on_van_der_pol_mu_1000_matches_the_reference() {
-        let o = IntegratorOptions { rtol: 1e-8, atol: 1e-8, ..Default::default() };
-        assert_eq!(o.method, Method::Auto, "auto is the default");
-        let mut y = vec![];
-        let (status, stats) = integrate(&mut VanDerPol, 0.0, &[2.0, 0.0], &[2000.0], &[], &o, |_, _, x| y = x.to_vec()).unwrap();
-        assert_eq!(status, Status::Ok);
-        assert_eq!(stats.stiff_switches, 1);
-        // Reference at t = 2000 (= the scaled ε = 1e-6 problem at t = 2, Hairer & Wanner).
-        assert!((y[0] - 1.7061677321708557).abs() < 1e-5, "{}", y[0]);
-        assert!((y[1] + 0.000892809701024391).abs() < 5e-8, "{}", y[1]);
-        assert!(stats.steps < 5000, "{stats:?}");
-    }
-
     /// Kepler orbit, eccentricity 0.5 (non-stiff, varying step sizes): auto never
     /// switches and is the explicit method step for step.
     struct Kepler;

@@ -407,37 +407,15 @@ pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
     }
     check_sorted("t_out", t_out, Some(t0))?;
     check_sorted("events", events, None)?;
+    macro_rules! drive_with {
+        ($stepper:expr) => {
+            drive(&mut $stepper, sys, t0, x0, t_out, events, opts, record)
+        };
+    }
     let result = match opts.method {
-        Method::Auto => drive(
-            &mut Auto::new(Dopri5::new(n, opts), Radau5::new(n, opts)),
-            sys,
-            t0,
-            x0,
-            t_out,
-            events,
-            opts,
-            record,
-        ),
-        Method::Dopri5 => drive(
-            &mut Dopri5::new(n, opts),
-            sys,
-            t0,
-            x0,
-            t_out,
-            events,
-            opts,
-            record,
-        ),
-        Method::Radau5 => drive(
-            &mut Radau5::new(n, opts),
-            sys,
-            t0,
-            x0,
-            t_out,
-            events,
-            opts,
-            record,
-        ),
+        Method::Auto => drive_with!(Auto::new(Dopri5::new(n, opts), Radau5::new(n, opts))),
+        Method::Dopri5 => drive_with!(Dopri5::new(n, opts)),
+        Method::Radau5 => drive_with!(Radau5::new(n, opts)),
     };
     Ok(result)
 }

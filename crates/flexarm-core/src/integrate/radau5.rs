@@ -869,31 +869,21 @@ mod tests {
         }
     }
 
+    /// Radau5, and auto (the default), which starts explicit and must switch.
     #[test]
     fn van_der_pol_mu_1000_matches_reference() {
-        let o = IntegratorOptions {
-            method: Method::Radau5,
-            rtol: 1e-8,
-            atol: 1e-8,
-            ..Default::default()
-        };
-        let mut y = vec![];
-        let (status, stats) = integrate(
-            &mut VanDerPol,
-            0.0,
-            &[2.0, 0.0],
-            &[2000.0],
-            &[],
-            &o,
-            |_, _, x| y = x.to_vec(),
-        )
-        .unwrap();
-        assert_eq!(status, Status::Ok);
-        // Reference at t = 2000 (= the scaled ε = 1e-6 problem at t = 2).
-        assert!((y[0] - 1.7061677321708557).abs() < 1e-5, "{}", y[0]);
-        assert!((y[1] + 0.000892809701024391).abs() < 5e-8, "{}", y[1]);
-        eprintln!("van der pol mu = 1000 to t = 2000: {stats:?}");
-        assert!(stats.steps < 5000, "{stats:?}");
+        for method in [Method::Radau5, Method::Auto] {
+            let o = IntegratorOptions { method, rtol: 1e-8, atol: 1e-8, ..Default::default() };
+            let mut y = vec![];
+            let (status, stats) = integrate(&mut VanDerPol, 0.0, &[2.0, 0.0], &[2000.0], &[], &o, |_, _, x| y = x.to_vec()).unwrap();
+            assert_eq!(status, Status::Ok);
+            assert_eq!(stats.stiff_switches, usize::from(method == Method::Auto), "{method:?}");
+            // Reference at t = 2000 (= the scaled ε = 1e-6 problem at t = 2).
+            assert!((y[0] - 1.7061677321708557).abs() < 1e-5, "{method:?}: {}", y[0]);
+            assert!((y[1] + 0.000892809701024391).abs() < 5e-8, "{method:?}: {}", y[1]);
+            eprintln!("van der pol mu = 1000 to t = 2000, {method:?}: {stats:?}");
+            assert!(stats.steps < 5000, "{stats:?}");
+        }
     }
 
     #[test]
