@@ -316,7 +316,7 @@ def test_bad_simulation_inputs():
     full = ArmModel(ArmParams(**NO_FRICTION), "full")
     t5 = np.linspace(0, 5, 51)
     with pytest.raises(flexarm.UnsupportedError, match="radau5"):
-        simulate_open_loop(full, t5, np.zeros((51, 2)))
+        simulate_open_loop(full, t5, np.zeros((51, 2)), method="dopri5")
 
 
 def test_full_model_runs_with_radau5():
@@ -355,7 +355,7 @@ def test_result_fields():
     np.testing.assert_array_equal(r.qd_of("theta1"), r.qd[:, 0])
     with pytest.raises(KeyError, match="nope"):
         r.q_of("nope")
-    assert set(r.stats) == {"steps", "rejected", "rhs_evals", "jacobian_evals", "factorizations"}
+    assert set(r.stats) == {"steps", "rejected", "rhs_evals", "jacobian_evals", "factorizations", "stiff_switches", "switch_time"}
     assert r.stats["steps"] > 0 and r.stats["rhs_evals"] >= 6 * r.stats["steps"]
     assert set(r.validity) == {"peak_slope", "peak_deflection_ratio", "peak_rate_ratio", "within_envelope"}
     assert r.validity["peak_slope"].shape == (2,) and r.within_envelope
