@@ -137,13 +137,15 @@ pub const STIFFNESS_RATIO: f64 = 100.0;
 /// `max_steps_exceeded`). The message names the implicit and automatic methods and
 /// only reductions other than the one in use. `Method::Auto` and `Radau5` pass.
 pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
-    if opts.method != Method::Dopri5 {
-        return Ok(());
-    }
+    // Stability boundary h·ω of the explicit method on the imaginary axis.
+    let boundary = match opts.method {
+        Method::Dopri5 => 3.3,
+        Method::Dop853 => 6.1,
+        Method::Auto | Method::Radau5 => return Ok(()),
+    };
     let w = model.linear_frequencies(false)?;
     let (Some(&w_min), Some(&w_max)) = (w.first(), w.last()) else { return Ok(()) };
-    // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
-    let steps = w_max * horizon / 3.3;
+    let steps = w_max * horizon / boundary;
     if w_max <= STIFFNESS_RATIO * w_min || steps <= EXPLICIT_STEP_LIMIT {
         return Ok(());
     }
@@ -154,10 +156,11 @@ pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64)
         Reduction::Full => ", or a reduced model such as 'paper' or 'modal(m1,m2)'",
     };
     Err(FlexError::Unsupported(format!(
-        "model '{}' is stiff (highest frequency {w_max:.3e} rad/s, {:.0}× its lowest): method 'dopri5' would need about \
+        "model '{}' is stiff (highest frequency {w_max:.3e} rad/s, {:.0}× its lowest): method '{}' would need about \
          {steps:.1e} steps for {horizon} s by stability alone; use method='auto' or 'radau5' (implicit){reduced}",
         model.reduction(),
-        w_max / w_min
+        w_max / w_min,
+        opts.method.as_str()
     )))
 }
 

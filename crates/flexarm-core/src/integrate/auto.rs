@@ -69,6 +69,14 @@ impl<E: Stepper> Stepper for Auto<E> {
         a
     }
 
+    fn prepare_dense<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], x_new: &[f64], h: f64, stats: &mut Stats) {
+        if self.implicit_active {
+            self.implicit.prepare_dense(sys, t, x, x_new, h, stats)
+        } else {
+            self.explicit.prepare_dense(sys, t, x, x_new, h, stats)
+        }
+    }
+
     fn dense(&self, theta: f64, h: f64, x: &[f64], x_new: &[f64], out: &mut [f64]) {
         if self.implicit_active {
             self.implicit.dense(theta, h, x, x_new, out)
@@ -168,12 +176,14 @@ mod tests {
 
     #[test]
     fn auto_does_not_switch_on_non_stiff_problems() {
+        // Auto is dop853 below AUTO_DOP853_RTOL, dopri5 from it on.
         let e = 0.5f64;
         let y0 = [1.0 - e, 0.0, 0.0, ((1.0 + e) / (1.0 - e)).sqrt()];
         let t_out: Vec<f64> = (1..=50).map(|i| 0.4 * std::f64::consts::PI * i as f64).collect();
         for rtol in [1e-3, 1e-6, 1e-10] {
             let mut runs = vec![];
-            for method in [Method::Auto, Method::Dopri5] {
+            let explicit = if rtol < super::super::AUTO_DOP853_RTOL { Method::Dop853 } else { Method::Dopri5 };
+            for method in [Method::Auto, explicit] {
                 let o = IntegratorOptions { method, rtol, atol: rtol * 1e-2, ..Default::default() };
                 let mut out = vec![];
                 let (status, stats) = integrate(&mut Kepler, 0.0, &y0, &t_out, &[], &o, |_, _, y| out.extend_from_slice(y)).unwrap();
@@ -181,7 +191,7 @@ mod tests {
                 runs.push((stats, out));
             }
             assert_eq!(runs[0].0.stiff_switches, 0, "rtol {rtol}");
-            assert_eq!(runs[0], runs[1], "rtol {rtol}: auto is dopri5 on a non-stiff problem");
+            assert_eq!(runs[0], runs[1], "rtol {rtol}: auto is {explicit:?} on a non-stiff problem");
         }
     }
 }

@@ -12,11 +12,13 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 mod auto;
+mod dop853;
 mod dopri5;
 mod radau5;
 
 use crate::error::{FlexError, Result};
 use auto::Auto;
+use dop853::Dop853;
 use dopri5::Dopri5;
 use radau5::Radau5;
 
@@ -50,13 +52,17 @@ pub fn fd_delta(x: f64) -> f64 {
 /// One-step method used by [`integrate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// Starts with the explicit method and switches to `Radau5` for the rest of the run
-    /// when the explicit method's stiffness test fires (the switch is counted in
-    /// [`Stats`]). The default: never crawls on a stiff problem.
+    /// Starts with an explicit method (`Dop853` for rtol < [`AUTO_DOP853_RTOL`], else
+    /// `Dopri5`) and switches to `Radau5` for the rest of the run when the explicit
+    /// method's stiffness test fires (the switch is counted in [`Stats`]). The default:
+    /// never crawls on a stiff problem.
     Auto,
     /// Explicit Dormand–Prince 5(4), FSAL, with 4th-order dense output. Non-stiff
     /// problems; a run that turns stiff ends with [`Status::Stiff`].
     Dopri5,
+    /// Explicit Dormand–Prince 8(5,3) (DOP853), FSAL, with 7th-order dense output: fewer
+    /// steps at tight tolerances. Non-stiff problems; stiff ends with [`Status::Stiff`].
+    Dop853,
     /// Implicit Radau IIA, 3 stages, order 5 (L-stable, stiffly accurate), simplified
     /// Newton with a finite-difference Jacobian, embedded order-3 error estimate and
     /// dense output from the collocation polynomial. Stiff problems.
@@ -65,13 +71,14 @@ pub enum Method {
 
 impl Method {
     /// Every method name accepted by [`Method::from_str`](std::str::FromStr), in order.
-    pub const NAMES: [&'static str; 3] = ["auto", "dopri5", "radau5"];
+    pub const NAMES: [&'static str; 4] = ["auto", "dopri5", "dop853", "radau5"];
 
-    /// Lower-case name ("auto", "dopri5", "radau5"), the one `FromStr` parses.
+    /// Lower-case name ("auto", "dopri5", "dop853", "radau5"), the one `FromStr` parses.
     pub fn as_str(&self) -> &'static str {
         match self {
             Method::Auto => "auto",
             Method::Dopri5 => "dopri5",
+            Method::Dop853 => "dop853",
             Method::Radau5 => "radau5",
         }
     }
@@ -85,15 +92,20 @@ impl std::str::FromStr for Method {
         match s.to_ascii_lowercase().as_str() {
             "auto" => Ok(Method::Auto),
             "dopri5" => Ok(Method::Dopri5),
+            "dop853" => Ok(Method::Dop853),
             "radau5" => Ok(Method::Radau5),
             _ => Err(FlexError::param(
                 "method",
                 format!("{s:?}"),
-                "must be \"auto\" (explicit, switching to radau5 when stiff), \"dopri5\" (explicit) or \"radau5\" (implicit, stiff)",
+                "must be \"auto\" (explicit, switching to radau5 when stiff), \"dopri5\" or \"dop853\" (explicit) or \"radau5\" (implicit, stiff)",
             )),
         }
     }
 }
+
+/// `Method::Auto` starts with `Dop853` below this rtol, with `Dopri5` from it on
+/// (measured in benchmarks/results/integrators.md).
+pub const AUTO_DOP853_RTOL: f64 = 1e-7;
 
 /// Options of [`integrate`].
 #[derive(Debug, Clone, PartialEq)]
@@ -297,6 +309,9 @@ trait Stepper {
         x_new: &mut [f64],
         stats: &mut Stats,
     ) -> Attempt;
+    /// Called once before the first [`dense`](Self::dense) of an accepted step (a method
+    /// whose continuous extension needs more stages evaluates them here).
+    fn prepare_dense<S: OdeSystem>(&mut self, _sys: &mut S, _t: f64, _x: &[f64], _x_new: &[f64], _h: f64, _stats: &mut Stats) {}
     /// Dense output at t + θh (θ ∈ [0, 1]) of the step just accepted from `x` to `x_new`.
     fn dense(&self, theta: f64, h: f64, x: &[f64], x_new: &[f64], out: &mut [f64]);
     /// Makes the accepted step's end point the new start point.
@@ -413,8 +428,10 @@ pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
         };
     }
     let result = match opts.method {
+        Method::Auto if opts.rtol < AUTO_DOP853_RTOL => drive_with!(Auto::new(Dop853::new(n, opts), Radau5::new(n, opts))),
         Method::Auto => drive_with!(Auto::new(Dopri5::new(n, opts), Radau5::new(n, opts))),
         Method::Dopri5 => drive_with!(Dopri5::new(n, opts)),
+        Method::Dop853 => drive_with!(Dop853::new(n, opts)),
         Method::Radau5 => drive_with!(Radau5::new(n, opts)),
     };
     Ok(result)
@@ -537,6 +554,9 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                     let t_new = if last { tb } else { t + h };
                     if diverged(&x_new, opts.state_bound) {
                         return (Status::Diverged { t: t_new }, stats);
+                    }
+                    if k < t_out.len() && t_out[k] < t_new {
+                        stepper.prepare_dense(sys, t, &x, &x_new, h, &mut stats);
                     }
                     while k < t_out.len() && t_out[k] < t_new {
                         stepper.dense((t_out[k] - t) / h, h, &x, &x_new, &mut x_out);
