@@ -7,6 +7,9 @@
 //! step crosses a sample time and the stages at a segment's right end use the left
 //! limit. The cubic spline is C² and needs no breakpoints.
 
+// Index loops mirror the spline equations.
+#![allow(clippy::needless_range_loop)]
+
 use crate::error::{FlexError, Result};
 
 /// Interpolation between torque samples (names as `scipy.interpolate.interp1d`'s `kind`).
