@@ -63,16 +63,17 @@ def main() -> None:
 
     # --- E1, full model (84 states) -------------------------------------------------
     t, tau = e1_input(2001)
-    ref = fa.simulate_open_loop(full, t, tau, rtol=1e-11, atol=1e-14)
+    # Reference: the rtol 1e-9 run (last row), the tightest this benchmark affords.
+    _, ref = timed(lambda: fa.simulate_open_loop(full, t, tau, rtol=1e-9, atol=1e-12), 1)
     lines += ["## E1: `full` model, 2 s, 2001 torque samples, from rest", "",
-              f"Reference: auto (dop853, no switch) rtol 1e-11 / atol 1e-14, cubic input ({ref.stats['steps']} steps, {ref.status}).", "",
+              "Error column: max |Δθ| on the 1 ms grid against the auto rtol 1e-9 / atol 1e-12 run (cubic input).", "",
               row(["interp", "method", "rtol / atol", "status", "wall [s]", "steps", "rejected", "RHS evals",
                    "Jacobians", "switch at [s]", "max abs error theta vs reference [rad]"]),
               row(["---"] * 3 + ["---"] + ["---:"] * 7)]
     for interp, method, rtol, atol, reps in [("cubic", "auto", 1e-6, 1e-9, 3), ("cubic", "radau5", 1e-6, 1e-9, 3),
-                                             ("linear", "radau5", 1e-6, 1e-9, 1), ("cubic", "auto", 1e-9, 1e-12, 3)]:
+                                             ("linear", "radau5", 1e-6, 1e-9, 1), ("cubic", "auto", 1e-9, 1e-12, 1)]:
         wall, r = timed(lambda: fa.simulate_open_loop(full, t, tau, rtol=rtol, atol=atol, method=method, interp=interp), reps)
-        err = np.max(np.abs(r.theta - ref.theta)) if interp == "cubic" else "(other input)"
+        err = np.max(np.abs(r.theta - ref.theta)) if interp == "cubic" and rtol > 1e-9 else "(other input)" if interp != "cubic" else "(reference)"
         s = r.stats
         sw = f"{s['switch_time']:.4f}" if s["switch_time"] is not None else "-"
         lines.append(row([interp, method, f"{rtol:.0e} / {atol:.0e}", r.status, f"{wall:.2f}", s["steps"], s["rejected"],
@@ -100,9 +101,9 @@ def main() -> None:
     for method in ["dopri5", "dop853", "auto"]:
         for rtol, atol in [(1e-6, 1e-8), (1e-8, 1e-10), (1e-10, 1e-12)]:
             wall, r = timed(lambda: fa.simulate(e3(rtol=rtol, atol=atol, method=method)), 7)
-            err = np.max(np.abs(r.q[:, :2] - e3_ref.q[:, :2]))
+            err = f"{np.max(np.abs(r.q[:, :2] - e3_ref.q[:, :2])):.1e}" if r.ok else f"{r.status} at t = {r.t_fail:.4f} s"
             lines.append(row([method, f"{rtol:.0e} / {atol:.0e}", f"{1e3 * wall:.1f}", r.stats["steps"], r.stats["rhs_evals"],
-                              r.stats["stiff_switches"], f"{err:.1e}"]))
+                              r.stats["stiff_switches"], err]))
             print(lines[-1], flush=True)
 
     # --- agreement with main -------------------------------------------------------------
