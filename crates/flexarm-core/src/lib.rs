@@ -13,10 +13,13 @@ pub mod params;
 pub mod quadrature;
 pub mod simulate;
 pub mod integrate;
+pub mod kinematics;
+pub mod metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;
 pub mod closed_loop;
 pub mod bbbc;
 pub mod control;
+pub mod schema;
 pub mod tuning;

@@ -4,8 +4,10 @@ use pyo3::prelude::*;
 
 mod closed_loop;
 mod errors;
+mod kinematics;
 mod model;
 mod optim;
+mod scenario;
 mod tuning;
 
 #[pymodule]
@@ -15,5 +17,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     closed_loop::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;
+    scenario::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }

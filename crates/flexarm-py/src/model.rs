@@ -5,10 +5,10 @@
 //! * Array arguments accept anything `numpy.asarray(x, dtype=float64)` accepts. A wrong
 //!   shape raises `ShapeError` naming the argument and the expected shape; a non-finite
 //!   entry raises `ParameterError` naming the entry.
-//! * `ArmParams` keywords are the core's field names plus `modal_damping` (ζ) and
-//!   `rayleigh_damping` ((α, β)); defaults come from `ArmParams::default()` in Rust.
-//!   Unknown keyword or wrong type → `TypeError` naming it; out of range →
-//!   `ParameterError` from `ArmParams::validate` at construction.
+//! * `ArmParams` keywords are the fields of the scenario schema's plant section
+//!   (`flexarm_core::schema::Plant`) except `reduction`; defaults come from
+//!   `ArmParams::default()` in Rust. Unknown keyword or wrong type → `TypeError` naming
+//!   it; out of range → `ParameterError` from `ArmParams::validate` at construction.
 //! * `simulate_open_loop` runs with the GIL released.
 
 use std::sync::Arc;
@@ -16,10 +16,12 @@ use std::sync::Arc;
 use flexarm_core::basis::Reduction;
 use flexarm_core::error::check_positive;
 use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
-use flexarm_core::integrate::{IntegratorOptions, Method, Status};
+use flexarm_core::integrate::{IntegratorOptions, Status};
+use flexarm_core::kinematics::{ArmKinematics, LinkField};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
-use flexarm_core::params::{ArmParams, Damping};
 use flexarm_core::input::{Interp, SampledTorque};
+use flexarm_core::params::ArmParams;
+use flexarm_core::schema::Plant;
 use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 use nalgebra::DMatrix;
@@ -27,31 +29,10 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
 
 use crate::errors::{to_py, IntoPy};
-
-/// Keyword names of `ArmParams`, in the order of `to_dict()`.
-pub(crate) const PARAM_KEYS: [&str; 18] = [
-    "link_lengths",
-    "youngs_modulus",
-    "density",
-    "area",
-    "area_moment",
-    "hub_inertia",
-    "payload_mass",
-    "payload_inertia",
-    "joint2_mass",
-    "joint2_stator_inertia",
-    "joint2_rotor_inertia",
-    "viscous_friction",
-    "coulomb_friction",
-    "friction_epsilon",
-    "elements",
-    "geometric_stiffening",
-    "modal_damping",
-    "rayleigh_damping",
-];
+use crate::scenario::from_py;
 
 // ---------------------------------------------------------------------------------
 // argument conversion
@@ -79,128 +60,47 @@ fn pair_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; 2]> {
     Ok([float_arg(&items[0], &format!("{field}[0]"))?, float_arg(&items[1], &format!("{field}[1]"))?])
 }
 
-fn int_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<i64> {
-    if v.is_instance_of::<PyBool>() {
-        return Err(type_error(field, "an integer", v));
-    }
-    v.extract::<i64>().map_err(|_| type_error(field, "an integer", v))
+/// The schema form of `p` without the scenario-only `reduction` key: the `ArmParams`
+/// keywords with their values, in the order of `to_dict()`.
+fn params_dict<'py>(py: Python<'py>, p: &ArmParams) -> PyResult<Bound<'py, PyDict>> {
+    let d = pythonize::pythonize(py, &Plant::from_params(p, Reduction::Paper))?.cast_into::<PyDict>()?;
+    d.del_item("reduction")?;
+    Ok(d)
 }
 
-fn elements_arg(v: &Bound<'_, PyAny>) -> PyResult<[usize; 2]> {
-    let field = "elements";
-    let raw: [i64; 2] = if v.is_instance_of::<PyString>() {
-        return Err(type_error(field, "a pair of integers", v));
-    } else if let Ok(items) = v.try_iter() {
-        let items: Vec<Bound<'_, PyAny>> = items.collect::<PyResult<_>>()?;
-        if items.len() != 2 {
-            return Err(to_py(FlexError::shape(field, format!("({},)", items.len()), "(2,)")));
+/// Applies the keywords `kw` on top of `base` and validates. The values are read by the
+/// scenario schema's rules (`crate::scenario`: wrong type → `TypeError`, wrong length →
+/// `ShapeError`, out of range → `ParameterError`, naming the keyword); an unknown
+/// keyword is a `TypeError`; a single integer `elements` applies to both links.
+pub(crate) fn apply_params(base: ArmParams, kw: Option<&Bound<'_, PyDict>>) -> PyResult<ArmParams> {
+    let Some(kw) = kw.filter(|k| !k.is_empty()) else { return Ok(base) };
+    let d = params_dict(kw.py(), &base)?;
+    for (k, v) in kw.iter() {
+        let key: String = k.extract().map_err(|_| PyTypeError::new_err("ArmParams keywords must be strings"))?;
+        if !d.contains(&key)? {
+            let valid: Vec<String> = d.keys().iter().map(|k| k.to_string()).collect();
+            return Err(PyTypeError::new_err(format!(
+                "ArmParams got an unexpected keyword argument '{key}' (valid: {})",
+                valid.join(", ")
+            )));
         }
-        [int_arg(&items[0], "elements[0]")?, int_arg(&items[1], "elements[1]")?]
-    } else {
-        // A single integer applies to both links.
-        let n = int_arg(v, field)?;
-        [n, n]
-    };
-    let mut out = [0usize; 2];
-    for k in 0..2 {
-        out[k] = usize::try_from(raw[k]).map_err(|_| {
-            to_py(FlexError::param(format!("elements[{k}]"), raw[k], "must be an integer in 1..=200"))
-        })?;
-    }
-    Ok(out)
-}
-
-fn bool_arg(v: &Bound<'_, PyAny>, field: &str) -> PyResult<bool> {
-    v.extract::<bool>().map_err(|_| type_error(field, "a bool", v))
-}
-
-fn float_slot<'a>(p: &'a mut ArmParams, key: &str) -> Option<&'a mut f64> {
-    Some(match key {
-        "youngs_modulus" => &mut p.youngs_modulus,
-        "density" => &mut p.density,
-        "area" => &mut p.area,
-        "area_moment" => &mut p.area_moment,
-        "hub_inertia" => &mut p.hub_inertia,
-        "payload_mass" => &mut p.payload_mass,
-        "payload_inertia" => &mut p.payload_inertia,
-        "joint2_mass" => &mut p.joint2_mass,
-        "joint2_stator_inertia" => &mut p.joint2_stator_inertia,
-        "joint2_rotor_inertia" => &mut p.joint2_rotor_inertia,
-        "viscous_friction" => &mut p.viscous_friction,
-        "coulomb_friction" => &mut p.coulomb_friction,
-        "friction_epsilon" => &mut p.friction_epsilon,
-        _ => return None,
-    })
-}
-
-/// (modal ζ, Rayleigh (α, β)) of a damping setting, zeros where unset.
-fn damping_parts(d: &Damping) -> (f64, [f64; 2]) {
-    match *d {
-        Damping::None => (0.0, [0.0, 0.0]),
-        Damping::Modal { zeta } => (zeta, [0.0, 0.0]),
-        Damping::Rayleigh { alpha, beta } => (0.0, [alpha, beta]),
-    }
-}
-
-/// `modal_damping` ≠ 0 → Modal, `rayleigh_damping` ≠ (0, 0) → Rayleigh, both → error.
-/// NaN counts as set, so that `validate()` rejects it instead of it being dropped.
-fn resolve_damping(zeta: f64, ab: [f64; 2]) -> Result<Damping, FlexError> {
-    let modal = zeta != 0.0;
-    let rayleigh = ab[0] != 0.0 || ab[1] != 0.0;
-    match (modal, rayleigh) {
-        (true, true) => Err(FlexError::param(
-            "modal_damping",
-            format!("{zeta} together with rayleigh_damping = ({}, {})", ab[0], ab[1]),
-            "set either modal_damping or rayleigh_damping, not both",
-        )),
-        (true, false) => Ok(Damping::Modal { zeta }),
-        (false, true) => Ok(Damping::Rayleigh { alpha: ab[0], beta: ab[1] }),
-        (false, false) => Ok(Damping::None),
-    }
-}
-
-/// Applies the entries of `d` (ArmParams keywords) on top of `base` and validates.
-/// With `allow_reduction`, a `reduction` key (a scenario's plant section) is accepted
-/// and ignored.
-pub(crate) fn apply_params(base: ArmParams, d: Option<&Bound<'_, PyDict>>, allow_reduction: bool) -> PyResult<ArmParams> {
-    let mut p = base;
-    let (mut zeta, mut ab) = damping_parts(&p.damping);
-    if let Some(d) = d {
-        for (k, v) in d.iter() {
-            let key: String = k.extract().map_err(|_| PyTypeError::new_err("ArmParams keywords must be strings"))?;
-            if let Some(slot) = float_slot(&mut p, &key) {
-                *slot = float_arg(&v, &key)?;
-                continue;
-            }
-            match key.as_str() {
-                "link_lengths" => p.link_lengths = pair_arg(&v, &key)?,
-                "elements" => p.elements = elements_arg(&v)?,
-                "geometric_stiffening" => p.geometric_stiffening = bool_arg(&v, &key)?,
-                "modal_damping" => zeta = float_arg(&v, &key)?,
-                "rayleigh_damping" => ab = pair_arg(&v, &key)?,
-                "reduction" if allow_reduction => {}
-                other => {
-                    return Err(PyTypeError::new_err(format!(
-                        "ArmParams got an unexpected keyword argument '{other}' (valid: {})",
-                        PARAM_KEYS.join(", ")
-                    )))
-                }
-            }
+        let single_int = key == "elements" && v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>();
+        if single_int {
+            d.set_item(key, (&v, &v))?;
+        } else {
+            d.set_item(key, v)?;
         }
     }
-    p.damping = resolve_damping(zeta, ab).py_err()?;
-    p.validate().py_err()?;
-    Ok(p)
+    from_py::<Plant>(&d)?.params("").py_err()
 }
 
 /// Parses a dict of `ArmParams` keywords (missing keys take the Rust defaults) into
-/// validated core parameters. `allow_reduction`: accept and ignore a `reduction` key
-/// (a scenario's plant section carries one).
-pub(crate) fn params_from_dict(d: &Bound<'_, PyDict>, allow_reduction: bool) -> PyResult<ArmParams> {
-    apply_params(ArmParams::default(), Some(d), allow_reduction)
+/// validated core parameters.
+pub(crate) fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ArmParams> {
+    apply_params(ArmParams::default(), Some(d))
 }
 
-fn shape_str(shape: &[usize]) -> String {
+pub(crate) fn shape_str(shape: &[usize]) -> String {
     match shape {
         [n] => format!("({n},)"),
         s => format!("({})", s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")),
@@ -208,7 +108,7 @@ fn shape_str(shape: &[usize]) -> String {
 }
 
 /// `numpy.ascontiguousarray(obj, dtype=float64)`; failure → TypeError naming `name`.
-fn as_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub(crate) fn as_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let py = obj.py();
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", "float64")?;
@@ -243,7 +143,7 @@ fn matrix_to_py<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f
 }
 
 pub(crate) fn rows_to_py<'py>(py: Python<'py>, data: Vec<f64>, cols: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows = if cols == 0 { 0 } else { data.len() / cols };
+    let rows = data.len().checked_div(cols).unwrap_or(0);
     let a = Array2::from_shape_vec((rows, cols), data).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py))
 }
@@ -272,28 +172,7 @@ pub(crate) struct PyArmParams {
 
 impl PyArmParams {
     fn dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.inner;
-        let (zeta, ab) = damping_parts(&p.damping);
-        let d = PyDict::new(py);
-        d.set_item("link_lengths", (p.link_lengths[0], p.link_lengths[1]))?;
-        d.set_item("youngs_modulus", p.youngs_modulus)?;
-        d.set_item("density", p.density)?;
-        d.set_item("area", p.area)?;
-        d.set_item("area_moment", p.area_moment)?;
-        d.set_item("hub_inertia", p.hub_inertia)?;
-        d.set_item("payload_mass", p.payload_mass)?;
-        d.set_item("payload_inertia", p.payload_inertia)?;
-        d.set_item("joint2_mass", p.joint2_mass)?;
-        d.set_item("joint2_stator_inertia", p.joint2_stator_inertia)?;
-        d.set_item("joint2_rotor_inertia", p.joint2_rotor_inertia)?;
-        d.set_item("viscous_friction", p.viscous_friction)?;
-        d.set_item("coulomb_friction", p.coulomb_friction)?;
-        d.set_item("friction_epsilon", p.friction_epsilon)?;
-        d.set_item("elements", (p.elements[0], p.elements[1]))?;
-        d.set_item("geometric_stiffening", p.geometric_stiffening)?;
-        d.set_item("modal_damping", zeta)?;
-        d.set_item("rayleigh_damping", (ab[0], ab[1]))?;
-        Ok(d)
+        params_dict(py, &self.inner)
     }
 }
 
@@ -302,13 +181,13 @@ impl PyArmParams {
     #[new]
     #[pyo3(signature = (**kwargs))]
     fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(PyArmParams { inner: apply_params(ArmParams::default(), kwargs, false)? })
+        Ok(PyArmParams { inner: apply_params(ArmParams::default(), kwargs)? })
     }
 
     /// A copy with the given keywords changed (validated like the constructor).
     #[pyo3(signature = (**kwargs))]
     fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(PyArmParams { inner: apply_params(self.inner.clone(), kwargs, false)? })
+        Ok(PyArmParams { inner: apply_params(self.inner.clone(), kwargs)? })
     }
 
     /// Every field as a dict of plain Python values; `ArmParams(**p.to_dict()) == p`.
@@ -326,9 +205,8 @@ impl PyArmParams {
         let mine = self.dict(py)?;
         let defaults = PyArmParams { inner: ArmParams::default() }.dict(py)?;
         let mut parts = Vec::new();
-        for key in PARAM_KEYS {
-            let v = mine.get_item(key)?.expect("every key is set");
-            let dv = defaults.get_item(key)?.expect("every key is set");
+        for (key, v) in mine.iter() {
+            let dv = defaults.get_item(&key)?.expect("every key is set");
             if !v.eq(&dv)? {
                 parts.push(format!("{key}={}", v.repr()?));
             }
@@ -419,12 +297,12 @@ impl PyArmParams {
     /// Modal damping ratio ζ (0 when unset).
     #[getter]
     fn modal_damping(&self) -> f64 {
-        damping_parts(&self.inner.damping).0
+        self.inner.damping.parts().0
     }
     /// Rayleigh damping (α, β) ((0, 0) when unset).
     #[getter]
     fn rayleigh_damping(&self) -> (f64, f64) {
-        let ab = damping_parts(&self.inner.damping).1;
+        let ab = self.inner.damping.parts().1;
         (ab[0], ab[1])
     }
     /// Bending stiffness EI [N m²].
@@ -448,7 +326,7 @@ fn params_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<ArmParams> {
             if let Ok(p) = o.cast::<PyArmParams>() {
                 Ok(p.get().inner.clone())
             } else if let Ok(d) = o.cast::<PyDict>() {
-                params_from_dict(d, false)
+                params_from_dict(d)
             } else {
                 Err(type_error("params", "an ArmParams (or a dict of its keywords)", o))
             }
@@ -604,22 +482,13 @@ impl PyArmModel {
         let out = PyDict::new(py);
         out.set_item("max_deflection_ratio", vec_to_py(py, dfl.max_deflection_ratio.to_vec()))?;
         out.set_item("max_slope", vec_to_py(py, dfl.max_slope.to_vec()))?;
+        let kin = ArmKinematics::new(m, 1).py_err()?;
+        let mut field = LinkField::default();
         for k in 0..2 {
-            let t = m.basis(k);
-            let range = m.link_range(k);
-            let eta = nalgebra::DVector::from_column_slice(&q[range]);
-            let d = t * eta;
-            let fem = m.link_fem(k);
-            let x: Vec<f64> = (0..=fem.n).map(|j| j as f64 * fem.element_length()).collect();
-            let mut w = vec![0.0];
-            let mut s = vec![0.0];
-            for j in 0..fem.n {
-                w.push(d[2 * j]);
-                s.push(d[2 * j + 1]);
-            }
-            out.set_item(format!("x{}", k + 1), vec_to_py(py, x))?;
-            out.set_item(format!("w{}", k + 1), vec_to_py(py, w))?;
-            out.set_item(format!("slope{}", k + 1), vec_to_py(py, s))?;
+            kin.field_into(k, &q, &mut field);
+            out.set_item(format!("x{}", k + 1), vec_to_py(py, kin.axial(k).to_vec()))?;
+            out.set_item(format!("w{}", k + 1), vec_to_py(py, field.w.clone()))?;
+            out.set_item(format!("slope{}", k + 1), vec_to_py(py, field.slope.clone()))?;
         }
         Ok(out)
     }
@@ -656,11 +525,6 @@ fn clamped_free_frequencies_analytic<'py>(
     let count = usize::try_from(count).map_err(|_| to_py(FlexError::param("count", count, "must be >= 1")))?;
     let w = py.detach(|| core_cf_analytic(length, ei, rho_a, tip_mass, count)).py_err()?;
     Ok(vec_to_py(py, w))
-}
-
-/// A method name ("auto", "dopri5", "radau5"; `Method::from_str`).
-pub(crate) fn parse_method(s: &str) -> Result<Method, FlexError> {
-    s.parse()
 }
 
 /// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
@@ -735,7 +599,7 @@ fn simulate_open_loop<'py>(
     check_positive("envelope[1]", env[1]).py_err()?;
     let envelope = ValidityEnvelope { max_slope: env[0], max_deflection_ratio: env[1] };
     let opts = IntegratorOptions {
-        method: parse_method(method).py_err()?,
+        method: method.parse().py_err()?,
         rtol,
         atol,
         h_init,

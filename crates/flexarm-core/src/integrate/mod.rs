@@ -70,36 +70,36 @@ pub enum Method {
 }
 
 impl Method {
-    /// Every method name accepted by [`Method::from_str`](std::str::FromStr), in order.
-    pub const NAMES: [&'static str; 4] = ["auto", "dopri5", "dop853", "radau5"];
+    /// Every method with its scenario name (the `method` field) and a short description.
+    pub const ALL: [(Method, &'static str, &'static str); 4] = [
+        (Method::Auto, "auto", "explicit, switching to radau5 when stiff"),
+        (Method::Dopri5, "dopri5", "explicit"),
+        (Method::Dop853, "dop853", "explicit, tight tolerances"),
+        (Method::Radau5, "radau5", "implicit, stiff"),
+    ];
 
-    /// Lower-case name ("auto", "dopri5", "dop853", "radau5"), the one `FromStr` parses.
+    /// The method's name as written in a scenario.
     pub fn as_str(&self) -> &'static str {
-        match self {
-            Method::Auto => "auto",
-            Method::Dopri5 => "dopri5",
-            Method::Dop853 => "dop853",
-            Method::Radau5 => "radau5",
-        }
+        Method::ALL.iter().find(|m| m.0 == *self).map_or("?", |m| m.1)
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 
 impl std::str::FromStr for Method {
     type Err = FlexError;
 
-    /// Parses a method name (case-insensitive); the error names the field `method`.
+    /// Parses a method name (case-insensitive); the error lists the known names.
     fn from_str(s: &str) -> Result<Self> {
-        match s.to_ascii_lowercase().as_str() {
-            "auto" => Ok(Method::Auto),
-            "dopri5" => Ok(Method::Dopri5),
-            "dop853" => Ok(Method::Dop853),
-            "radau5" => Ok(Method::Radau5),
-            _ => Err(FlexError::param(
-                "method",
-                format!("{s:?}"),
-                "must be \"auto\" (explicit, switching to radau5 when stiff), \"dopri5\" or \"dop853\" (explicit) or \"radau5\" (implicit, stiff)",
-            )),
-        }
+        let lower = s.to_ascii_lowercase();
+        Method::ALL.iter().find(|m| m.1 == lower).map(|m| m.0).ok_or_else(|| {
+            let known: Vec<String> = Method::ALL.iter().map(|m| format!("\"{}\" ({})", m.1, m.2)).collect();
+            FlexError::param("method", format!("{s:?}"), format!("must be one of {}", known.join(", ")))
+        })
     }
 }
 
