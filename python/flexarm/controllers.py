@@ -178,8 +178,8 @@ def to_spec(controller: Any) -> dict:
             "states": getattr(controller, "states", None), "dt": _dt(getattr(controller, "dt", 0.0), "controller"),
         }
     raise TypeError(
-        "controller: expected a python-control StateSpace/TransferFunction/nlsys, an object with "
-        f"`inputs`, `outputs` and `output(t, x, u)` (flexarm.controllers.Protocol) or a spec dict, got {type(controller).__name__}"
+        "controller: expected a python-control StateSpace/TransferFunction/nlsys, an object with `inputs`, "
+        f"`outputs` and `output(t, x, u)` (flexarm.controllers.Protocol) or a spec dict, got {type(controller).__name__}"
     )
 
 

@@ -564,6 +564,16 @@ class BBBC:
 # tune(...): BB-BC tuning of controller gains on closed-loop simulations.
 # ---------------------------------------------------------------------------
 
+#: Default weights of the cost functional (``flexarm_core::tuning::CostWeights``).
+DEFAULT_WEIGHTS = {
+    "itae": 1.0,
+    "control_energy": 1e-4,
+    "overshoot": 0.01,
+    "adaptation": 0.0,
+    "horizon": None,
+    "diverged_penalty": 1e6,
+}
+
 #: Integrator step budget of each candidate run on the Rust path (see ``tune``).
 DEFAULT_MAX_STEPS = 100_000
 

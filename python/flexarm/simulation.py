@@ -18,12 +18,13 @@ class OpenLoopResult:
     """One open-loop run on its output grid (M rows; M < len(t) if the run ended early).
 
     ``t`` (M,) [s]; ``q``, ``qd`` (M, n) in the model's coordinates
-    (``coordinate_names``; joint angles [rad], flexible coordinates [m] or [rad] per
-    their shape function, rates per second); ``theta`` = ``q[:, :2]`` [rad]; ``tip``
-    (M, 2) world tip position [m]; ``energy`` (M,) T + V [J]; ``status`` "ok",
-    "diverged", "step_size_too_small", "max_steps_exceeded" or "interrupted" with ``t_fail`` the time it stopped
-    (None when ok); ``stats`` integrator counters (steps, rejected, rhs_evals,
-    jacobian_evals, factorizations); ``validity`` the small-deflection monitor of
+    (``coordinate_names``); ``theta`` = ``q[:, :2]`` [rad]; ``tip`` (M, 2) world tip
+    position [m]; ``energy`` (M,) T + V [J]; ``status`` "ok", "diverged",
+    "step_size_too_small", "max_steps_exceeded", "stiff" or "interrupted" with ``t_fail`` the time it
+    stopped and ``message`` what happened and what to do (both None when ok);
+    ``stats`` integrator counters (steps, rejected, rhs_evals, jacobian_evals,
+    factorizations, stiff_switches and switch_time of ``method="auto"``);
+    ``validity`` the small-deflection monitor of
     SPEC 1.7 (peak_slope (2,), peak_deflection_ratio (2,), peak_rate_ratio,
     within_envelope).
     """
@@ -36,6 +37,7 @@ class OpenLoopResult:
     energy: np.ndarray
     status: str
     t_fail: Optional[float]
+    message: Optional[str]
     stats: dict
     validity: dict
     coordinate_names: tuple
@@ -81,20 +83,30 @@ def simulate_open_loop(
     qd0=None,
     rtol: float = 1e-9,
     atol: float = 1e-12,
-    method: str = "dopri5",
+    method: str = "auto",
     max_steps: int = 2_000_000,
     state_bound: float = 1e8,
     envelope: Sequence[float] = (0.1, 0.05),
     h_max: float = float("inf"),
     h_init: Optional[float] = None,
+    interp: str = "cubic",
 ) -> OpenLoopResult:
     """Integrates ``model`` under joint torques ``tau`` (N, 2) [N m] sampled on the
-    strictly increasing output grid ``t`` (N,) [s] (linear interpolation between
-    samples), from ``q0``/``qd0`` (zeros by default).
+    strictly increasing output grid ``t`` (N,) [s], from ``q0``/``qd0`` (zeros by
+    default).
 
-    ``method`` is "dopri5" (explicit, reduced models) or "radau5" (implicit, needed
-    for the stiff "full" model over long horizons: dopri5 is refused there with an
-    ``UnsupportedError``). ``envelope`` = (max |slope| [rad], max |w|/L). The run
+    ``interp`` says how the samples are joined, with the names of
+    ``scipy.interpolate.interp1d``'s ``kind``: "cubic" (default; the C² not-a-knot
+    spline of ``scipy.interpolate.CubicSpline``, no kinks for the integrator to
+    resolve), "linear" or "previous" (zero-order hold, τ(t) = τ_k on [t_k, t_k+1)).
+    For the last two every sample time is a breakpoint: the integrator stops there,
+    so the piecewise input is integrated exactly.
+
+    ``method`` is "auto" (default: explicit Dormand–Prince, switching to radau5 for
+    the rest of the run when its stiffness test fires, see ``stats``), "dopri5"
+    (explicit only: a run that turns stiff ends early with status "stiff"; refused
+    with an ``UnsupportedError`` on the stiff "full" model over long horizons) or
+    "radau5" (implicit). ``envelope`` = (max |slope| [rad], max |w|/L). The run
     releases the GIL. Divergence (non-finite state or |x| > ``state_bound``) is not
     an error: the result has status "diverged" and the partial trajectory. At most
     1 000 001 output samples (the scenario grid limit, 1e6 intervals).
@@ -118,6 +130,7 @@ def simulate_open_loop(
             envelope=envelope,
             h_max=h_max,
             h_init=h_init,
+            interp=interp,
         )
     except KeyboardInterrupt as e:
         if isinstance(getattr(e, "partial", None), dict):
@@ -137,6 +150,7 @@ def _result(r: dict) -> OpenLoopResult:
         energy=r["energy"],
         status=r["status"],
         t_fail=r["t_fail"],
+        message=r["message"],
         stats=r["stats"],
         validity=r["validity"],
         coordinate_names=tuple(r["coordinate_names"]),

@@ -1,10 +1,13 @@
-//! Running the arm model in time: the open-loop system, the trajectory recorder
-//! with the validity monitor of SPEC 1.7, and the stiffness guard of SPEC 4.2.
+//! Running the arm model in time: the open-loop system (sampled or analytic torques,
+//! [`Torques`]), the trajectory recorder with the validity monitor of SPEC 1.7, and the
+//! stiffness guard of SPEC 4.2.
 
-use crate::error::{FlexError, Result};
-use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
 use crate::basis::Reduction;
-use crate::model::{ArmData, ArmModel};
+use crate::error::{FlexError, Result};
+use crate::input::SampledTorque;
+use crate::integrate::{fd_delta, integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
+use crate::model::{solve_spd, ArmData, ArmModel};
+use nalgebra::DMatrix;
 
 /// Small-deflection envelope (SPEC 1.7): a run whose peaks exceed it is flagged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,29 +124,44 @@ impl Recorder {
 /// crosses it for horizons beyond ~1.9 s; the reduced models stay far below it.
 pub const EXPLICIT_STEP_LIMIT: f64 = 5e4;
 
-/// Rejects an explicit method on a model whose highest frequency would force an
-/// excessive number of steps (SPEC 4.2: no silent crawl), naming the stiff method.
+/// Stiffness ratio ω_max/ω_min (joints free) above which a model counts as stiff: its
+/// fastest modes are far from the motion of interest, so an explicit method's step is
+/// set by their stability, not by accuracy. The FEM `full` model has ≈ 1.4e3; `paper`,
+/// `modal(3,3)` and `cb(3,3)` have 6.5, 38 and 83.
+pub const STIFFNESS_RATIO: f64 = 100.0;
+
+/// Rejects an explicitly chosen explicit method on a stiff model (SPEC 4.2: no silent
+/// crawl): one whose stiffness ratio exceeds [`STIFFNESS_RATIO`] and whose highest
+/// frequency alone would force more than [`EXPLICIT_STEP_LIMIT`] steps over `horizon`.
+/// The user's `max_steps` plays no part (a small budget ends the run with
+/// `max_steps_exceeded`). The message names the implicit and automatic methods and
+/// only reductions other than the one in use. `Method::Auto` and `Radau5` pass.
 pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
-    if opts.method != Method::Dopri5 {
+    // Stability boundary h·ω of the explicit method on the imaginary axis.
+    let boundary = match opts.method {
+        Method::Dopri5 => 3.3,
+        Method::Dop853 => 6.1,
+        Method::Auto | Method::Radau5 => return Ok(()),
+    };
+    let w = model.linear_frequencies(false)?;
+    let (Some(&w_min), Some(&w_max)) = (w.first(), w.last()) else { return Ok(()) };
+    let steps = w_max * horizon / boundary;
+    if w_max <= STIFFNESS_RATIO * w_min || steps <= EXPLICIT_STEP_LIMIT {
         return Ok(());
     }
-    let w_max = model.linear_frequencies(false)?.last().copied().unwrap_or(0.0);
-    // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
-    let steps = w_max * horizon / 3.3;
-    // Only stiffness refuses: a small `max_steps` ends the run as max_steps_exceeded.
-    if steps > EXPLICIT_STEP_LIMIT {
-        let other = if matches!(model.reduction(), Reduction::Full) {
-            " or a reduced model such as 'paper' or 'modal(m1,m2)'"
-        } else {
-            " or a shorter horizon"
-        };
-        return Err(FlexError::Unsupported(format!(
-            "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
-             for {horizon} s; use method='radau5' (implicit){other}",
-            model.reduction()
-        )));
-    }
-    Ok(())
+    let reduced = match model.reduction() {
+        Reduction::Paper => "",
+        Reduction::Modal(..) => ", or the reduced model 'paper' or a modal(m1,m2) with fewer modes",
+        Reduction::CraigBampton(..) => ", or a reduced model such as 'paper' or 'modal(m1,m2)', or a cb(m1,m2) with fewer modes",
+        Reduction::Full => ", or a reduced model such as 'paper' or 'modal(m1,m2)'",
+    };
+    Err(FlexError::Unsupported(format!(
+        "model '{}' is stiff (highest frequency {w_max:.3e} rad/s, {:.0}× its lowest): method '{}' would need about \
+         {steps:.1e} steps for {horizon} s by stability alone; use method='auto' or 'radau5' (implicit){reduced}",
+        model.reduction(),
+        w_max / w_min,
+        opts.method.as_str()
+    )))
 }
 
 /// Checks that an initial state has length n and is finite.
@@ -161,28 +179,39 @@ pub fn initial_state(model: &ArmModel, field: &str, v: Option<&[f64]>) -> Result
     }
 }
 
-/// Open-loop arm driven by joint torques interpolated linearly between samples
-/// (held constant outside the sample times). State x = (q, q̇).
+/// Joint torques of an open-loop run.
+pub enum Torques<'a> {
+    /// Samples with their interpolant; linear and held inputs stop the integrator at
+    /// every interior sample time (time events), the C² spline does not.
+    Sampled(SampledTorque),
+    /// An analytic τ(t).
+    Function(&'a dyn Fn(f64) -> [f64; 2]),
+}
+
+impl Torques<'_> {
+    fn value(&self, t: f64) -> [f64; 2] {
+        match self {
+            Torques::Sampled(s) => s.value(t),
+            Torques::Function(f) => f(t),
+        }
+    }
+}
+
+/// Open-loop arm under joint torques τ(t). State x = (q, q̇).
 struct OpenLoop<'a> {
     model: &'a ArmModel,
     data: ArmData,
-    t: &'a [f64],
-    tau: &'a [[f64; 2]],
+    torques: Torques<'a>,
+    /// Jacobian workspace: [K | C] → M⁻¹[K | C] (n × 2n), a perturbed state and its f.
+    minv_kc: DMatrix<f64>,
+    xp: Vec<f64>,
+    fp: Vec<f64>,
 }
 
-impl OpenLoop<'_> {
-    fn torque(&self, t: f64) -> [f64; 2] {
-        let ts = self.t;
-        let k = ts.partition_point(|&s| s <= t);
-        if k == 0 {
-            return self.tau[0];
-        }
-        if k == ts.len() {
-            return self.tau[ts.len() - 1];
-        }
-        let s = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
-        let (a, b) = (self.tau[k - 1], self.tau[k]);
-        [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]
+impl<'a> OpenLoop<'a> {
+    fn new(model: &'a ArmModel, torques: Torques<'a>) -> Self {
+        let n = model.ndof();
+        OpenLoop { model, data: model.data(), torques, minv_kc: DMatrix::zeros(n, 2 * n), xp: vec![0.0; 2 * n], fp: vec![0.0; 2 * n] }
     }
 }
 
@@ -193,7 +222,7 @@ impl OdeSystem for OpenLoop<'_> {
 
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
         let n = self.model.ndof();
-        let tau = self.torque(t);
+        let tau = self.torques.value(t);
         let (q, qd) = x.split_at(n);
         dx[..n].copy_from_slice(qd);
         match self.model.accel_into(&mut self.data, q, qd, tau) {
@@ -201,14 +230,62 @@ impl OdeSystem for OpenLoop<'_> {
             Err(_) => dx[n..].fill(f64::NAN), // non-SPD mass matrix: the run diverges
         }
     }
+
+    /// J = [[0, I], [−M⁻¹K, −M⁻¹C]] for the flexible columns, the stiff part of
+    /// q̈ = M⁻¹(Bτ − h − Kq − Cq̇ − B f(θ̇)) (the q- and q̇-dependence of M and h through
+    /// the small flexible coordinates is dropped), and finite differences for the four
+    /// joint columns θ, θ̇, where M(q), h and the friction f(θ̇) vary. 4 RHS evaluations
+    /// and one Cholesky factorisation instead of 2n evaluations.
+    fn jacobian(&mut self, t: f64, x: &[f64], f0: &[f64], jac: &mut [f64]) -> Option<usize> {
+        let n = self.model.ndof();
+        let nx = 2 * n;
+        let (q, qd) = x.split_at(n);
+        self.model.compute_dynamics(&mut self.data, q, qd);
+        self.minv_kc.columns_mut(0, n).copy_from(self.model.stiffness());
+        self.minv_kc.columns_mut(n, n).copy_from(self.model.damping());
+        if solve_spd(&mut self.data.mass, &mut self.data.rhs, Some(&mut self.minv_kc)).is_err() {
+            return None;
+        }
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[i + (n + i) * nx] = 1.0;
+        }
+        for j in 0..nx {
+            for i in 0..n {
+                jac[n + i + j * nx] = -self.minv_kc[(i, j)];
+            }
+        }
+        self.xp.copy_from_slice(x);
+        for j in [0, 1, n, n + 1] {
+            let delta = fd_delta(x[j]);
+            self.xp[j] = x[j] + delta;
+            let mut fp = std::mem::take(&mut self.fp);
+            let xp = std::mem::take(&mut self.xp);
+            self.rhs(t, &xp, &mut fp);
+            self.xp = xp;
+            for i in n..nx {
+                jac[i + j * nx] = (fp[i] - f0[i]) / delta;
+            }
+            self.fp = fp;
+            self.xp[j] = x[j];
+        }
+        Some(4)
+    }
+
+    /// Event k is the interior sample time t_{k+1} of a piecewise input.
+    fn event(&mut self, index: usize, _t: f64, _x: &mut [f64]) {
+        if let Torques::Sampled(s) = &mut self.torques {
+            s.set_segment(index + 1);
+        }
+    }
 }
 
-/// Integrates the arm under sampled joint torques `tau` (N × 2, one row per `t`),
-/// recording on the grid `t`. Returns the trajectory with status and statistics.
+/// Integrates the arm under the joint torques `torques`, recording on the grid `t`
+/// (N ≥ 2, strictly increasing). Returns the trajectory with status and statistics.
 pub fn simulate_open_loop(
     model: &ArmModel,
     t: &[f64],
-    tau: &[[f64; 2]],
+    torques: Torques<'_>,
     q0: Option<&[f64]>,
     qd0: Option<&[f64]>,
     opts: &IntegratorOptions,
@@ -220,22 +297,63 @@ pub fn simulate_open_loop(
     if t.iter().any(|x| !x.is_finite()) || t.windows(2).any(|w| w[1] <= w[0]) {
         return Err(FlexError::param("t", "grid", "must be finite and strictly increasing"));
     }
-    if tau.len() != t.len() {
-        return Err(FlexError::shape("tau", format!("({}, 2)", tau.len()), format!("({}, 2)", t.len())));
-    }
-    if tau.iter().flatten().any(|x| !x.is_finite()) {
-        return Err(FlexError::param("tau", "samples", "must be finite"));
-    }
     opts.validate()?;
     check_stiffness(model, opts, t[t.len() - 1] - t[0])?;
     let n = model.ndof();
     let mut x0 = initial_state(model, "q0", q0)?;
     x0.extend(initial_state(model, "qd0", qd0)?);
-    let mut sys = OpenLoop { model, data: model.data(), t, tau };
+    let events = match &torques {
+        Torques::Sampled(s) => s.breakpoints().to_vec(),
+        Torques::Function(_) => Vec::new(),
+    };
+    let mut sys = OpenLoop::new(model, torques);
     let mut rec = Recorder::new(model, envelope, t.len())?;
     let mut energy_data = model.data();
-    let (status, stats) = integrate(&mut sys, t[0], &x0, t, &[], opts, |_, ti, x| {
+    let (status, stats) = integrate(&mut sys, t[0], &x0, t, &events, opts, |_, ti, x| {
         rec.push(model, &mut energy_data, ti, &x[..n], &x[n..]);
     })?;
     Ok(rec.finish(status, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::Reduction;
+    use crate::params::{ArmParams, Damping};
+
+    /// The structured Jacobian against central differences at an undeflected state at
+    /// rest with τ = 0, where the dropped terms vanish exactly (h is quadratic in q̇ and
+    /// M⁻¹(Bτ − h − Kq) = 0): −M⁻¹K and −M⁻¹C are then the true flexible columns.
+    #[test]
+    fn structured_jacobian_is_exact_where_the_dropped_terms_vanish() {
+        let p = ArmParams { damping: Damping::Rayleigh { alpha: 0.0, beta: 1e-4 }, coulomb_friction: 0.0, ..ArmParams::default() };
+        let m = ArmModel::new(p, Reduction::CraigBampton(3, 3)).unwrap();
+        let n = m.ndof();
+        let x: Vec<f64> = (0..2 * n).map(|i| if i < 2 { 0.3 + 0.2 * i as f64 } else { 0.0 }).collect();
+        let f = |_: f64| [0.0, 0.0];
+        let mut sys = OpenLoop::new(&m, Torques::Function(&f));
+        let nx = 2 * n;
+        let mut f0 = vec![0.0; nx];
+        sys.rhs(0.3, &x, &mut f0);
+        let mut jac = vec![0.0; nx * nx];
+        assert_eq!(sys.jacobian(0.3, &x, &f0, &mut jac), Some(4));
+        let (mut xp, mut fp) = (x.clone(), vec![0.0; nx]);
+        let mut worst = 0.0f64;
+        for j in 0..nx {
+            // Central differences as the independent reference.
+            let d = 1e-6 * x[j].abs().max(1e-3);
+            xp[j] = x[j] + d;
+            sys.rhs(0.3, &xp, &mut fp);
+            let fplus = fp.clone();
+            xp[j] = x[j] - d;
+            sys.rhs(0.3, &xp, &mut fp);
+            xp[j] = x[j];
+            let col_scale = (0..nx).map(|i| ((fplus[i] - fp[i]) / (2.0 * d)).abs()).fold(1.0, f64::max);
+            for i in 0..nx {
+                let fd = (fplus[i] - fp[i]) / (2.0 * d);
+                worst = worst.max((jac[i + j * nx] - fd).abs() / col_scale);
+            }
+        }
+        assert!(worst < 1e-6, "relative column error {worst:e}");
+    }
 }

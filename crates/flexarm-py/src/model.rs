@@ -19,9 +19,10 @@ use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
 use flexarm_core::integrate::{IntegratorOptions, Status};
 use flexarm_core::kinematics::{ArmKinematics, LinkField};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
+use flexarm_core::input::{Interp, SampledTorque};
 use flexarm_core::params::ArmParams;
 use flexarm_core::schema::Plant;
-use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, ValidityEnvelope};
+use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
@@ -555,11 +556,14 @@ fn clamped_free_frequencies_analytic<'py>(
 }
 
 /// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
-/// `t` (N,) (linear interpolation between samples), from (q0, qd0) (zeros by default).
+/// `t` (N,), interpolated by `interp` ("cubic": C² not-a-knot spline, "linear",
+/// "previous": zero-order hold; the last two stop the integrator at every sample), from
+/// (q0, qd0) (zeros by default).
 ///
 /// Returns a dict: t (M,), q (M, n), qd (M, n), tip (M, 2), energy (M,), status ("ok",
-/// "diverged", "step_size_too_small", "max_steps_exceeded"), t_fail (None when ok),
-/// stats {steps, rejected, rhs_evals, jacobian_evals, factorizations}, validity
+/// "diverged", "step_size_too_small", "max_steps_exceeded", "stiff"), t_fail (None
+/// when ok), message (None when ok), stats {steps, rejected, rhs_evals,
+/// jacobian_evals, factorizations, stiff_switches, switch_time}, validity
 /// {peak_slope (2,), peak_deflection_ratio (2,), peak_rate_ratio, within_envelope},
 /// coordinate_names, reduction. M = N unless the run ended early (partial trajectory).
 /// `envelope` = (max |slope| [rad], max |w|/L), default (0.1, 0.05) (SPEC 1.7).
@@ -567,7 +571,7 @@ fn clamped_free_frequencies_analytic<'py>(
 #[pyfunction]
 #[pyo3(signature = (
     model, t, tau, q0=None, qd0=None, rtol=None, atol=None, method=None,
-    max_steps=None, state_bound=None, envelope=None, h_max=None, h_init=None
+    max_steps=None, state_bound=None, envelope=None, h_max=None, h_init=None, interp=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_open_loop<'py>(
@@ -585,6 +589,7 @@ fn simulate_open_loop<'py>(
     envelope: Option<&Bound<'py, PyAny>>,
     h_max: Option<&Bound<'py, PyAny>>,
     h_init: Option<&Bound<'py, PyAny>>,
+    interp: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     // None = the default; anything else is converted with an error naming the argument.
     let given = |v: Option<&Bound<'py, PyAny>>| v.filter(|v| !v.is_none()).cloned();
@@ -595,7 +600,8 @@ fn simulate_open_loop<'py>(
     let h_max = float_or(h_max, "h_max", f64::INFINITY)?;
     let h_init = given(h_init).map(|v| float_arg(&v, "h_init")).transpose()?;
     let max_steps = given(max_steps).map_or(Ok(2_000_000), |v| usize_arg(&v, "max_steps"))?;
-    let method = given(method).map_or(Ok("dopri5".to_string()), |v| str_arg(&v, "method"))?;
+    let method = given(method).map_or(Ok("auto".to_string()), |v| str_arg(&v, "method"))?;
+    let interp = given(interp).map_or(Ok("cubic".to_string()), |v| str_arg(&v, "interp"))?;
     let model = model
         .cast::<PyArmModel>()
         .map_err(|_| type_error("model", "an ArmModel", model))?
@@ -641,8 +647,10 @@ fn simulate_open_loop<'py>(
         state_bound,
     };
 
-    let (traj, raised) =
-        guard::run(py, || core_simulate_open_loop(&model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope));
+    let sampled = SampledTorque::new(&t_vec, &tau_vec, interp.parse::<Interp>().py_err()?).py_err()?;
+    let (traj, raised) = guard::run(py, || {
+        core_simulate_open_loop(&model, &t_vec, Torques::Sampled(sampled), q0.as_deref(), qd0.as_deref(), &opts, envelope)
+    });
     if let Some(e) = raised {
         return Err(match traj {
             Ok(tr) => guard::attach_partial(py, e, result_common(py, &model, tr.t, tr.q, tr.qd, tr.tip, tr.energy, tr.status, tr.stats, tr.validity)?),
@@ -653,8 +661,9 @@ fn simulate_open_loop<'py>(
     result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
 }
 
-/// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, stats,
-/// validity, coordinate_names, reduction.
+/// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, message
+/// (what happened and what to do, None when ok), stats, validity, coordinate_names,
+/// reduction.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn result_common<'py>(
     py: Python<'py>,
@@ -676,14 +685,16 @@ pub(crate) fn result_common<'py>(
     out.set_item("tip", rows_to_py(py, tip, 2)?)?;
     out.set_item("energy", vec_to_py(py, energy))?;
     out.set_item("status", status.as_str())?;
-    let t_fail = status.t_fail();
-    out.set_item("t_fail", t_fail)?;
+    out.set_item("t_fail", status.t_fail())?;
+    out.set_item("message", status.message())?;
     let stats = PyDict::new(py);
     stats.set_item("steps", s.steps)?;
     stats.set_item("rejected", s.rejected)?;
     stats.set_item("rhs_evals", s.rhs_evals)?;
     stats.set_item("jacobian_evals", s.jacobian_evals)?;
     stats.set_item("factorizations", s.factorizations)?;
+    stats.set_item("stiff_switches", s.stiff_switches)?;
+    stats.set_item("switch_time", s.switch_time)?;
     out.set_item("stats", stats)?;
     let validity = PyDict::new(py);
     validity.set_item("peak_slope", vec_to_py(py, v.peak_slope.to_vec()))?;

@@ -1,6 +1,7 @@
 //! Time integration (SPEC 4.2): an explicit adaptive Dormand–Prince 5(4) method with
-//! dense output for non-stiff reduced models and an implicit method for stiff ones,
-//! both stopping exactly at time events and output times.
+//! dense output for non-stiff reduced models, an implicit method for stiff ones and
+//! an automatic choice that starts explicit and switches to the implicit method when
+//! a stiffness test fires, all stopping exactly at time events and output times.
 //!
 //! [`integrate`] is the single driver: it splits `[t0, t_end]` at the time events,
 //! runs the chosen one-step method ([`Method`]) on each piece with adaptive step
@@ -10,10 +11,14 @@
 // Index loops mirror the formulas; `!(a >= b)` comparisons deliberately reject NaN.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+mod auto;
+mod dop853;
 mod dopri5;
 mod radau5;
 
 use crate::error::{FlexError, Result};
+use auto::Auto;
+use dop853::Dop853;
 use dopri5::Dopri5;
 use radau5::Radau5;
 
@@ -45,6 +50,14 @@ pub trait OdeSystem {
     fn halted(&mut self) -> Option<Halt> {
         None
     }
+    /// Optionally writes an approximation of ∂f/∂x at (t, x) (`f0` = f(t, x)) into the
+    /// column-major n × n `jac` and returns the number of right-hand-side evaluations it
+    /// used. `None` (the default): Radau5 uses finite differences (n evaluations). An
+    /// approximation suffices: it only drives simplified Newton, the error control keeps
+    /// the accuracy.
+    fn jacobian(&mut self, _t: f64, _x: &[f64], _f0: &[f64], _jac: &mut [f64]) -> Option<usize> {
+        None
+    }
 }
 
 /// Why a system asks the driver to stop (see [`OdeSystem::halted`]).
@@ -60,11 +73,26 @@ pub enum Halt {
     ControllerError,
 }
 
+/// Finite-difference increment for a state component of value `x`:
+/// δ = sqrt(ε·max(1e-5, |x|)).
+pub fn fd_delta(x: f64) -> f64 {
+    (f64::EPSILON * x.abs().max(1e-5)).sqrt()
+}
+
 /// One-step method used by [`integrate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// Explicit Dormand–Prince 5(4), FSAL, with 4th-order dense output. Non-stiff problems.
+    /// Starts with an explicit method (`Dop853` for rtol < [`AUTO_DOP853_RTOL`], else
+    /// `Dopri5`) and switches to `Radau5` for the rest of the run when the explicit
+    /// method's stiffness test fires (the switch is counted in [`Stats`]). The default:
+    /// never crawls on a stiff problem.
+    Auto,
+    /// Explicit Dormand–Prince 5(4), FSAL, with 4th-order dense output. Non-stiff
+    /// problems; a run that turns stiff ends with [`Status::Stiff`].
     Dopri5,
+    /// Explicit Dormand–Prince 8(5,3) (DOP853), FSAL, with 7th-order dense output: fewer
+    /// steps at tight tolerances. Non-stiff problems; stiff ends with [`Status::Stiff`].
+    Dop853,
     /// Implicit Radau IIA, 3 stages, order 5 (L-stable, stiffly accurate), simplified
     /// Newton with a finite-difference Jacobian, embedded order-3 error estimate and
     /// dense output from the collocation polynomial. Stiff problems.
@@ -73,8 +101,12 @@ pub enum Method {
 
 impl Method {
     /// Every method with its scenario name (the `method` field) and a short description.
-    pub const ALL: [(Method, &'static str, &'static str); 2] =
-        [(Method::Dopri5, "dopri5", "explicit"), (Method::Radau5, "radau5", "implicit, stiff")];
+    pub const ALL: [(Method, &'static str, &'static str); 4] = [
+        (Method::Auto, "auto", "explicit, switching to radau5 when stiff"),
+        (Method::Dopri5, "dopri5", "explicit"),
+        (Method::Dop853, "dop853", "explicit, tight tolerances"),
+        (Method::Radau5, "radau5", "implicit, stiff"),
+    ];
 
     /// The method's name as written in a scenario.
     pub fn as_str(&self) -> &'static str {
@@ -101,6 +133,10 @@ impl std::str::FromStr for Method {
     }
 }
 
+/// `Method::Auto` starts with `Dop853` below this rtol, with `Dopri5` from it on
+/// (measured in benchmarks/results/integrators.md).
+pub const AUTO_DOP853_RTOL: f64 = 1e-7;
+
 /// Options of [`integrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IntegratorOptions {
@@ -123,7 +159,7 @@ pub struct IntegratorOptions {
 impl Default for IntegratorOptions {
     fn default() -> Self {
         IntegratorOptions {
-            method: Method::Dopri5,
+            method: Method::Auto,
             rtol: 1e-8,
             atol: 1e-10,
             h_init: None,
@@ -182,7 +218,7 @@ impl IntegratorOptions {
 }
 
 /// Work counters of one [`integrate`] call.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stats {
     /// Accepted steps.
     pub steps: usize,
@@ -195,6 +231,10 @@ pub struct Stats {
     /// LU decompositions of the Newton matrix (Radau5: the real and the complex
     /// matrix of one step size count as one).
     pub factorizations: usize,
+    /// Switches from the explicit to the implicit method (`Method::Auto` only: 0 or 1).
+    pub stiff_switches: usize,
+    /// Time of the first such switch, `None` when the run never switched.
+    pub switch_time: Option<f64>,
 }
 
 /// How an [`integrate`] run ended. Except for `Ok`, `t` is where it stopped.
@@ -214,11 +254,15 @@ pub enum Status {
     RhsFailed { t: f64 },
     /// A controller failed ([`Halt::ControllerError`]).
     ControllerError { t: f64 },
+    /// An explicit method (`Dopri5` or `Dop853` chosen explicitly) found its step size
+    /// limited by stability rather than accuracy (Hairer's test, h·|λ| at the boundary
+    /// of the stability region for 15 accepted steps): the problem is stiff there.
+    Stiff { t: f64 },
 }
 
 impl Status {
     /// Stable lower-case name ("ok", "diverged", "step_size_too_small",
-    /// "max_steps_exceeded", "interrupted", "rhs_failed", "controller_error").
+    /// "max_steps_exceeded", "interrupted", "rhs_failed", "controller_error", "stiff").
     pub fn as_str(&self) -> &'static str {
         match self {
             Status::Ok => "ok",
@@ -228,12 +272,13 @@ impl Status {
             Status::Interrupted { .. } => "interrupted",
             Status::RhsFailed { .. } => "rhs_failed",
             Status::ControllerError { .. } => "controller_error",
+            Status::Stiff { .. } => "stiff",
         }
     }
 
     /// Every status name, in [`Status::as_str`] spelling.
-    pub const NAMES: [&'static str; 7] =
-        ["ok", "diverged", "step_size_too_small", "max_steps_exceeded", "interrupted", "rhs_failed", "controller_error"];
+    pub const NAMES: [&'static str; 8] =
+        ["ok", "diverged", "step_size_too_small", "max_steps_exceeded", "interrupted", "rhs_failed", "controller_error", "stiff"];
 
     /// The status of name `name` ending at `t` (`t` ignored for "ok").
     pub fn from_name(name: &str, t: f64) -> Result<Status> {
@@ -245,6 +290,7 @@ impl Status {
             "interrupted" => Status::Interrupted { t },
             "rhs_failed" => Status::RhsFailed { t },
             "controller_error" => Status::ControllerError { t },
+            "stiff" => Status::Stiff { t },
             other => return Err(FlexError::param("status", format!("{other:?}"), format!("one of {}", Self::NAMES.join(", ")))),
         })
     }
@@ -258,8 +304,26 @@ impl Status {
             | Status::MaxStepsExceeded { t }
             | Status::Interrupted { t }
             | Status::RhsFailed { t }
-            | Status::ControllerError { t } => Some(t),
+            | Status::ControllerError { t }
+            | Status::Stiff { t } => Some(t),
         }
+    }
+
+    /// One sentence on what happened and what to do, `None` for `Ok`.
+    pub fn message(&self) -> Option<String> {
+        Some(match *self {
+            Status::Ok => return None,
+            Status::Diverged { t } => format!("the state became non-finite or exceeded state_bound at t = {t}"),
+            Status::StepSizeTooSmall { t } => format!("the step size fell below 1e-14·|t| at t = {t} (a singularity or a discontinuity the integrator cannot pass)"),
+            Status::MaxStepsExceeded { t } => format!("max_steps was used up at t = {t}; raise max_steps or loosen rtol/atol"),
+            Status::Interrupted { t } => format!("interrupted (Ctrl-C) at t = {t}"),
+            Status::RhsFailed { t } => format!("the right-hand side could not be evaluated at t = {t} (non-finite values or a mass matrix that is not positive definite)"),
+            Status::ControllerError { t } => format!("the controller failed at t = {t}"),
+            Status::Stiff { t } => format!(
+                "the problem turned stiff at t = {t}: the explicit method's step size is limited by stability, not accuracy; \
+                 use method='auto' (switches to radau5 by itself) or method='radau5'"
+            ),
+        })
     }
 }
 
@@ -275,7 +339,12 @@ enum Attempt {
 /// the constructor; no method allocates.
 trait Stepper {
     /// Order used for the initial step-size estimate (exponent 1/(order+1)).
-    const ORDER: i32;
+    fn order(&self) -> i32;
+    /// True when the stepper's stiffness test has fired (explicit methods; checked by
+    /// the driver after every accepted step).
+    fn stiff(&self) -> bool {
+        false
+    }
     /// Fresh start at (t, x) (initial point or just after an event): evaluates
     /// f(t, x) and forgets all history (FSAL stage, Jacobian, step-size memory).
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats);
@@ -291,6 +360,9 @@ trait Stepper {
         x_new: &mut [f64],
         stats: &mut Stats,
     ) -> Attempt;
+    /// Called once before the first [`dense`](Self::dense) of an accepted step (a method
+    /// whose continuous extension needs more stages evaluates them here).
+    fn prepare_dense<S: OdeSystem>(&mut self, _sys: &mut S, _t: f64, _x: &[f64], _x_new: &[f64], _h: f64, _stats: &mut Stats) {}
     /// Dense output at t + θh (θ ∈ [0, 1]) of the step just accepted from `x` to `x_new`.
     fn dense(&self, theta: f64, h: f64, x: &[f64], x_new: &[f64], out: &mut [f64]);
     /// Makes the accepted step's end point the new start point.
@@ -411,29 +483,17 @@ pub fn integrate<S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
         return Err(FlexError::param(format!("atol_scale[{i}]"), atol[i], "must be finite and > 0"));
     }
     atol.iter_mut().for_each(|s| *s *= opts.atol);
+    macro_rules! drive_with {
+        ($stepper:expr) => {
+            drive(&mut $stepper, sys, t0, x0, t_out, events, opts, &atol, record)
+        };
+    }
     let result = match opts.method {
-        Method::Dopri5 => drive(
-            &mut Dopri5::new(n, opts, atol.clone()),
-            sys,
-            t0,
-            x0,
-            t_out,
-            events,
-            opts,
-            &atol,
-            record,
-        ),
-        Method::Radau5 => drive(
-            &mut Radau5::new(n, opts, &atol),
-            sys,
-            t0,
-            x0,
-            t_out,
-            events,
-            opts,
-            &atol,
-            record,
-        ),
+        Method::Auto if opts.rtol < AUTO_DOP853_RTOL => drive_with!(Auto::new(Dop853::new(n, opts, &atol), Radau5::new(n, opts, &atol))),
+        Method::Auto => drive_with!(Auto::new(Dopri5::new(n, opts, &atol), Radau5::new(n, opts, &atol))),
+        Method::Dopri5 => drive_with!(Dopri5::new(n, opts, &atol)),
+        Method::Dop853 => drive_with!(Dop853::new(n, opts, &atol)),
+        Method::Radau5 => drive_with!(Radau5::new(n, opts, &atol)),
     };
     Ok(result)
 }
@@ -545,7 +605,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                 t,
                 &x,
                 stepper.deriv(),
-                M::ORDER,
+                stepper.order(),
                 tb - t,
                 opts,
                 atol,
@@ -555,6 +615,7 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
             ),
         };
         while t < tb {
+            // Checks before every step attempt (budget).
             if stats.steps + stats.rejected >= opts.max_steps {
                 return (Status::MaxStepsExceeded { t }, stats);
             }
@@ -586,6 +647,9 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                         let status = if rhs_failed { Status::RhsFailed { t } } else { Status::Diverged { t: t_new } };
                         return (status, stats);
                     }
+                    if k < t_out.len() && t_out[k] < t_new {
+                        stepper.prepare_dense(sys, t, &x, &x_new, h, &mut stats);
+                    }
                     while k < t_out.len() && t_out[k] < t_new {
                         stepper.dense((t_out[k] - t) / h, h, &x, &x_new, &mut x_out);
                         record(sys, t_out[k], &x_out);
@@ -602,6 +666,9 @@ fn drive<M: Stepper, S: OdeSystem, F: FnMut(&mut S, f64, &[f64])>(
                     t = t_new;
                     // A step shortened to land on tb says little about the next one.
                     h = if last { h_next.max(h_wanted) } else { h_next };
+                    if stepper.stiff() {
+                        return (Status::Stiff { t }, stats);
+                    }
                 }
             }
         }

@@ -2,8 +2,9 @@
 //! for stiff systems, following the design of Hairer & Wanner's RADAU5 (Solving
 //! ODEs II, IV.8):
 //!
-//! * stage increments Z = h (A ⊗ I) F(x + Z) solved by simplified Newton with a
-//!   finite-difference Jacobian J; the Newton matrix h⁻¹A⁻¹ ⊗ I − I ⊗ J is
+//! * stage increments Z = h (A ⊗ I) F(x + Z) solved by simplified Newton with the
+//!   system's own approximate Jacobian J ([`OdeSystem::jacobian`]) or a
+//!   finite-difference one; the Newton matrix h⁻¹A⁻¹ ⊗ I − I ⊗ J is
 //!   block-diagonalised by the eigenvectors of A⁻¹ into one real n×n system
 //!   (γ/h − J) and one complex n×n system ((α + iβ)/h − J);
 //! * J is reused across steps while Newton contracts fast (rate ≤ 0.1) and the LU
@@ -11,8 +12,8 @@
 //!   LU factors) when the controller proposes an increase by a factor in [1, 1.2]
 //!   (Hairer–Wanner's QUOT1/QUOT2 rule);
 //! * second-order structure (Hairer–Wanner's M1 = M2 option, detected here from J):
-//!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of the
-//!   finite-difference J are exactly e_{i+m}ᵀ, as for x = (q, q̇, …) — the linear
+//!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of J are
+//!   exactly e_{i+m}ᵀ, as for x = (q, q̇, …) — the linear
 //!   systems (σ − J) u = r are condensed to the last n − m unknowns (u_i = (r_i +
 //!   u_{i+m})/σ for i < m), so each LU works on an (n − m)² matrix instead of n²
 //!   (8× fewer flops for x = (q, q̇));
@@ -29,7 +30,7 @@
 //! oscillation whose amplitude matters at the requested tolerance is resolved
 //! step by step, like an explicit method would (at a higher cost per step).
 
-use super::{eval, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
+use super::{eval, fd_delta, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
 use nalgebra::{Complex, ComplexField, Matrix3, Vector3};
 
 /// Maximum Newton iterations per step.
@@ -346,18 +347,23 @@ impl Radau5 {
         }
     }
 
-    /// J_ij ≈ (f_i(x + δ_j e_j) − f_i(x))/δ_j with δ_j = sqrt(ε·max(1e-5, |x_j|)).
+    /// J from the system's own approximation ([`OdeSystem::jacobian`]) or by finite
+    /// differences J_ij ≈ (f_i(x + δ_j e_j) − f_i(x))/δ_j, δ_j = [`fd_delta`](x_j).
     fn jacobian<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         let n = self.n;
-        self.tmp.copy_from_slice(x);
-        for j in 0..n {
-            let delta = (f64::EPSILON * x[j].abs().max(1e-5)).sqrt();
-            self.tmp[j] = x[j] + delta;
-            eval(sys, stats, t, &self.tmp, &mut self.ftmp);
-            for i in 0..n {
-                self.jac[i + j * n] = (self.ftmp[i] - self.f0[i]) / delta;
+        if let Some(evals) = sys.jacobian(t, x, &self.f0, &mut self.jac) {
+            stats.rhs_evals += evals;
+        } else {
+            self.tmp.copy_from_slice(x);
+            for j in 0..n {
+                let delta = fd_delta(x[j]);
+                self.tmp[j] = x[j] + delta;
+                eval(sys, stats, t, &self.tmp, &mut self.ftmp);
+                for i in 0..n {
+                    self.jac[i + j * n] = (self.ftmp[i] - self.f0[i]) / delta;
+                }
+                self.tmp[j] = x[j];
             }
-            self.tmp[j] = x[j];
         }
         stats.jacobian_evals += 1;
         self.m2 = second_order_shift(&self.jac, n);
@@ -520,7 +526,9 @@ impl Radau5 {
 }
 
 impl Stepper for Radau5 {
-    const ORDER: i32 = 3;
+    fn order(&self) -> i32 {
+        3
+    }
 
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         eval(sys, stats, t, x, &mut self.f0);
@@ -748,8 +756,8 @@ mod tests {
         }
     }
 
-    /// Returns (max error of the slow part a, b, u, v; max |p|, |q|/1e5; stats).
-    fn run_stiff(method: Method) -> (f64, f64, Stats) {
+    /// Returns (status, max error of the slow part a, b, u, v; max |p|, |q|/1e5; stats).
+    fn run_stiff(method: Method) -> (Status, f64, f64, Stats) {
         let mut sys = StiffLinear::new();
         let mut y0 = [0.0; 6];
         sys.apply(&[1.0, 2.0, 0.0, 0.0, 1.0, 0.0], &mut y0);
@@ -771,35 +779,25 @@ mod tests {
             fast = fast.max(z[2].abs()).max(z[3].abs() / 1e5);
         })
         .unwrap();
-        assert_eq!(status, Status::Ok);
-        (slow, fast, stats)
+        (status, slow, fast, stats)
     }
 
     #[test]
-    fn stiff_linear_system_radau_needs_few_steps_dopri_many() {
-        let (slow_r, fast_r, radau) = run_stiff(Method::Radau5);
-        let (slow_d, fast_d, dopri) = run_stiff(Method::Dopri5);
-        eprintln!(
-            "stiff linear on [0, 2]: radau5 {radau:?} slow err {slow_r:.2e} fast {fast_r:.1e}"
-        );
-        eprintln!(
-            "stiff linear on [0, 2]: dopri5 {dopri:?} slow err {slow_d:.2e} fast {fast_d:.1e}"
-        );
-        assert!(
-            slow_r < 1e-5 && slow_d < 1e-5,
-            "slow-part errors {slow_r} {slow_d}"
-        );
-        assert!(
-            fast_r < 1e-9 && fast_d < 1e-6,
-            "fast mode must stay at rounding level: {fast_r} {fast_d}"
-        );
+    fn stiff_linear_system_radau_and_auto_need_few_steps_dopri_stops_as_stiff() {
+        let (st_r, slow_r, fast_r, radau) = run_stiff(Method::Radau5);
+        let (st_a, slow_a, fast_a, auto) = run_stiff(Method::Auto);
+        let (st_d, _, _, dopri) = run_stiff(Method::Dopri5);
+        eprintln!("stiff linear on [0, 2]: radau5 {radau:?} slow err {slow_r:.2e} fast {fast_r:.1e}");
+        eprintln!("stiff linear on [0, 2]: auto {auto:?} slow err {slow_a:.2e} fast {fast_a:.1e}");
+        assert_eq!((st_r, st_a), (Status::Ok, Status::Ok));
+        assert!(slow_r < 1e-5 && slow_a < 1e-5, "slow-part errors {slow_r} {slow_a}");
+        assert!(fast_r < 1e-9 && fast_a < 1e-6, "fast mode must stay at rounding level: {fast_r} {fast_a}");
         assert!(radau.steps < 200, "radau steps {}", radau.steps);
-        assert!(
-            dopri.steps > 1000 * radau.steps,
-            "dopri {} vs radau {}",
-            dopri.steps,
-            radau.steps
-        );
+        assert_eq!(auto.stiff_switches, 1);
+        assert!(auto.steps < 300, "auto steps {}", auto.steps);
+        // Stability alone bounds an explicit step by 3.3/1e5 s: 6e4 steps on [0, 2].
+        assert!(matches!(st_d, Status::Stiff { .. }), "{st_d:?}");
+        assert!(dopri.steps < 300, "dopri stopped after {} steps", dopri.steps);
     }
 
     /// Robertson's chemical kinetics (Hairer & Wanner II, IV.1).
@@ -872,31 +870,21 @@ mod tests {
         }
     }
 
+    /// Radau5, and auto (the default), which starts explicit and must switch.
     #[test]
     fn van_der_pol_mu_1000_matches_reference() {
-        let o = IntegratorOptions {
-            method: Method::Radau5,
-            rtol: 1e-8,
-            atol: 1e-8,
-            ..Default::default()
-        };
-        let mut y = vec![];
-        let (status, stats) = integrate(
-            &mut VanDerPol,
-            0.0,
-            &[2.0, 0.0],
-            &[2000.0],
-            &[],
-            &o,
-            |_, _, x| y = x.to_vec(),
-        )
-        .unwrap();
-        assert_eq!(status, Status::Ok);
-        // Reference at t = 2000 (= the scaled ε = 1e-6 problem at t = 2).
-        assert!((y[0] - 1.7061677321708557).abs() < 1e-5, "{}", y[0]);
-        assert!((y[1] + 0.000892809701024391).abs() < 5e-8, "{}", y[1]);
-        eprintln!("van der pol mu = 1000 to t = 2000: {stats:?}");
-        assert!(stats.steps < 5000, "{stats:?}");
+        for method in [Method::Radau5, Method::Auto] {
+            let o = IntegratorOptions { method, rtol: 1e-8, atol: 1e-8, ..Default::default() };
+            let mut y = vec![];
+            let (status, stats) = integrate(&mut VanDerPol, 0.0, &[2.0, 0.0], &[2000.0], &[], &o, |_, _, x| y = x.to_vec()).unwrap();
+            assert_eq!(status, Status::Ok);
+            assert_eq!(stats.stiff_switches, usize::from(method == Method::Auto), "{method:?}");
+            // Reference at t = 2000 (= the scaled ε = 1e-6 problem at t = 2).
+            assert!((y[0] - 1.7061677321708557).abs() < 1e-5, "{method:?}: {}", y[0]);
+            assert!((y[1] + 0.000892809701024391).abs() < 5e-8, "{method:?}: {}", y[1]);
+            eprintln!("van der pol mu = 1000 to t = 2000, {method:?}: {stats:?}");
+            assert!(stats.steps < 5000, "{stats:?}");
+        }
     }
 
     #[test]

@@ -219,6 +219,9 @@ impl Controller for Adaptive {
     fn adaptation_start(&self) -> Option<f64> {
         Some(self.ctrl.internal_model.params().t_adapt).filter(|t| t.is_finite())
     }
+    fn linear_stability(&self, sigmas: &[f64]) -> Option<StabilityCheck> {
+        Some(self.ctrl.linear_stability(sigmas))
+    }
 }
 
 /// The Serrani–Isidori–Marconi adaptive internal model + high-gain observer + its
