@@ -72,8 +72,12 @@ def main() -> None:
               row(["---"] * 3 + ["---"] + ["---:"] * 7)]
     for interp, method, rtol, atol, reps in [("cubic", "auto", 1e-6, 1e-9, 3), ("cubic", "radau5", 1e-6, 1e-9, 3),
                                              ("linear", "radau5", 1e-6, 1e-9, 1), ("cubic", "auto", 1e-9, 1e-12, 1)]:
-        wall, r = timed(lambda: fa.simulate_open_loop(full, t, tau, rtol=rtol, atol=atol, method=method, interp=interp), reps)
-        err = np.max(np.abs(r.theta - ref.theta)) if interp == "cubic" and rtol > 1e-9 else "(other input)" if interp != "cubic" else "(reference)"
+        wall, r = timed(lambda rtol=rtol, atol=atol, method=method, interp=interp: fa.simulate_open_loop(
+            full, t, tau, rtol=rtol, atol=atol, method=method, interp=interp), reps)
+        if interp != "cubic":
+            err = "(other input)"
+        else:
+            err = np.max(np.abs(r.theta - ref.theta)) if rtol > 1e-9 else "(reference)"
         s = r.stats
         sw = f"{s['switch_time']:.4f}" if s["switch_time"] is not None else "-"
         lines.append(row([interp, method, f"{rtol:.0e} / {atol:.0e}", r.status, f"{wall:.2f}", s["steps"], s["rejected"],
@@ -81,11 +85,12 @@ def main() -> None:
         print(lines[-1], flush=True)
 
     # --- PD + Coulomb ----------------------------------------------------------------
-    lines += ["", "## PD + uncompensated Coulomb friction (C_f = 0.07, ε = 1e-6), quintic reference, payload schedule, 5 s, rtol 1e-8", "",
+    lines += ["", "## PD + uncompensated Coulomb friction (C_f = 0.07, ε = 1e-6), quintic reference, payload schedule, "
+              "5 s, rtol 1e-8", "",
               row(["method", "status", "t_fail [s]", "wall [s]", "steps", "RHS evals", "Jacobians", "switch at [s]"]),
               row(["---", "---", "---:", "---:", "---:", "---:", "---:", "---:"])]
     for method in ["auto", "dopri5", "radau5"]:
-        wall, r = timed(lambda: fa.simulate(pd_coulomb(method=method)), 5)
+        wall, r = timed(lambda method=method: fa.simulate(pd_coulomb(method=method)), 5)
         s = r.stats
         sw = f"{s['switch_time']:.2e}" if s["switch_time"] is not None else "-"
         lines.append(row([method, r.status, r.t_fail if r.t_fail is not None else "-", f"{wall:.3f}", s["steps"],
@@ -100,7 +105,7 @@ def main() -> None:
               row(["---", "---", "---:", "---:", "---:", "---:", "---:"])]
     for method in ["dopri5", "dop853", "auto"]:
         for rtol, atol in [(1e-6, 1e-8), (1e-8, 1e-10), (1e-10, 1e-12)]:
-            wall, r = timed(lambda: fa.simulate(e3(rtol=rtol, atol=atol, method=method)), 7)
+            wall, r = timed(lambda rtol=rtol, atol=atol, method=method: fa.simulate(e3(rtol=rtol, atol=atol, method=method)), 7)
             err = f"{np.max(np.abs(r.q[:, :2] - e3_ref.q[:, :2])):.1e}" if r.ok else f"{r.status} at t = {r.t_fail:.4f} s"
             lines.append(row([method, f"{rtol:.0e} / {atol:.0e}", f"{1e3 * wall:.1f}", r.stats["steps"], r.stats["rhs_evals"],
                               r.stats["stiff_switches"], err]))
@@ -117,7 +122,8 @@ def main() -> None:
               f"the only input main had; main took {float(z['e1_wall']):.0f} s on the loaded machine).", "",
               row(["run", "now", "max abs diff theta [rad]", "max abs diff q (all) "]), row(["---", "---", "---:", "---:"])]
     for m, r in new_e3.items():
-        lines.append(row(["E3", f"{m} ({r.stats['steps']} steps)", f"{np.max(np.abs(r.q[:, :2] - z['e3_q'][:, :2])):.1e}", f"{np.max(np.abs(r.q - z['e3_q'])):.1e}"]))
+        lines.append(row(["E3", f"{m} ({r.stats['steps']} steps)", f"{np.max(np.abs(r.q[:, :2] - z['e3_q'][:, :2])):.1e}",
+                          f"{np.max(np.abs(r.q - z['e3_q'])):.1e}"]))
     lines.append(row(["E1", f"radau5, linear with breakpoints ({new_e1.stats['steps']} steps)",
                       f"{np.max(np.abs(new_e1.theta - z['e1_q'][:, :2])):.1e}", f"{np.max(np.abs(new_e1.q - z['e1_q'])):.1e}"]))
     print("\n".join(lines[-4:]), flush=True)

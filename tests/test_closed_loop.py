@@ -285,7 +285,10 @@ def test_small_step_budget_ends_the_run_instead_of_the_stiffness_refusal():
     r = flexarm.simulate(s)
     assert r.status == "max_steps_exceeded" and r.stats["steps"] + r.stats["rejected"] == 50
     assert 1 <= len(r.t) < 51 and r.t_fail < 0.5
-    stiff = sc.adaptive_case1().with_values({"plant.area_moment": 1.0, "t_end": 0.05})
+    # The refusal is for an explicitly chosen explicit method on a stiff model (the
+    # default "auto" switches to radau5 instead); its advice never names the model in use.
+    stiff = sc.adaptive_case1().with_values({"plant.reduction": "full", "method": "dopri5", "t_end": 2.0})
     with pytest.raises(flexarm.UnsupportedError) as e:
         flexarm.simulate(stiff)
-    assert "radau5" in str(e.value) and "such as 'paper'" not in str(e.value)
+    advice = str(e.value).split("use method=", 1)[1]
+    assert "radau5" in advice and "'full'" not in advice

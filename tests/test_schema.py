@@ -144,13 +144,14 @@ def test_the_scenario_path_names_the_field_too():
 def test_simulate_many_gives_one_outcome_per_scenario():
     good = sc.nonadaptive_smooth().replace(**SHORT)
     ss = [good, good.with_values({"controller.kp": -5.0}), good.with_values({"t_end": True}),
-          good.with_values({"plant.reduction": "full", "t_end": 10.0, "dt_out": 0.1}),
+          good.with_values({"plant.reduction": "full", "method": "dopri5", "t_end": 10.0, "dt_out": 0.1}),
           good.with_values({"plant.payload_mass": 0.5})]
     out = flexarm.simulate_many(ss, threads=2)
     assert [r.status for r in out] == ["ok", "invalid", "invalid", "error", "ok"]
     assert out[1].message.startswith("ParameterError: scenario 1: ") and "controller.kp" in out[1].message
     assert out[2].message.startswith("TypeError: scenario 2: ") and "`t_end`" in out[2].message
-    # the full FEM model is refused for dopri5 while running (stiffness guard)
+    # the full FEM model is refused for an explicit dopri5 while running (stiffness guard;
+    # the default method "auto" would switch to radau5 instead)
     assert out[3].message.startswith("UnsupportedError: scenario 3: ") and "radau5" in out[3].message
     assert out[1].t.size == 0 and not out[1].ok and out[1].scenario == ss[1]
     for i in (0, 4):

@@ -136,6 +136,7 @@ def simulate_open_loop(
     envelope: Optional[tuple[float, float]] = None,
     h_max: float = ...,
     h_init: Optional[float] = None,
+    interp: Optional[str] = None,
 ) -> dict[str, Any]: ...  # t [s] (N,), tau [N m] (N, 2)
 def simulate_scenario(
     scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None, record: Any = None

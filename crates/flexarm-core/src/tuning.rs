@@ -234,7 +234,8 @@ fn with_gains(controller: &dyn Controller, names: &[&str], x: &[f64]) -> Result<
 
 /// Tunes the gains `names` of `base.controller` over the box `[lower, upper]` with
 /// BB-BC, each candidate scored by [`cost`] on a closed-loop run of `base` with that
-/// controller, recording the light set ([`Record::light`], what the cost reads).
+/// controller, recording the light set ([`Record::light`], what the cost reads; the
+/// full set when the adaptation time is weighted).
 /// `on_iteration` sees each iteration's record (`ControlFlow::Break` stops). Errors
 /// (before any run): an unknown or repeated name, a name the controller lacks, bounds
 /// of the wrong length or outside the gain's valid range, invalid options, weights or
@@ -275,7 +276,10 @@ where
         spec.with_gains(&[(n, upper[j])])?;
     }
 
-    let light = ClosedLoopConfig { record: Record { full: false, signals: vec![] }, ..base.clone() };
+    // The adaptation-time term reads σ and the adapted frequencies, which only the full
+    // record keeps.
+    let record = if weights.adaptation > 0.0 { Record::default() } else { Record::light() };
+    let light = ClosedLoopConfig { record, ..base.clone() };
     let config = |c: &Arc<dyn Controller>| ClosedLoopConfig { controller: c.clone(), ..light.clone() };
     let baseline_cost = match simulate_closed_loop(&config(spec)) {
         Ok(r) => cost(&r, weights),
