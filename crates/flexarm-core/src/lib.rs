@@ -6,6 +6,7 @@
 //! reading of Doğan & Stefanopoulos.
 
 pub mod error;
+pub mod exact;
 pub mod fem;
 pub mod model;
 pub mod params;

@@ -990,7 +990,7 @@ fn reduce_square(g: &DMatrix<f64>, t: &DMatrix<f64>) -> Vec<f64> {
 }
 
 /// Damping matrix of one link's reduced coordinates (SPEC 1.4).
-fn link_damping(damping: &Damping, k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub(crate) fn link_damping(damping: &Damping, k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     Ok(match *damping {
         Damping::None => DMatrix::zeros(k.nrows(), k.ncols()),
         Damping::Rayleigh { alpha, beta } => m * alpha + k * beta,

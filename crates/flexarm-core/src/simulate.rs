@@ -2,8 +2,94 @@
 //! with the validity monitor of SPEC 1.7, and the stiffness guard of SPEC 4.2.
 
 use crate::error::{FlexError, Result};
+use crate::exact::{ExactArmModel, ExactData};
 use crate::integrate::{integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
-use crate::model::{ArmData, ArmModel};
+use crate::model::{ArmData, ArmModel, Deflection};
+
+/// What running and recording a plant needs: the small-deflection [`ArmModel`] and the
+/// geometrically exact [`ExactArmModel`] implement it, so both share the open-loop
+/// driver, the recorder and the validity monitor.
+pub trait Plant {
+    /// Per-run workspace (preallocated buffers of the right-hand side).
+    type Data;
+    /// Number of coordinates n.
+    fn ndof(&self) -> usize;
+    /// A fresh workspace.
+    fn data(&self) -> Self::Data;
+    /// q̈ for joint torques τ (friction subtracted) into `qdd`. Allocation-free.
+    fn accel(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()>;
+    /// T + V with the payload held in `d`.
+    fn energy(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]) -> f64;
+    /// World positions of joint 2 and of the tip.
+    fn joint_and_tip(&self, d: &mut Self::Data, q: &[f64]) -> ([f64; 2], [f64; 2]);
+    /// Slope and deflection peaks of one configuration (SPEC 1.7).
+    fn deflection(&self, d: &mut Self::Data, q: &[f64]) -> Deflection;
+    /// Linearised natural frequencies about the straight arm, ascending.
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>>;
+    /// Name of the model in messages and results ("paper", "full", "exact(p=2,g=6)" ...).
+    fn label(&self) -> String;
+}
+
+impl Plant for ArmModel {
+    type Data = ArmData;
+    fn ndof(&self) -> usize {
+        ArmModel::ndof(self)
+    }
+    fn data(&self) -> ArmData {
+        ArmModel::data(self)
+    }
+    fn accel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        self.accel_into(d, q, qd, tau)?;
+        qdd.copy_from_slice(d.rhs.as_slice());
+        Ok(())
+    }
+    fn energy(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) -> f64 {
+        self.energy_with(d, q, qd)
+    }
+    fn joint_and_tip(&self, _d: &mut ArmData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        self.joint_and_tip_position(q)
+    }
+    fn deflection(&self, _d: &mut ArmData, q: &[f64]) -> Deflection {
+        ArmModel::deflection(self, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        self.linear_frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        self.reduction().to_string()
+    }
+}
+
+impl Plant for ExactArmModel {
+    type Data = ExactData;
+    fn ndof(&self) -> usize {
+        ExactArmModel::ndof(self)
+    }
+    fn data(&self) -> ExactData {
+        ExactArmModel::data(self)
+    }
+    fn accel(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        self.accel_into(d, q, qd, tau)?;
+        qdd.copy_from_slice(d.rhs.as_slice());
+        Ok(())
+    }
+    fn energy(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) -> f64 {
+        self.energy_with(d, q, qd)
+    }
+    fn joint_and_tip(&self, d: &mut ExactData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        let nodes = self.node_positions_with(d, q);
+        (nodes[self.params().elements[0]], nodes[nodes.len() - 1])
+    }
+    fn deflection(&self, d: &mut ExactData, q: &[f64]) -> Deflection {
+        self.deflection_with(d, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        self.linear_frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        ExactArmModel::label(self)
+    }
+}
 
 /// Small-deflection envelope (SPEC 1.7): a run whose peaks exceed it is flagged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,9 +149,9 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn new(model: &ArmModel, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
+    pub fn new<P: Plant>(model: &P, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
         let n = model.ndof();
-        let lowest_flexible = model.linear_frequencies(true)?.first().copied().unwrap_or(f64::INFINITY);
+        let lowest_flexible = model.frequencies(true)?.first().copied().unwrap_or(f64::INFINITY);
         Ok(Recorder {
             traj: ArmTrajectory {
                 ndof: n,
@@ -84,15 +170,15 @@ impl Recorder {
     }
 
     /// Records one sample (q, q̇ at time t) computed with the plant workspace `data`.
-    pub fn push(&mut self, model: &ArmModel, data: &mut ArmData, t: f64, q: &[f64], qd: &[f64]) {
+    pub fn push<P: Plant>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
         let tr = &mut self.traj;
         tr.t.push(t);
         tr.q.extend_from_slice(q);
         tr.qd.extend_from_slice(qd);
-        let (_, tip) = model.joint_and_tip_position(q);
+        let (_, tip) = model.joint_and_tip(data, q);
         tr.tip.extend_from_slice(&tip);
-        tr.energy.push(model.energy_with(data, q, qd));
-        let d = model.deflection(q);
+        tr.energy.push(model.energy(data, q, qd));
+        let d = model.deflection(data, q);
         let v = &mut tr.validity;
         for k in 0..2 {
             v.peak_slope[k] = v.peak_slope[k].max(d.max_slope[k]);
@@ -122,30 +208,32 @@ pub const EXPLICIT_STEP_LIMIT: f64 = 5e4;
 
 /// Rejects an explicit method on a model whose highest frequency would force an
 /// excessive number of steps (SPEC 4.2: no silent crawl), naming the stiff method.
-pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
+pub fn check_stiffness<P: Plant>(model: &P, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
     if opts.method != Method::Dopri5 {
         return Ok(());
     }
-    let w_max = model.linear_frequencies(false)?.last().copied().unwrap_or(0.0);
+    let w_max = model.frequencies(false)?.last().copied().unwrap_or(0.0);
     // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
     let steps = w_max * horizon / 3.3;
     if steps > EXPLICIT_STEP_LIMIT.min(opts.max_steps as f64) {
         return Err(FlexError::Unsupported(format!(
             "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
              for {horizon} s; use method='radau5' (implicit) or a reduced model such as 'paper' or 'modal(m1,m2)'",
-            model.reduction()
+            model.label()
         )));
     }
     Ok(())
 }
 
 /// Checks that an initial state has length n and is finite.
-pub fn initial_state(model: &ArmModel, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
+pub fn initial_state<P: Plant>(model: &P, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
     let n = model.ndof();
     match v {
         None => Ok(vec![0.0; n]),
         Some(v) => {
-            model.check_len(field, v)?;
+            if v.len() != n {
+                return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({n},)")));
+            }
             if let Some(i) = v.iter().position(|x| !x.is_finite()) {
                 return Err(FlexError::param(format!("{field}[{i}]"), v[i], "must be finite"));
             }
@@ -156,14 +244,14 @@ pub fn initial_state(model: &ArmModel, field: &str, v: Option<&[f64]>) -> Result
 
 /// Open-loop arm driven by joint torques interpolated linearly between samples
 /// (held constant outside the sample times). State x = (q, q̇).
-struct OpenLoop<'a> {
-    model: &'a ArmModel,
-    data: ArmData,
+struct OpenLoop<'a, P: Plant> {
+    model: &'a P,
+    data: P::Data,
     t: &'a [f64],
     tau: &'a [[f64; 2]],
 }
 
-impl OpenLoop<'_> {
+impl<P: Plant> OpenLoop<'_, P> {
     fn torque(&self, t: f64) -> [f64; 2] {
         let ts = self.t;
         let k = ts.partition_point(|&s| s <= t);
@@ -179,7 +267,7 @@ impl OpenLoop<'_> {
     }
 }
 
-impl OdeSystem for OpenLoop<'_> {
+impl<P: Plant> OdeSystem for OpenLoop<'_, P> {
     fn dim(&self) -> usize {
         2 * self.model.ndof()
     }
@@ -189,17 +277,16 @@ impl OdeSystem for OpenLoop<'_> {
         let tau = self.torque(t);
         let (q, qd) = x.split_at(n);
         dx[..n].copy_from_slice(qd);
-        match self.model.accel_into(&mut self.data, q, qd, tau) {
-            Ok(()) => dx[n..].copy_from_slice(self.data.rhs.as_slice()),
-            Err(_) => dx[n..].fill(f64::NAN), // non-SPD mass matrix: the run diverges
+        if self.model.accel(&mut self.data, q, qd, tau, &mut dx[n..]).is_err() {
+            dx[n..].fill(f64::NAN); // non-SPD mass matrix: the run diverges
         }
     }
 }
 
 /// Integrates the arm under sampled joint torques `tau` (N × 2, one row per `t`),
 /// recording on the grid `t`. Returns the trajectory with status and statistics.
-pub fn simulate_open_loop(
-    model: &ArmModel,
+pub fn simulate_open_loop<P: Plant>(
+    model: &P,
     t: &[f64],
     tau: &[[f64; 2]],
     q0: Option<&[f64]>,

@@ -742,7 +742,7 @@ fn simulate_open_loop<'py>(
     };
 
     let traj = py
-        .detach(|| core_simulate_open_loop(&model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope))
+        .detach(|| core_simulate_open_loop(&*model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope))
         .py_err()?;
 
     result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
