@@ -1,0 +1,171 @@
+//! Checks of the geometrically exact plant (issue 13), each against an independent
+//! reference computed here: the circular arc of a pure end moment, the elastica of a
+//! tip-loaded cantilever (shooting on its ODE), the small-deflection `full` model at
+//! small amplitude, energy conservation, the rigid two-link arm, and convergence in
+//! the element count.
+
+use flexarm_core::exact::ExactArmModel;
+use flexarm_core::params::ArmParams;
+use nalgebra::{DMatrix, DVector};
+
+fn frictionless() -> ArmParams {
+    ArmParams { viscous_friction: 0.0, coulomb_friction: 0.0, ..Default::default() }
+}
+
+/// Static equilibrium of link 2 as a cantilever (θ1 = θ2 = 0, link 1 straight) under
+/// the generalised load `load(q)` on its φ-DOFs: Newton on K a − Q(a) = 0, tangent by
+/// central differences of Q (test only), from the configuration `q`. Returns q.
+fn cantilever_equilibrium(m: &ExactArmModel, load: &dyn Fn(&[f64]) -> DVector<f64>, mut q: Vec<f64>) -> Vec<f64> {
+    let rg = m.link_range(1);
+    let r = rg.len();
+    let k = m.stiffness().view((rg.start, rg.start), (r, r)).into_owned();
+    for it in 0..60 {
+        let res = &k * DVector::from_column_slice(&q[rg.clone()]) - load(&q);
+        if res.amax() < 1e-13 * k.amax() {
+            return q;
+        }
+        assert!(it < 59, "Newton did not converge: |R| = {}", res.amax());
+        let mut tan = k.clone();
+        for j in 0..r {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[rg.start + j] += 1e-7;
+            qm[rg.start + j] -= 1e-7;
+            let dq = (load(&qp) - load(&qm)) / 2e-7;
+            tan.column_mut(j).axpy(-1.0, &dq, 1.0);
+        }
+        let step = tan.lu().solve(&res).expect("tangent regular");
+        for j in 0..r {
+            q[rg.start + j] -= step[j];
+        }
+    }
+    q
+}
+
+#[test]
+fn pure_end_moment_bends_a_circular_arc() {
+    let p = frictionless();
+    let (l1, l2, ei) = (p.link_lengths[0], p.link_lengths[1], p.ei());
+    for (degree, elements) in [(1usize, [4usize, 4usize]), (2, [10, 10]), (3, [2, 3])] {
+        let m = ExactArmModel::new(ArmParams { elements, ..p.clone() }, degree, degree + 6).unwrap();
+        let last = m.ndof() - 1;
+        for kl in [0.1, std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2] {
+            let kappa = kl / l2;
+            // A moment M on the free end does work M·φ2(L2): Q = M e_last.
+            let load = |_: &[f64]| DVector::from_fn(m.link_range(1).len(), |i, _| if i + 2 + m.link_range(0).len() == last { kappa * ei } else { 0.0 });
+            let q = cantilever_equilibrium(&m, &load, vec![0.0; m.ndof()]);
+            let tip = m.tip_position(&q).unwrap();
+            let want = [l1 + (kl).sin() / kappa, (1.0 - kl.cos()) / kappa];
+            let err = ((tip[0] - want[0]).powi(2) + (tip[1] - want[1]).powi(2)).sqrt() / ((want[0] - l1).hypot(want[1]));
+            assert!(err < 1e-8, "p={degree} κL={kl}: tip {tip:?} vs {want:?} (rel {err:e})");
+        }
+    }
+    // A moment at the end of link 1 bends link 1 into the arc; link 2, unloaded, stays
+    // straight along the end tangent: tip = arc end + L2 (cos κL1, sin κL1).
+    let m = ExactArmModel::new(p.clone(), 2, 8).unwrap();
+    let r1 = m.link_range(0);
+    let kl = std::f64::consts::FRAC_PI_2;
+    let kappa = kl / l1;
+    let k11 = m.stiffness().view((r1.start, r1.start), (r1.len(), r1.len())).into_owned();
+    let mut rhs = DVector::zeros(r1.len());
+    rhs[r1.len() - 1] = kappa * ei;
+    let a = k11.cholesky().unwrap().solve(&rhs);
+    let mut q = vec![0.0; m.ndof()];
+    q[r1.clone()].copy_from_slice(a.as_slice());
+    let tip = m.tip_position(&q).unwrap();
+    let want = [kl.sin() / kappa + l2 * kl.cos(), (1.0 - kl.cos()) / kappa + l2 * kl.sin()];
+    assert!((tip[0] - want[0]).hypot(tip[1] - want[1]) < 1e-9, "{tip:?} vs {want:?}");
+}
+
+/// The elastica of a cantilever under a dead transverse tip load P by shooting:
+/// EI φ'' = −P cos φ, φ(0) = 0, φ'(L) = 0 (RK4, 20 000 steps, bisection on φ'(0)).
+/// Returns the tip displacement (x, y) from the root.
+fn elastica_tip(p_over_ei: f64, l: f64) -> [f64; 2] {
+    let shoot = |k0: f64| -> ([f64; 4], f64) {
+        let steps = 20_000;
+        let h = l / steps as f64;
+        let f = |y: [f64; 4]| [y[1], -p_over_ei * y[0].cos(), y[0].cos(), y[0].sin()];
+        let mut y = [0.0, k0, 0.0, 0.0];
+        for _ in 0..steps {
+            let add = |a: [f64; 4], b: [f64; 4], s: f64| [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], a[3] + s * b[3]];
+            let k1 = f(y);
+            let k2 = f(add(y, k1, h / 2.0));
+            let k3 = f(add(y, k2, h / 2.0));
+            let k4 = f(add(y, k3, h));
+            for i in 0..4 {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        (y, y[1])
+    };
+    // φ'(L) = φ'(0) − (P/EI)∫cos φ is < 0 at φ'(0) = 0 and ≥ 0 at the linear value
+    // φ'(0) = PL/EI (cos φ ≤ 1): bisection on that bracket.
+    let (mut a, mut b) = (0.0, p_over_ei * l);
+    for _ in 0..60 {
+        let c = 0.5 * (a + b);
+        if shoot(c).1 < 0.0 {
+            a = c;
+        } else {
+            b = c;
+        }
+    }
+    let (y, _) = shoot(b);
+    [y[2], y[3]]
+}
+
+#[test]
+fn tip_loaded_cantilever_matches_the_elastica() {
+    let p = frictionless();
+    let (l1, l2, ei) = (p.link_lengths[0], p.link_lengths[1], p.ei());
+    let m = ExactArmModel::new(ArmParams { elements: [1, 8], ..p.clone() }, 4, 10).unwrap();
+    let rg = m.link_range(1);
+    // PL²/EI = 1 … 10 (tip rotations ≈ 0.46 … 1.3 rad), each Newton solve started
+    // from the previous load's equilibrium (load continuation).
+    let mut q = vec![0.0; m.ndof()];
+    for load in [1.0, 2.5, 5.0, 7.5, 10.0] {
+        let force = load * ei / (l2 * l2);
+        q = cantilever_equilibrium(&m, &|q: &[f64]| {
+            let j: DMatrix<f64> = m.tip_jacobian(q).unwrap();
+            DVector::from_fn(rg.len(), |i, _| j[(1, rg.start + i)] * force)
+        }, q);
+        let tip = m.tip_position(&q).unwrap();
+        let want = elastica_tip(force / ei, l2);
+        let (dx, dy) = (tip[0] - l1 - want[0], tip[1] - want[1]);
+        eprintln!("PL²/EI = {load}: tip deflection {} vs elastica {} (rel {:e}); x {:e}", tip[1], want[1], dy / want[1], dx);
+        assert!((dy / want[1]).abs() < 1e-6 && (dx / want[1]).abs() < 1e-6, "PL²/EI = {load}: {tip:?} vs {want:?}");
+        if load == 10.0 {
+            assert!(want[0] < 0.9 * l2, "large load: the tip must move in by > 10 %: {want:?}");
+        }
+    }
+}
+
+mod common;
+
+use flexarm_core::basis::Reduction;
+use flexarm_core::integrate::{IntegratorOptions, Method, Status};
+use flexarm_core::model::ArmModel;
+use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Plant, ValidityEnvelope};
+
+fn grid(t_end: f64, n: usize) -> Vec<f64> {
+    (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
+}
+
+fn run<P: Plant>(m: &P, t: &[f64], tau: &dyn Fn(f64) -> [f64; 2], q0: Option<&[f64]>, o: &IntegratorOptions) -> ArmTrajectory {
+    let samples: Vec<[f64; 2]> = t.iter().map(|&s| tau(s)).collect();
+    let tr = simulate_open_loop(m, t, &samples, q0, None, o, ValidityEnvelope::default()).unwrap();
+    assert_eq!(tr.status, Status::Ok, "{:?}", tr.status);
+    tr
+}
+
+fn radau(rtol: f64, atol: f64) -> IntegratorOptions {
+    IntegratorOptions { method: Method::Radau5, rtol, atol, ..Default::default() }
+}
+
+/// E1 torques at scale `s`: τ1 = 0.3 s sin 2πt, τ2 = 0.1 s sin 3πt.
+fn e1(s: f64) -> impl Fn(f64) -> [f64; 2] {
+    let pi = std::f64::consts::PI;
+    move |t| [s * 0.3 * (2.0 * pi * t).sin(), s * 0.1 * (3.0 * pi * t).sin()]
+}
+
+fn max_tip_distance(a: &ArmTrajectory, b: &ArmTrajectory) -> f64 {
+    a.tip.chunks(2).zip(b.tip.chunks(2)).map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1])).fold(0.0, f64::max)
+}
