@@ -169,3 +169,98 @@ fn e1(s: f64) -> impl Fn(f64) -> [f64; 2] {
 fn max_tip_distance(a: &ArmTrajectory, b: &ArmTrajectory) -> f64 {
     a.tip.chunks(2).zip(b.tip.chunks(2)).map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1])).fold(0.0, f64::max)
 }
+
+fn dopri(rtol: f64, atol: f64) -> IntegratorOptions {
+    IntegratorOptions { rtol, atol, ..Default::default() }
+}
+
+fn exact(elements: [usize; 2], degree: usize, f: impl FnOnce(&mut ArmParams)) -> ExactArmModel {
+    let mut p = ArmParams { elements, ..frictionless() };
+    f(&mut p);
+    ExactArmModel::new(p, degree, degree + 4).unwrap()
+}
+
+/// Small amplitude: at torque scale 0.01 of E1 the exact plant and the small-deflection
+/// `full` model differ only by terms quadratic in the amplitude. Degree 2 on 10 + 10
+/// elements has exactly the linearisation of `full` (same FEM space), so the
+/// difference per unit scale must vanish with the scale.
+#[test]
+fn small_amplitude_agrees_with_the_full_model() {
+    let scale = 0.01;
+    let t = grid(2.0, 201);
+    let full = ArmModel::new(frictionless(), Reduction::Full).unwrap();
+    let ex = exact([10, 10], 2, |_| {});
+    let o = radau(1e-9, 1e-13);
+    let a = run(&full, &t, &e1(scale), None, &o);
+    let b = run(&ex, &t, &e1(scale), None, &o);
+    let d = max_tip_distance(&a, &b) / scale;
+    eprintln!("tip difference per unit scale {d:e} m (steps {} / {})", a.stats.steps, b.stats.steps);
+    assert!(d <= 1e-7, "{d:e} m per unit scale");
+}
+
+/// No friction, no damping, no input, released from a large bend (the first
+/// joints-locked mode scaled to a 1 rad peak tangent angle, θ2 = 0.4): T + V stays
+/// constant. The semi-discrete system is exactly conservative (module doc); what drifts
+/// is the integrator's error, which scales with its tolerance (measured with circular
+/// arcs κL = 0.8, −1.0 on this model, dopri5: 2.4e-8 at rtol 1e-10, 3.1e-9 at 1e-11).
+#[test]
+fn energy_is_conserved_from_a_large_deflected_start() {
+    let m = exact([1, 1], 2, |_| {});
+    let n = m.ndof();
+    let mut q0 = vec![0.0; n];
+    q0[1] = 0.4;
+    let idx: Vec<usize> = (2..n).collect();
+    let m0 = m.mass_matrix(&q0).unwrap();
+    let k = m.stiffness();
+    let (_, modes) = flexarm_core::fem::generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m0.select_rows(&idx).select_columns(&idx)).unwrap();
+    let first = modes.column(0);
+    for (j, &i) in idx.iter().enumerate() {
+        q0[i] = first[j] / first.amax();
+    }
+    let t = grid(5.0, 501);
+    let tr = run(&m, &t, &|_| [0.0, 0.0], Some(&q0), &radau(1e-10, 1e-14));
+    let e0 = tr.energy[0];
+    let drift = tr.energy.iter().map(|e| (e - e0).abs()).fold(0.0, f64::max) / e0;
+    eprintln!("relative energy drift {drift:e}, E0 = {e0} J, peak slope {:?}, steps {}", tr.validity.peak_slope, tr.stats.steps);
+    assert!(drift <= 1e-8, "relative energy drift {drift:e}");
+    assert!(tr.validity.peak_slope.iter().any(|&s| s >= 1.0) && !tr.validity.within_envelope);
+}
+
+#[test]
+fn stiff_links_reproduce_the_rigid_arm() {
+    let p0 = frictionless();
+    let tau = |s: f64| [0.05 * (2.0 * s).sin(), 0.02 * (3.0 * s).cos()];
+    let t_end = 1.0;
+    let th = common::rigid_arm_angles(&p0, &tau, t_end);
+    let t = grid(t_end, 2001);
+    let errs: Vec<f64> = [1e2, 1e3]
+        .iter()
+        .map(|scale| {
+            let m = exact([1, 1], 3, |p| p.youngs_modulus *= scale);
+            let tr = run(&m, &t, &tau, None, &dopri(1e-10, 1e-13));
+            let last = &tr.q[2000 * m.ndof()..2000 * m.ndof() + 2];
+            (last[0] - th[0]).abs().max((last[1] - th[1]).abs())
+        })
+        .collect();
+    eprintln!("rigid-limit errors {errs:?} (θ = {th:?})");
+    // Compliance ~1/E (the phase of the residual vibration at t_end varies with √E, so
+    // the ratio is not exactly 10; measured 15).
+    assert!(errs[1] < 2e-5 * th[0].abs().max(th[1].abs()), "{errs:?} (θ = {th:?})");
+    assert!(errs[0] / errs[1] > 5.0, "not converging like 1/E: {errs:?}");
+}
+
+/// h-convergence on E1 at full scale and at ten times the torque: degree 3 on 1, 2, 4
+/// elements per link. The observed order from the three tip trajectories and the
+/// Richardson estimate of the finest run's error.
+#[test]
+fn element_convergence_on_e1() {
+    let t = grid(2.0, 201);
+    for scale in [1.0, 10.0] {
+        let runs: Vec<ArmTrajectory> = [1usize, 2, 4].iter().map(|&n| run(&exact([n, n], 3, |_| {}), &t, &e1(scale), None, &dopri(1e-9, 1e-12))).collect();
+        let (d12, d24) = (max_tip_distance(&runs[0], &runs[1]), max_tip_distance(&runs[1], &runs[2]));
+        let order = (d12 / d24).log2();
+        let estimate = d24 / (2f64.powf(order) - 1.0);
+        eprintln!("scale {scale}: |u1−u2| = {d12:e}, |u2−u4| = {d24:e} m, observed order {order:.2}, error estimate of n = 4: {estimate:e} m, peak slope {:?}", runs[2].validity.peak_slope);
+        assert!(order > 3.5, "scale {scale}: order {order}");
+    }
+}
