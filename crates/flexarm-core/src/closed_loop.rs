@@ -633,7 +633,7 @@ impl ClosedLoopConfig {
 /// Runs one closed-loop configuration (SPEC 4.1). Divergence is a status of the result.
 pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> {
     cfg.validate()?;
-    let plant: &ArmModel = &cfg.plant;
+    let plant = &cfg.plant;
     let t_out = &cfg.t_out;
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();

@@ -30,6 +30,35 @@ pub trait Plant {
     fn label(&self) -> String;
 }
 
+/// A shared model is the model (call sites hold plants as `Arc`).
+impl<P: Plant> Plant for std::sync::Arc<P> {
+    type Data = P::Data;
+    fn ndof(&self) -> usize {
+        (**self).ndof()
+    }
+    fn data(&self) -> P::Data {
+        (**self).data()
+    }
+    fn accel(&self, d: &mut P::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        (**self).accel(d, q, qd, tau, qdd)
+    }
+    fn energy(&self, d: &mut P::Data, q: &[f64], qd: &[f64]) -> f64 {
+        (**self).energy(d, q, qd)
+    }
+    fn joint_and_tip(&self, d: &mut P::Data, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        (**self).joint_and_tip(d, q)
+    }
+    fn deflection(&self, d: &mut P::Data, q: &[f64]) -> Deflection {
+        (**self).deflection(d, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        (**self).frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        (**self).label()
+    }
+}
+
 impl Plant for ArmModel {
     type Data = ArmData;
     fn ndof(&self) -> usize {
