@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod closed_loop;
 mod errors;
+mod kinematics;
 mod model;
 mod optim;
 mod scenario;
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     optim::register(m)?;
     tuning::register(m)?;
     scenario::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }
