@@ -1,13 +1,13 @@
 """flexarm: simulator and controller workbench for flexible two-link robot arms.
 
 The physics runs in the Rust core (``flexarm._core``); this package is its Python
-front: ``ArmParams``, ``ArmModel``, ``link_frequencies``, ``simulate_open_loop``,
+front: ``ArmParams``, ``ArmModel``, the geometrically exact ``ExactArmModel``, ``link_frequencies``, ``simulate_open_loop``,
 closed-loop ``simulate``/``simulate_many`` of ``scenarios``, the exception tree of
 ``flexarm.errors`` and the submodules ``analysis``, ``scenarios`` and ``optimize``.
 """
 
 from . import _core
-from ._core import ArmModel, ArmParams, clamped_free_frequencies_analytic, link_frequencies
+from ._core import ArmModel, ArmParams, ExactArmModel, clamped_free_frequencies_analytic, link_frequencies
 from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, UnsupportedError
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
@@ -21,6 +21,7 @@ __version__ = _core.__version__
 __all__ = [
     "ArmModel",
     "ArmParams",
+    "ExactArmModel",
     "FlexarmError",
     "NumericalError",
     "OpenLoopResult",

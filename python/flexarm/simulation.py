@@ -1,4 +1,4 @@
-"""Open-loop simulation of an ``ArmModel`` (SPEC 4): a thin wrapper of
+"""Open-loop simulation of an ``ArmModel`` or an ``ExactArmModel`` (SPEC 4): a thin wrapper of
 ``flexarm._core.simulate_open_loop`` returning named arrays."""
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class OpenLoopResult:
 
 
 def simulate_open_loop(
-    model: "_core.ArmModel",
+    model: "_core.ArmModel | _core.ExactArmModel",
     t,
     tau,
     *,
@@ -81,7 +81,9 @@ def simulate_open_loop(
     h_max: float = float("inf"),
     h_init: Optional[float] = None,
 ) -> OpenLoopResult:
-    """Integrates ``model`` under joint torques ``tau`` (N, 2) [N m] sampled on the
+    """Integrates ``model`` (the small-deflection ``ArmModel`` or the geometrically
+    exact ``ExactArmModel``; the result's ``reduction`` says which) under joint
+    torques ``tau`` (N, 2) [N m] sampled on the
     strictly increasing output grid ``t`` (N,) [s] (linear interpolation between
     samples), from ``q0``/``qd0`` (zeros by default).
 

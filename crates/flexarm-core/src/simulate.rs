@@ -9,7 +9,7 @@ use crate::model::{ArmData, ArmModel, Deflection};
 /// What running and recording a plant needs: the small-deflection [`ArmModel`] and the
 /// geometrically exact [`ExactArmModel`] implement it, so both share the open-loop
 /// driver, the recorder and the validity monitor.
-pub trait Plant {
+pub trait PlantModel {
     /// Per-run workspace (preallocated buffers of the right-hand side).
     type Data;
     /// Number of coordinates n.
@@ -31,7 +31,7 @@ pub trait Plant {
 }
 
 /// A shared model is the model (call sites hold plants as `Arc`).
-impl<P: Plant> Plant for std::sync::Arc<P> {
+impl<P: PlantModel> PlantModel for std::sync::Arc<P> {
     type Data = P::Data;
     fn ndof(&self) -> usize {
         (**self).ndof()
@@ -59,7 +59,7 @@ impl<P: Plant> Plant for std::sync::Arc<P> {
     }
 }
 
-impl Plant for ArmModel {
+impl PlantModel for ArmModel {
     type Data = ArmData;
     fn ndof(&self) -> usize {
         ArmModel::ndof(self)
@@ -89,7 +89,7 @@ impl Plant for ArmModel {
     }
 }
 
-impl Plant for ExactArmModel {
+impl PlantModel for ExactArmModel {
     type Data = ExactData;
     fn ndof(&self) -> usize {
         ExactArmModel::ndof(self)
@@ -178,7 +178,7 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn new<P: Plant>(model: &P, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
+    pub fn new<P: PlantModel>(model: &P, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
         let n = model.ndof();
         let lowest_flexible = model.frequencies(true)?.first().copied().unwrap_or(f64::INFINITY);
         Ok(Recorder {
@@ -199,7 +199,7 @@ impl Recorder {
     }
 
     /// Records one sample (q, q̇ at time t) computed with the plant workspace `data`.
-    pub fn push<P: Plant>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
+    pub fn push<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
         let tr = &mut self.traj;
         tr.t.push(t);
         tr.q.extend_from_slice(q);
@@ -237,7 +237,7 @@ pub const EXPLICIT_STEP_LIMIT: f64 = 5e4;
 
 /// Rejects an explicit method on a model whose highest frequency would force an
 /// excessive number of steps (SPEC 4.2: no silent crawl), naming the stiff method.
-pub fn check_stiffness<P: Plant>(model: &P, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
+pub fn check_stiffness<P: PlantModel>(model: &P, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
     if opts.method != Method::Dopri5 {
         return Ok(());
     }
@@ -255,7 +255,7 @@ pub fn check_stiffness<P: Plant>(model: &P, opts: &IntegratorOptions, horizon: f
 }
 
 /// Checks that an initial state has length n and is finite.
-pub fn initial_state<P: Plant>(model: &P, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
+pub fn initial_state<P: PlantModel>(model: &P, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
     let n = model.ndof();
     match v {
         None => Ok(vec![0.0; n]),
@@ -273,14 +273,14 @@ pub fn initial_state<P: Plant>(model: &P, field: &str, v: Option<&[f64]>) -> Res
 
 /// Open-loop arm driven by joint torques interpolated linearly between samples
 /// (held constant outside the sample times). State x = (q, q̇).
-struct OpenLoop<'a, P: Plant> {
+struct OpenLoop<'a, P: PlantModel> {
     model: &'a P,
     data: P::Data,
     t: &'a [f64],
     tau: &'a [[f64; 2]],
 }
 
-impl<P: Plant> OpenLoop<'_, P> {
+impl<P: PlantModel> OpenLoop<'_, P> {
     fn torque(&self, t: f64) -> [f64; 2] {
         let ts = self.t;
         let k = ts.partition_point(|&s| s <= t);
@@ -296,7 +296,7 @@ impl<P: Plant> OpenLoop<'_, P> {
     }
 }
 
-impl<P: Plant> OdeSystem for OpenLoop<'_, P> {
+impl<P: PlantModel> OdeSystem for OpenLoop<'_, P> {
     fn dim(&self) -> usize {
         2 * self.model.ndof()
     }
@@ -314,7 +314,7 @@ impl<P: Plant> OdeSystem for OpenLoop<'_, P> {
 
 /// Integrates the arm under sampled joint torques `tau` (N × 2, one row per `t`),
 /// recording on the grid `t`. Returns the trajectory with status and statistics.
-pub fn simulate_open_loop<P: Plant>(
+pub fn simulate_open_loop<P: PlantModel>(
     model: &P,
     t: &[f64],
     tau: &[[f64; 2]],

@@ -143,13 +143,13 @@ mod common;
 use flexarm_core::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
 use flexarm_core::model::ArmModel;
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Plant, ValidityEnvelope};
+use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, PlantModel, ValidityEnvelope};
 
 fn grid(t_end: f64, n: usize) -> Vec<f64> {
     (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
 }
 
-fn run<P: Plant>(m: &P, t: &[f64], tau: &dyn Fn(f64) -> [f64; 2], q0: Option<&[f64]>, o: &IntegratorOptions) -> ArmTrajectory {
+fn run<P: PlantModel>(m: &P, t: &[f64], tau: &dyn Fn(f64) -> [f64; 2], q0: Option<&[f64]>, o: &IntegratorOptions) -> ArmTrajectory {
     let samples: Vec<[f64; 2]> = t.iter().map(|&s| tau(s)).collect();
     let tr = simulate_open_loop(m, t, &samples, q0, None, o, ValidityEnvelope::default()).unwrap();
     assert_eq!(tr.status, Status::Ok, "{:?}", tr.status);

@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod closed_loop;
 mod errors;
+mod exact;
 mod kinematics;
 mod model;
 mod optim;
@@ -14,6 +15,7 @@ mod tuning;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     model::register(m)?;
+    exact::register(m)?;
     closed_loop::register(m)?;
     optim::register(m)?;
     tuning::register(m)?;

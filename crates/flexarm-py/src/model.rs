@@ -36,7 +36,7 @@ use crate::scenario::from_py;
 // ---------------------------------------------------------------------------------
 // argument conversion
 
-fn type_error(field: &str, want: &str, v: &Bound<'_, PyAny>) -> PyErr {
+pub(crate) fn type_error(field: &str, want: &str, v: &Bound<'_, PyAny>) -> PyErr {
     let got = v.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
     PyTypeError::new_err(format!("`{field}` must be {want}, got {got}"))
 }
@@ -127,7 +127,7 @@ fn check_finite(name: &str, v: &[f64]) -> PyResult<()> {
 }
 
 /// A finite float64 vector of length `n` (ShapeError / ParameterError naming `name`).
-fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+pub(crate) fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
     let arr = as_array(obj, name)?;
     if arr.shape() != [n] {
         return Err(to_py(FlexError::shape(name, shape_str(arr.shape()), format!("({n},)"))));
@@ -137,7 +137,7 @@ fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>
     Ok(v)
 }
 
-fn matrix_to_py<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+pub(crate) fn matrix_to_py<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn(m.shape(), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
@@ -200,7 +200,7 @@ impl PyArmParams {
     }
 
     /// Lists the fields that differ from the defaults.
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+    pub(crate) fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let mine = self.dict(py)?;
         let defaults = PyArmParams { inner: ArmParams::default() }.dict(py)?;
         let mut parts = Vec::new();
@@ -317,7 +317,7 @@ impl PyArmParams {
 }
 
 /// `params` argument: an `ArmParams`, a dict of its keywords, or None (defaults).
-fn params_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<ArmParams> {
+pub(crate) fn params_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<ArmParams> {
     match obj {
         None => Ok(ArmParams::default()),
         Some(o) if o.is_none() => Ok(ArmParams::default()),
@@ -526,7 +526,7 @@ fn clamped_free_frequencies_analytic<'py>(
     Ok(vec_to_py(py, w))
 }
 
-/// Open-loop run of `model` under joint torques `tau` (N, 2) sampled on the output grid
+/// Open-loop run of `model` (an `ArmModel` or an `ExactArmModel`) under joint torques `tau` (N, 2) sampled on the output grid
 /// `t` (N,) (linear interpolation between samples), from (q0, qd0) (zeros by default).
 ///
 /// Returns a dict: t (M,), q (M, n), qd (M, n), tip (M, 2), energy (M,), status ("ok",
@@ -558,13 +558,8 @@ fn simulate_open_loop<'py>(
     h_max: f64,
     h_init: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let model = model
-        .cast::<PyArmModel>()
-        .map_err(|_| type_error("model", "an ArmModel", model))?
-        .get()
-        .inner
-        .clone();
-    let n = model.ndof();
+    let plant = OpenLoopPlant::from_py(model)?;
+    let n = plant.ndof();
 
     let t_arr = as_array(t, "t")?;
     if t_arr.ndim() != 1 {
@@ -602,19 +597,57 @@ fn simulate_open_loop<'py>(
         state_bound,
     };
 
+    let (q0, qd0) = (q0.as_deref(), qd0.as_deref());
     let traj = py
-        .detach(|| core_simulate_open_loop(&*model, &t_vec, &tau_vec, q0.as_deref(), qd0.as_deref(), &opts, envelope))
+        .detach(|| match &plant {
+            OpenLoopPlant::Small(m) => core_simulate_open_loop(&**m, &t_vec, &tau_vec, q0, qd0, &opts, envelope),
+            OpenLoopPlant::Exact(m) => core_simulate_open_loop(&**m, &t_vec, &tau_vec, q0, qd0, &opts, envelope),
+        })
         .py_err()?;
+    let (names, label) = plant.names_and_label();
+    result_common(py, names, label, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
+}
 
-    result_common(py, &model, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
+/// The model argument of `simulate_open_loop`: the small-deflection or the exact plant.
+enum OpenLoopPlant {
+    Small(Arc<ArmModel>),
+    Exact(Arc<flexarm_core::exact::ExactArmModel>),
+}
+
+impl OpenLoopPlant {
+    fn from_py(model: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if let Ok(m) = model.cast::<PyArmModel>() {
+            Ok(OpenLoopPlant::Small(m.get().inner.clone()))
+        } else if let Ok(m) = model.cast::<crate::exact::PyExactArmModel>() {
+            Ok(OpenLoopPlant::Exact(m.get().inner.clone()))
+        } else {
+            Err(type_error("model", "an ArmModel or an ExactArmModel", model))
+        }
+    }
+
+    fn ndof(&self) -> usize {
+        match self {
+            OpenLoopPlant::Small(m) => m.ndof(),
+            OpenLoopPlant::Exact(m) => m.ndof(),
+        }
+    }
+
+    /// Coordinate names and the label reported as `reduction`.
+    fn names_and_label(&self) -> (&[String], String) {
+        match self {
+            OpenLoopPlant::Small(m) => (m.coordinate_names(), m.reduction().to_string()),
+            OpenLoopPlant::Exact(m) => (m.coordinate_names(), m.label()),
+        }
+    }
 }
 
 /// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, stats,
-/// validity, coordinate_names, reduction.
+/// validity, coordinate_names, reduction (the model's label; "exact(p=..,g=..)" for the exact plant).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn result_common<'py>(
     py: Python<'py>,
-    model: &ArmModel,
+    names: &[String],
+    label: String,
     t: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -624,7 +657,7 @@ pub(crate) fn result_common<'py>(
     s: flexarm_core::integrate::Stats,
     v: flexarm_core::simulate::ValidityMonitor,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let n = model.ndof();
+    let n = names.len();
     let out = PyDict::new(py);
     out.set_item("t", vec_to_py(py, t))?;
     out.set_item("q", rows_to_py(py, q, n)?)?;
@@ -650,8 +683,8 @@ pub(crate) fn result_common<'py>(
     validity.set_item("peak_rate_ratio", v.peak_rate_ratio)?;
     validity.set_item("within_envelope", v.within_envelope)?;
     out.set_item("validity", validity)?;
-    out.set_item("coordinate_names", PyList::new(py, model.coordinate_names())?)?;
-    out.set_item("reduction", model.reduction().to_string())?;
+    out.set_item("coordinate_names", PyList::new(py, names)?)?;
+    out.set_item("reduction", label)?;
     Ok(out)
 }
 
