@@ -1,8 +1,9 @@
 //! Cost and accuracy of the geometrically exact plant against its discretisation
 //! (issue 13): E1 (τ1 = s·0.3 sin 2πt, τ2 = s·0.1 sin 3πt, no friction, 0.2 kg, 2 s) at
-//! torque scale s = 1 and 10, radau5. Prints a markdown table; the tip error is the
-//! largest distance on the 10 ms grid to the finest run of the same scale.
-//! `cargo bench -p flexarm-core --bench exact_plant [-- quick]`.
+//! torque scale s = 1 and 10. Prints a markdown table: tip error = largest distance on
+//! the 10 ms grid to the reference run (2 elements of degree 6 per link, dopri5 rtol
+//! 1e-8) of the same scale; wall and CPU time of one run (CPU from /proc, 10 ms ticks).
+//! `cargo bench -p flexarm-core --bench exact_plant`.
 
 use std::time::Instant;
 
@@ -11,16 +12,30 @@ use flexarm_core::integrate::{IntegratorOptions, Method};
 use flexarm_core::params::ArmParams;
 use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, ValidityEnvelope};
 
-fn run(elements: [usize; 2], degree: usize, gauss: usize, scale: f64, rtol: f64, method: Method) -> (ArmTrajectory, f64) {
-    let p = ArmParams { viscous_friction: 0.0, coulomb_friction: 0.0, elements, ..Default::default() };
+/// User + system CPU time of this process [s] (Linux /proc/self/stat, 100 Hz ticks).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (tick(11) + tick(12)) / 100.0
+}
+
+struct Run {
+    traj: ArmTrajectory,
+    wall: f64,
+    cpu: f64,
+}
+
+fn run(elements: usize, degree: usize, gauss: usize, scale: f64, rtol: f64) -> Run {
+    let p = ArmParams { viscous_friction: 0.0, coulomb_friction: 0.0, elements: [elements; 2], ..Default::default() };
     let m = ExactArmModel::new(p, degree, gauss).unwrap();
     let t: Vec<f64> = (0..=200).map(|i| i as f64 * 0.01).collect();
     let pi = std::f64::consts::PI;
     let tau: Vec<[f64; 2]> = t.iter().map(|&s| [scale * 0.3 * (2.0 * pi * s).sin(), scale * 0.1 * (3.0 * pi * s).sin()]).collect();
-    let o = IntegratorOptions { method, rtol, atol: rtol * 1e-3, ..Default::default() };
-    let start = Instant::now();
-    let tr = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap();
-    (tr, start.elapsed().as_secs_f64())
+    let o = IntegratorOptions { method: Method::Dopri5, rtol, atol: rtol * 1e-3, ..Default::default() };
+    let (start, cpu0) = (Instant::now(), cpu_seconds());
+    let traj = simulate_open_loop(&m, &t, &tau, None, None, &o, ValidityEnvelope::default()).unwrap();
+    Run { traj, wall: start.elapsed().as_secs_f64(), cpu: cpu_seconds() - cpu0 }
 }
 
 fn tip_error(a: &ArmTrajectory, b: &ArmTrajectory) -> f64 {
@@ -28,34 +43,41 @@ fn tip_error(a: &ArmTrajectory, b: &ArmTrajectory) -> f64 {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let configs: Vec<([usize; 2], usize, usize, f64)> = vec![
-        ([1, 1], 4, 8, 1e-8),
-        ([1, 1], 6, 10, 1e-8),
-        ([2, 2], 3, 7, 1e-8),
-        ([2, 2], 4, 8, 1e-8),
-        ([3, 3], 3, 7, 1e-8),
-        ([4, 4], 2, 6, 1e-8),
-        ([2, 2], 4, 8, 1e-9),
-        ([3, 3], 4, 8, 1e-9),
+    // (elements per link, degree, Gauss nodes, rtol)
+    let configs = [
+        (1, 4, 8, 1e-5),
+        (1, 5, 9, 1e-5),
+        (1, 6, 8, 1e-5),
+        (1, 6, 10, 1e-5),
+        (1, 6, 10, 1e-7),
+        (1, 7, 11, 1e-5),
+        (2, 3, 7, 1e-5),
+        (2, 4, 8, 1e-5),
+        (4, 2, 6, 1e-5),
     ];
-    if args.len() == 8 {
-        // Single run: elements degree gauss rtol scale method
-        let a: Vec<f64> = args[2..7].iter().map(|s| s.parse().unwrap()).collect();
-        let method = if args[7] == "dopri5" { Method::Dopri5 } else { Method::Radau5 };
-        let (tr, secs) = run([a[0] as usize, a[0] as usize], a[1] as usize, a[2] as usize, a[4], a[3], method);
-        let tip = &tr.tip[tr.tip.len() - 2..];
-        println!("{:?} {secs:.3} s steps {} rhs {} jac {} tip {:?}", tr.status, tr.stats.steps, tr.stats.rhs_evals, tr.stats.jacobian_evals, tip);
-        return;
-    }
     for scale in [1.0, 10.0] {
-        let (reference, tref) = run([4, 4], 5, 11, scale, 1e-11, Method::Radau5);
-        println!("scale {scale}: reference 4x p5 g11 rtol 1e-11: {tref:.2} s, steps {}, status {:?}", reference.stats.steps, reference.status);
-        println!("| elements | degree | gauss | ndof | rtol | tip error [m] | time [s] | steps | rhs evals |");
-        println!("|---|---|---|---|---|---|---|---|---|");
-        for &(el, p, g, rtol) in &configs {
-            let (tr, secs) = run(el, p, g, scale, rtol, Method::Radau5);
-            println!("| {:?} | {p} | {g} | {} | {rtol:e} | {:.2e} | {secs:.3} | {} | {} |", el, 2 + (el[0] + el[1]) * p, tip_error(&tr, &reference), tr.stats.steps, tr.stats.rhs_evals);
+        let reference = run(2, 6, 12, scale, 1e-8);
+        println!(
+            "\nscale {scale}: reference 2 x degree 6, g 12, dopri5 rtol 1e-8: status {}, {} steps, wall {:.1} s, CPU {:.1} s, peak slope {:.3?} rad\n",
+            reference.traj.status.as_str(),
+            reference.traj.stats.steps,
+            reference.wall,
+            reference.cpu,
+            reference.traj.validity.peak_slope
+        );
+        println!("| elements/link | degree | gauss | ndof | rtol | max tip error [m] | wall [s] | CPU [s] | steps | rhs evals |");
+        println!("|---|---|---|---|---|---|---|---|---|---|");
+        for &(n, p, g, rtol) in &configs {
+            let r = run(n, p, g, scale, rtol);
+            println!(
+                "| {n} | {p} | {g} | {} | {rtol:.0e} | {:.2e} | {:.2} | {:.2} | {} | {} |",
+                2 + 2 * n * p,
+                tip_error(&r.traj, &reference.traj),
+                r.wall,
+                r.cpu,
+                r.traj.stats.steps,
+                r.traj.stats.rhs_evals
+            );
         }
     }
 }

@@ -43,6 +43,9 @@
 //! payload, friction and structural damping (defined on the linearised link mass, as
 //! in the small-deflection model) as [`ArmModel`](crate::model::ArmModel).
 
+// Index loops mirror the sums over nodes, shape functions and DOFs of the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{FlexError, Result};
