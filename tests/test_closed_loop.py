@@ -10,7 +10,6 @@ import pytest
 import flexarm
 from flexarm import scenarios as sc
 
-STATUSES = {"ok", "diverged", "step_size_too_small", "max_steps_exceeded"}
 KP, KD, KA = 800.0, 60.0, 1.0
 
 
@@ -116,7 +115,8 @@ def test_diverging_configuration_is_a_status_not_an_exception():
     s = sc.adaptive_case1().with_values({"controller.kc1": 800.0, "controller.kc2": 60.0})
     r = flexarm.simulate(s)
     n_grid = int(round(s.t_end / s.dt_out)) + 1
-    assert r.status in STATUSES and r.status != "ok"
+    # Routh-unstable: the state grows past state_bound (not a step-size or budget stop).
+    assert r.status == "diverged"
     assert not r.ok
     assert len(r.t) < n_grid and r.t_fail is not None and r.t_fail < s.t_end
     assert r.q.shape[0] == len(r.t) == r.tau.shape[0]
@@ -238,8 +238,54 @@ def test_save_load_round_trip_and_dataframe(tmp_path):
 def test_paper_scenarios_run(factory, record_property):
     s = factory()
     r = flexarm.simulate(s)
-    assert r.status in STATUSES
+    # Each of the paper's scenarios runs to its end on the full grid with finite signals.
+    n_grid = int(round(s.t_end / s.dt_out)) + 1
+    assert r.status == "ok" and r.t_fail is None
+    assert len(r.t) == n_grid and r.t[-1] == s.t_end
+    assert all(np.all(np.isfinite(getattr(r, k))) for k in ("q", "qd", "tau", "theta_ref", "energy"))
     record_property("wall_time_s", r.wall_time)
     record_property("status", r.status)
     print(f"{s.name}: status={r.status} wall={r.wall_time:.3f}s steps={r.stats['steps']} "
           f"final|e|={np.abs(r.error[-1]).max():.3g} within_envelope={r.within_envelope}")
+
+
+def test_sim_case1_adapts_to_the_exosystem_frequency():
+    """The SIM structure (issue 10): after σ switches 1 → 2 at 7 s the lowest adapted
+    frequency of both joints is σ = 2 (the exosystem's, set independently of the
+    controller), the nominal loop is predicted stable, and the paper's law in the same
+    conditions stays at σ0 = 1."""
+    r = flexarm.simulate("sim-case1")
+    assert r.status == "ok" and r.controller == "sim"
+    assert r.stability["stable"] and r.stability["max_real_part"] < 0
+    np.testing.assert_allclose(r.adapted_frequency[-1, [0, 2]], 2.0, atol=1e-3)
+    paper = sc.get("sim-case1").with_values({"controller.kind": "adaptive", "controller.kc1": 50.0,
+                                             "controller.kc2": 10.0, "controller.observer.g": 10.0})
+    p = flexarm.simulate(paper)
+    np.testing.assert_allclose(p.adapted_frequency[-1, [0, 2]], 1.0, atol=1e-3)
+    assert not p.stability["stable"]  # its ±j10σ pair is just right of the axis for K > 0
+
+
+def test_sim_fields_are_validated_naming_them():
+    s = sc.get("sim-case1")
+    with pytest.raises(ValueError, match="f_poles"):
+        flexarm.simulate(s.with_values({"controller.sim.f_poles": [(-1.0, 0.0)]}))
+    with pytest.raises(ValueError, match="controller.sim.weights"):
+        flexarm.simulate(s.with_values({"controller.sim.weights": [1.0, 2.0, 3.0]}))
+    with pytest.raises(ValueError, match="k_s"):
+        flexarm.simulate(s.with_values({"controller.sim.k_s": -1.0}))
+    with pytest.raises(ValueError, match="harmonic_order"):
+        flexarm.simulate(s.with_values({"disturbance.harmonic_order": 1}))
+
+
+def test_small_step_budget_ends_the_run_instead_of_the_stiffness_refusal():
+    # 50 step attempts cannot reach 0.5 s: the run stops with its partial trajectory
+    # (the refusal is for stiffness alone: a stiff model's refusal does not advise the
+    # reduction it already uses).
+    s = sc.adaptive_case1().replace(t_end=0.5, dt_out=0.01, max_steps=50)
+    r = flexarm.simulate(s)
+    assert r.status == "max_steps_exceeded" and r.stats["steps"] + r.stats["rejected"] == 50
+    assert 1 <= len(r.t) < 51 and r.t_fail < 0.5
+    stiff = sc.adaptive_case1().with_values({"plant.area_moment": 1.0, "t_end": 0.05})
+    with pytest.raises(flexarm.UnsupportedError) as e:
+        flexarm.simulate(stiff)
+    assert "radau5" in str(e.value) and "such as 'paper'" not in str(e.value)

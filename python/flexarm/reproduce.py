@@ -27,8 +27,9 @@ import base64
 import dataclasses
 import html
 import math
-import os
 import pathlib
+import json
+import logging
 import re
 import sys
 import time
@@ -70,6 +71,7 @@ FIGURES = {
 
 EXTRA_FILES = [
     "flex_nonadaptive.png", "flex_case1.png", "adapted_frequency_case1.png", "adapted_frequency_variant.png",
+    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png",
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png",
     "spillover.png", "torque_reading.png", "comparison_optimised.png", "animation_case1.gif",
     "animation_frame.png", "REPORT.md", "report.html",
@@ -86,6 +88,13 @@ DAMPED_T_END = 20.0
 # small utilities
 
 
+#: Progress and results of the reproduction go to this logger: stages, the claims table
+#: and the summary at INFO, the details of every stage at DEBUG. ``main`` prints INFO
+#: (``--verbose``: DEBUG, ``--quiet``: warnings only) to stdout; a library call of
+#: :func:`run` shows what the caller's logging configuration shows.
+logger = logging.getLogger("flexarm.reproduce")
+
+
 class _Log:
     def __init__(self, total_stages: int):
         self.t0 = time.perf_counter()
@@ -94,10 +103,10 @@ class _Log:
 
     def stage(self, name: str):
         self.n += 1
-        print(f"[{self.n}/{self.total}] {name}  (t = {self.elapsed():.1f} s)", flush=True)
+        logger.info("[%d/%d] %s  (t = %.1f s)", self.n, self.total, name, self.elapsed())
 
     def info(self, text: str):
-        print("      " + text, flush=True)
+        logger.debug("      %s", text)
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
@@ -167,6 +176,23 @@ def _adapt_delay(r, event_value):
     return np.array([np.nan, np.nan])
 
 
+def _sim_claim(r):
+    """Claims 4/5/7 under the SIM structure: time to 5 % of the last σ, final error,
+    overshoot and the pre-run linear check."""
+    d = _adapt_delay(r, r.scenario.disturbance.sigma_values[-1])
+    fe = _final_err(r)
+    osr = _overshoot(r)
+    st = r.stability or {}
+    quick = bool(np.all(np.isfinite(d)) and np.all(d < 3.0))
+    f_end = r.adapted_frequency[-1, [0, 2]] if r.adapted_frequency is not None and r.t.size else [np.nan] * 2
+    measured = (f"status {r.status}, adapted frequency at t_end {_fmt(f_end, 5)} rad/s for σ = {r.sigma[-1]:g}, "
+                f"time to 5 % of σ after the switch {_fmt(d)} s, final max|e| {_fmt(fe)} rad, overshoot {_fmt(osr)} %, "
+                f"linear check {'stable' if st.get('stable') else 'NOT stable'} (max Re {_fmt(st.get('max_real_part'))} 1/s)")
+    reading = (f"adaptation {'quick (< 3 s)' if quick else 'not within 3 s'}, overshoot "
+               f"{'< 5 %' if np.all(osr < 5.0) else '≥ 5 %'}")
+    return dict(measured=measured, reading=reading, delay=d)
+
+
 def _env(r):
     v = r.validity
     return (f"peak slope {_fmt(np.max(v['peak_slope']))} rad, peak |w|/L {_fmt(np.max(v['peak_deflection_ratio']))}"
@@ -224,6 +250,29 @@ def _payload_scen(base: S.Scenario, m: float) -> S.Scenario:
     nominal = dataclasses.replace(base.plant, payload_mass=0.2)
     return base.with_values({"name": f"{base.name} m={m:.3g}", "payload": S.PayloadSchedule.constant(),
                              "plant.payload_mass": float(m), "controller.model": nominal})
+
+
+def _claim9(bm) -> dict:
+    """Claim 9's row from :func:`_benchmark_claim9`'s outcome ("not measured" for None)."""
+    claim = "BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])"
+    if bm is None:
+        return dict(id="9", claim=claim, measured="no benchmark results (neither benchmarks/results/bbbc_benchmark.md "
+                    "nor the packaged summary): not measured", verdict=NOT_MEASURED, reading="not measured",
+                    envelope="–")
+    source, rows = bm
+    cl = next((v for k, v in rows.items() if "classic" in k.lower()), None)
+    rc = next((v for k, v in rows.items() if "sbx" in k.lower()), None)
+    cm = next((v for k, v in rows.items() if "cma" in k.lower()), None)
+    beats_classic = cl is not None and cl[0] > cl[2]
+    beats_real = rc is not None and rc[0] > rc[2]
+    meas = "; ".join(f"vs {k}: better on {v[0]}, equal {v[1]}, worse {v[2]}" for k, v in rows.items())
+    return dict(id="9", claim=claim,
+                measured=f"from {source} (not this run; median error over 5 seeds, problems of 42): {meas}",
+                verdict=_verdict(int(beats_classic) + int(beats_real), 2),
+                reading=f"classical GA (PyGAD): {'beaten' if beats_classic else 'not beaten'}; real-coded GA "
+                        f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
+                        + (f"; CMA-ES better on {cm[2]}" if cm else ""),
+                envelope="benchmark functions (no arm run)")
 
 
 # --------------------------------------------------------------------------------------
@@ -311,7 +360,28 @@ class Report:
 # claim 9 from the benchmark file
 
 
+def head_to_head(text: str) -> dict:
+    """The head-to-head table of ``benchmarks/results/bbbc_benchmark.md``: other method →
+    (BB-BC better, equal, worse) problem counts (the first table of that shape is
+    BB-BC (centre) against each other method)."""
+    rows = {}
+    for m in re.finditer(r"^\|\s*(GA \([^)]*\)|CMA-ES[^|]*|DE \(SciPy\)|random search)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|"
+                         r"\s*(\d+)\s*\|", text, re.M):
+        name = m.group(1).strip()
+        if name not in rows:
+            rows[name] = tuple(int(m.group(k)) for k in (2, 3, 4))
+    return rows
+
+
+#: The benchmark summary shipped with the package (written by benchmarks/bbbc_benchmark.py).
+PACKAGED_BENCHMARK = "data/bbbc_benchmark.json"
+
+
 def _benchmark_claim9(root: Optional[pathlib.Path]):
+    """(where the numbers come from, head-to-head rows) for claim 9, or None: the
+    checkout's ``benchmarks/results/bbbc_benchmark.md`` (``root``, else searched from
+    the package location and the working directory), else the summary shipped as
+    package data (:data:`PACKAGED_BENCHMARK`)."""
     cands = []
     if root is not None:
         cands.append(root / "benchmarks" / "results" / "bbbc_benchmark.md")
@@ -319,16 +389,17 @@ def _benchmark_claim9(root: Optional[pathlib.Path]):
     cands += [p / "benchmarks" / "results" / "bbbc_benchmark.md" for p in here.parents]
     cands += [p / "benchmarks" / "results" / "bbbc_benchmark.md" for p in [pathlib.Path.cwd(), *pathlib.Path.cwd().parents]]
     path = next((c for c in cands if c.exists()), None)
-    if path is None:
-        return None
-    text = path.read_text(encoding="utf-8")
-    rows = {}
-    for m in re.finditer(r"^\|\s*(GA \([^)]*\)|CMA-ES[^|]*|DE \(SciPy\)|random search)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|"
-                         r"\s*(\d+)\s*\|", text, re.M):
-        name = m.group(1).strip()
-        if name not in rows:  # the first such table is the head-to-head of BB-BC (centre)
-            rows[name] = tuple(int(m.group(k)) for k in (2, 3, 4))
-    return path, rows
+    if path is not None:
+        rows = head_to_head(path.read_text(encoding="utf-8"))
+        if rows:
+            return f"the benchmark file {path.name}", rows
+    packaged = here.parent / PACKAGED_BENCHMARK
+    if packaged.exists():
+        d = json.loads(packaged.read_text(encoding="utf-8"))
+        rows = {k: tuple(v) for k, v in d["head_to_head"].items()}
+        if rows:
+            return f"the benchmark summary shipped with flexarm (of {d['source']})", rows
+    return None
 
 
 # --------------------------------------------------------------------------------------
@@ -348,7 +419,8 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     out.mkdir(parents=True, exist_ok=True)
     log = _log = _Log(7)
     threads = jobs
-    print(f"flexarm reproduction ({'quick' if quick else 'full'} mode, seed {seed}, jobs {jobs or 'all'}) → {out}")
+    logger.info("flexarm reproduction (%s mode, seed %d, jobs %s) → %s", "quick" if quick else "full", seed,
+                jobs or "all", out)
 
     # ---------------------------------------------------------------- 1 model facts
     log.stage("model facts: FEM link frequencies")
@@ -411,11 +483,17 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         "variant-D": _variant_D(budget["study_t"]),
         "spill": _spillover("cb(3,3)", "paper"),
         "spill-matched": _spillover("cb(3,3)", "cb(3,3)"),
+        # the Serrani–Isidori–Marconi structure beside the paper's law (issue 10)
+        "sim-case1": S.sim_case1(),
+        "sim-case2": S.sim_case2(),
+        "sim-g10": S.sim_g10(),
+        "sim-large-exo": S.sim_case1().with_values({"name": "sim-case1, w0 = (π/3, −π/3)",
+                                                    "disturbance.w0": (math.pi / 3, -math.pi / 3)}),
     }
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
     log.info(f"{len(res)} runs in {time.perf_counter() - t0:.1f} s")
-    for k, r in res.items():
+    for r in res.values():
         log.info(f"{r.scenario.name:<48} {r.status:<20} final max|e| {_fmt(_final_err(r))} rad, "
                  f"{'inside' if r.within_envelope else 'OUTSIDE'} envelope")
 
@@ -459,6 +537,10 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         .savefig(out / "adapted_frequency_case1.png", dpi=110)
     plots.adapted_frequency(res["variant-D"], title="Adapted frequency vs σ – most favourable set D (K = 1, γ = 1e5)") \
         .savefig(out / "adapted_frequency_variant.png", dpi=110)
+    plots.adapted_frequency(res["sim-case1"], title="Adapted frequency vs σ – SIM structure, case 1 (g = 50)") \
+        .savefig(out / "adapted_frequency_sim_case1.png", dpi=110)
+    plots.adapted_frequency(res["sim-case2"], title="Adapted frequency vs σ – SIM structure, case 2 (g = 100)") \
+        .savefig(out / "adapted_frequency_sim_case2.png", dpi=110)
     plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}) \
         .savefig(out / "bbbc_convergence.png", dpi=110)
 
@@ -522,23 +604,27 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
 
     # ---------------------------------------------------------------- 7 summary
     log.stage("summary")
-    print(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
-    for k, r in res.items():
-        print(f"  {r.scenario.name:<50} {r.status:<20} {_fmt(_final_err(r)):<22} {_fmt(_peak_tau(r)):<20} "
-              f"{'inside' if r.within_envelope else 'outside'}")
-    print()
-    print(f"  {'claim':<6} {'verdict':<15} reading")
+    logger.debug(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
+    for r in res.values():
+        logger.debug(f"  {r.scenario.name:<50} {r.status:<20} {_fmt(_final_err(r)):<22} {_fmt(_peak_tau(r)):<20} "
+                     f"{'inside' if r.within_envelope else 'outside'}")
+    logger.debug("")
+    logger.info(f"  {'claim':<6} {'verdict':<15} reading")
     for c in claims:
-        print(f"  {c['id']:<6} {c['verdict']:<15} {c['reading']}")
+        logger.info(f"  {c['id']:<6} {c['verdict']:<15} {c['reading']}")
     elapsed = log.elapsed()
-    print(f"\nfiles in {out.resolve()}: REPORT.md, report.html, {len(FIGURES)} paper figures, "
+    logger.info(f"files in {out.resolve()}: REPORT.md, report.html, {len(FIGURES)} paper figures, "
           f"{len(EXTRA_FILES) - 2} extras")
-    print(f"elapsed {elapsed:.1f} s ({'quick' if quick else 'full'} mode)")
+    logger.info(f"elapsed {elapsed:.1f} s ({'quick' if quick else 'full'} mode)")
     return dict(results=res, tuned=tuned, claims=claims, elapsed=elapsed, out=out)
 
 
 # --------------------------------------------------------------------------------------
 # claims
+
+
+#: The verdict of a claim nothing was measured for.
+NOT_MEASURED = "not measured"
 
 
 def _verdict(n_ok: int, n: int) -> str:
@@ -645,6 +731,7 @@ def _claims(c) -> list:
     fD = rD.adapted_frequency[-1, [0, 2]] if rD.adapted_frequency is not None and rD.t.size else [np.nan] * 2
     dD = _adapt_delay(rD, rD.scenario.disturbance.sigma_values[-1])
     s4 = [bool(np.all(os1 < 5.0)), bool(np.all(tv1 < tv2)), bool(np.all(np.isfinite(d1)) and np.all(d1 < 2.0))]
+    sim1 = _sim_claim(res["sim-case1"])
     out.append(dict(id="4", claim="Adaptive case 1: almost no overshoot, smooth torque; adaptation is quick",
                     measured=f"overshoot θ1/θ2 {_fmt(os1)} %; torque variation after 0.5 s {_fmt(tv1)} N m/s (case 2: "
                              f"{_fmt(tv2)}); adapted frequency at t_end {_fmt(r1.adapted_frequency[-1, [0, 2]], 5)} "
@@ -655,14 +742,17 @@ def _claims(c) -> list:
                     verdict=_verdict(sum(s4), 3),
                     reading=f"acceleration entry, K = 0.001, γ = 1, BB-BC gains: overshoot "
                             f"{'< 5 %' if s4[0] else '≥ 5 %'}, torque {'smoother' if s4[1] else 'not smoother'} than "
-                            f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'}",
-                    envelope=envnote("case1", "case2", "variant-D")))
+                            f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'} (verdict for the paper's law); "
+                            f"SIM structure: {sim1['reading']}",
+                    envelope=envnote("case1", "case2", "variant-D", "sim-case1")))
+    out[-1]["measured"] += f"; SIM structure (sim-case1): {sim1['measured']}"
 
     # 5 case 2
     fe2 = _final_err(r2)
     d2 = _adapt_delay(r2, r2.scenario.disturbance.sigma_values[-1])
     rt = res["torque"]
     s5 = [bool(r2.ok and np.all(fe2 < 0.01)), bool(np.all(np.isfinite(d2)) and np.all(d2 < 2.0))]
+    sim2 = _sim_claim(res["sim-case2"])
     out.append(dict(id="5", claim="Adaptive case 2 handles the high-frequency disturbance",
                     measured=f"status {r2.status}, final max|e| {_fmt(fe2)} rad (σ = {r2.sigma[-1]:g}), adapted "
                              f"frequency at t_end {_fmt(r2.adapted_frequency[-1, [0, 2]], 4)} rad/s, time to 5 % "
@@ -670,8 +760,10 @@ def _claims(c) -> list:
                              f"torque reading (case 1): {rt.status}, peak |e| {_fmt(np.abs(rt.error).max(axis=0))} rad",
                     verdict=_verdict(sum(s5), 2),
                     reading=f"acceleration entry: error {'small' if s5[0] else 'large'}, adaptation "
-                            f"{'quick' if s5[1] else 'absent'}; under the torque entry the loop does not hold the set-point",
-                    envelope=envnote("case2")))
+                            f"{'quick' if s5[1] else 'absent'}; under the torque entry the loop does not hold the set-point "
+                            f"(verdict for the paper's law); SIM structure: {sim2['reading']}",
+                    envelope=envnote("case2", "sim-case2")))
+    out[-1]["measured"] += f"; SIM structure (sim-case2): {sim2['measured']}"
 
     # 6 optimisation: overshoot and control amplitude
     rn = res["nonadaptive"]
@@ -714,6 +806,7 @@ def _claims(c) -> list:
     else:
         slower = (not bool(np.all(np.isnan(d1)))) and bool(np.nanmax(dl) > np.nanmax(d1))
     more_os = bool(np.any(osl > os1 + 1.0))
+    sim7 = _sim_claim(res["sim-large-exo"])
     out.append(dict(id="7", claim="Larger exosystem initial conditions (±π/3): slower adaptation, overshoot; basin "
                                   "boundary near ±π/3",
                     measured=f"large-exo: overshoot {_fmt(osl)} % (case 1 {_fmt(os1)} %), final max|e| {_fmt(fel)} rad "
@@ -725,7 +818,9 @@ def _claims(c) -> list:
                     verdict=_verdict(int(slower or more_os) + int(boundary_near), 2),
                     reading=f"acceleration entry, case-1 BB-BC gains: slower adaptation {'yes' if slower else 'no'}, "
                             f"more overshoot {'yes' if more_os else 'no'}, boundary near π/3 "
-                            f"{'yes' if boundary_near else 'no'}",
+                            f"{'yes' if boundary_near else 'no'} (verdict for the paper's law); SIM structure at "
+                            f"±π/3: {sim7['reading']}; time to 5 % {_fmt(sim7['delay'])} s vs {_fmt(sim1['delay'])} s "
+                            f"at ±π/20",
                     envelope=envnote("large-exo") + f"; basin runs outside: "
                     f"{sum(not r.within_envelope for r in c['basin_res'])}/{len(c['basin_res'])}"))
 
@@ -746,27 +841,7 @@ def _claims(c) -> list:
                     envelope="model facts (no run)"))
 
     # 9 benchmark
-    bm = _benchmark_claim9(c.get("repo_root"))
-    if bm is None or not bm[1]:
-        out.append(dict(id="9", claim="BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])",
-                        measured="benchmarks/results/bbbc_benchmark.md not found: not measured by this run",
-                        verdict="does not hold", reading="not measured (no benchmark file)", envelope="–"))
-    else:
-        path, rows = bm
-        cl = next((v for k, v in rows.items() if "classic" in k.lower()), None)
-        rc = next((v for k, v in rows.items() if "sbx" in k.lower()), None)
-        cm = next((v for k, v in rows.items() if "cma" in k.lower()), None)
-        beats_classic = cl is not None and cl[0] > cl[2]
-        beats_real = rc is not None and rc[0] > rc[2]
-        meas = "; ".join(f"vs {k}: better on {v[0]}, equal {v[1]}, worse {v[2]}" for k, v in rows.items())
-        out.append(dict(id="9", claim="BB-BC outperforms a classical genetic algorithm on benchmark functions (ref. [19])",
-                        measured=f"from the benchmark {path.name} (not this run; median error over 5 seeds, "
-                                 f"problems of 42): {meas}",
-                        verdict=_verdict(int(beats_classic) + int(beats_real), 2),
-                        reading=f"classical GA (PyGAD): {'beaten' if beats_classic else 'not beaten'}; real-coded GA "
-                                f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
-                                + (f"; CMA-ES better on {cm[2]}" if cm else ""),
-                        envelope="benchmark functions (no arm run)"))
+    out.append(_claim9(_benchmark_claim9(c.get("repo_root"))))
     return out
 
 
@@ -914,7 +989,7 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
             [[t, par, _get_path(s0, par), _get_path(s1, par)] for t, par in INTERPRETATIONS])
 
     R.h(2, "4. The paper's figures")
-    for fname, (cap, kind, key, joint) in FIGURES.items():
+    for fname, (cap, _kind, key, _joint) in FIGURES.items():
         r = res[key]
         note = "" if r.within_envelope else " — run outside the small-deflection envelope (SPEC 1.7)"
         R.img(fname, cap + note)
@@ -937,6 +1012,14 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
         f"rad/s after {rD.t[-1]:g} s (status {rD.status}) — it moves toward σ = 2 but does not reach it.")
     R.img("adapted_frequency_case1.png", "Adapted frequency vs σ(t), adaptive case 1 (paper's parameters)")
     R.img("adapted_frequency_variant.png", "Adapted frequency vs σ(t), most favourable set D")
+    rs1, rs2, rsg = res["sim-case1"], res["sim-case2"], res["sim-g10"]
+    R.p("The Serrani–Isidori–Marconi structure (ζ driven by the applied stabiliser signal, one frequency, normalised "
+        "gradient; benchmarks/results/adaptive_sim.md) adapts: time to 5 % of σ after the switch "
+        f"{_fmt(_adapt_delay(rs1, 2.0))} s (case 1, g = 50), {_fmt(_adapt_delay(rs2, 40.0))} s (case 2, g = 100), "
+        f"{_fmt(_adapt_delay(rsg, 2.0))} s behind the paper's g = 10 observer; final max|e| {_fmt(_final_err(rs1))} / "
+        f"{_fmt(_final_err(rs2))} / {_fmt(_final_err(rsg))} rad.")
+    R.img("adapted_frequency_sim_case1.png", "Adapted frequency vs σ(t), SIM structure, case 1")
+    R.img("adapted_frequency_sim_case2.png", "Adapted frequency vs σ(t), SIM structure, case 2")
     R.h(3, "Comparison the paper makes: non-optimised vs optimised")
     R.img("comparison_optimised.png", "Control on Θ2: the non-adaptive 800/60 loop vs the BB-BC-tuned adaptive loops")
     R.h(3, "Payload robustness sweep")
@@ -982,20 +1065,34 @@ def build_parser(parser: Optional[argparse.ArgumentParser] = None) -> argparse.A
     p.add_argument("--quick", action="store_true", help="small budgets (≤ 60 s): same files, coarser sweeps")
     p.add_argument("--seed", type=int, default=0, help="BB-BC seed (default 0)")
     p.add_argument("--jobs", type=int, default=None, help="threads for batches and tuning (default: all cores)")
+    p.add_argument("-q", "--quiet", action="count", default=0, help="print only warnings and errors")
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="also print the details of every stage and the table of runs")
     p.add_argument("--repo-root", default=None,
                    help="flexarm checkout holding benchmarks/results/bbbc_benchmark.md for claim 9 "
                         "(default: searched from the working directory and the package)")
     return p
 
 
+def configure_logging(verbosity: int) -> None:
+    """Messages of :data:`logger` to stdout: INFO, DEBUG for ``verbosity`` > 0, WARNING
+    for < 0."""
+    level = logging.DEBUG if verbosity > 0 else (logging.WARNING if verbosity < 0 else logging.INFO)
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    logger.handlers[:] = [handler]
+    logger.setLevel(level)
+    logger.propagate = False
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     if args.seed < 0:
-        print("--seed must be >= 0", file=sys.stderr)
-        return 2
+        parser.error("--seed must be >= 0")
     if args.jobs is not None and args.jobs < 1:
-        print("--jobs must be >= 1", file=sys.stderr)
-        return 2
+        parser.error("--jobs must be >= 1")
+    configure_logging(args.verbose - args.quiet)
     run(out=args.out, quick=args.quick, seed=args.seed, jobs=args.jobs,
         repo_root=pathlib.Path(args.repo_root) if args.repo_root else None)
     return 0

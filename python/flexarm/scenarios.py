@@ -44,6 +44,7 @@ __all__ = [
     "Reference",
     "Observer",
     "InternalModel",
+    "Sim",
     "Controller",
     "Disturbance",
     "Scenario",
@@ -52,6 +53,9 @@ __all__ = [
     "adaptive_case1",
     "adaptive_case2",
     "large_exosystem",
+    "sim_case1",
+    "sim_case2",
+    "sim_g10",
     "SCENARIOS",
     "get",
 ]
@@ -216,13 +220,14 @@ def _d(path: str):
 class Plant(_Node):
     """Two-link flexible arm (SPEC 1.1 Table I, 1.2 discretisation, 1.4 damping, 1.5, 1.7).
 
-    ``link_lengths`` m; ``youngs_modulus`` Pa; ``density`` kg/m³; ``area`` m²;
-    ``area_moment`` m⁴ (I_a); ``hub_inertia`` I0; ``payload_mass`` m_P (nominal,
-    also the mass the link-2 mode shape is built with, SPEC 1.5); ``payload_inertia``
-    I_P; ``joint2_mass`` m_J; ``joint2_stator_inertia`` I11; ``joint2_rotor_inertia``
-    I12; ``viscous_friction`` V_f; ``coulomb_friction`` C_f; ``friction_epsilon`` ε of
-    sgn_ε; ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7);
-    ``modal_damping`` ζ per retained mode; ``rayleigh_damping`` (α, β) on flexible DOFs;
+    ``link_lengths`` [m]; ``youngs_modulus`` E [Pa]; ``density`` ρ [kg/m³]; ``area``
+    A [m²]; ``area_moment`` I_a [m⁴]; ``hub_inertia`` I0 [kg m²]; ``payload_mass`` m_P
+    [kg] (nominal, also the mass the link-2 mode shape is built with, SPEC 1.5);
+    ``payload_inertia`` I_P [kg m²]; ``joint2_mass`` m_J [kg]; ``joint2_stator_inertia``
+    I11 [kg m²]; ``joint2_rotor_inertia`` I12 [kg m²]; ``viscous_friction`` V_f
+    [N m s]; ``coulomb_friction`` C_f [N m]; ``friction_epsilon`` ε of sgn_ε [rad/s];
+    ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7); ``modal_damping`` ζ
+    [-] per retained mode; ``rayleigh_damping`` (α [1/s], β [s]) on flexible DOFs;
     ``reduction``: basis name as understood by the core (SPEC 1.5: paper, full,
     modal(m1, m2), cb(m1, m2)). The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
     """
@@ -251,7 +256,8 @@ class Plant(_Node):
 @dataclass
 class PayloadSchedule(_Node):
     """Piecewise-constant payload mass (SPEC 1.6): ``masses[0]`` on [0, times[0]),
-    ``masses[i]`` on [times[i-1], times[i]), the last after ``times[-1]``;
+    ``masses[i]`` on [times[i-1], times[i]), the last after ``times[-1]`` (times [s],
+    masses [kg]);
     ``len(masses) == len(times) + 1``. Empty ``times`` and ``masses`` (the default) mean
     a constant payload equal to ``plant.payload_mass`` (what a payload sweep over
     ``plant.payload_mass`` needs); :meth:`paper` is the paper's schedule.
@@ -275,7 +281,7 @@ class PayloadSchedule(_Node):
 @dataclass
 class Reference(_Node):
     """Joint reference (SPEC 3.1): ``kind`` "step" (θd applied at t = 0) or "quintic"
-    (minimum-jerk transition from ``start`` to ``target`` over ``duration`` s).
+    (minimum-jerk transition from ``start`` to ``target`` [rad] over ``duration`` [s]).
     ``start=None`` means the initial joint angles.
     """
 
@@ -287,8 +293,9 @@ class Reference(_Node):
 
 @dataclass
 class Observer(_Node):
-    """High-gain observer per joint (SPEC 3.2): gain ``g``, coefficients ``c0``, ``c1``;
-    ``sat_e``, ``sat_edot`` are the saturation bounds on ê and ė̂ (not in the paper).
+    """High-gain observer per joint (SPEC 3.2): gain ``g`` [1/s], coefficients ``c0``,
+    ``c1`` [-]; ``sat_e`` [rad], ``sat_edot`` [rad/s] are the saturation bounds on ê and
+    ė̂ (not in the paper).
     ``init`` [interp]: "error" starts the observer at (e(0), 0), "zero" at (0, 0).
     """
 
@@ -302,9 +309,10 @@ class Observer(_Node):
 
 @dataclass
 class InternalModel(_Node):
-    """Adaptive internal model per joint (SPEC 3.3): ``k`` in ϑ̂ = ė̂ + kê, ``K`` the ζ
-    input gain, ``gamma`` the adaptation gain, ``sat_level`` l of sat(l, ·), adaptation on
-    for t ≥ ``t_adapt``, initial σ0 = ``sigma0``, ``f_poles`` the poles of F ([interp]).
+    """Adaptive internal model per joint (SPEC 3.3): ``k`` [1/s] in ϑ̂ = ė̂ + kê, ``K``
+    [-] the ζ input gain, ``gamma`` [-] the adaptation gain, ``sat_level`` l [rad/s] of
+    sat(l, ·), adaptation on for t ≥ ``t_adapt`` [s], initial σ0 = ``sigma0`` [rad/s],
+    ``f_poles`` [1/s] the poles of F ([interp]).
     """
 
     k: float = _d("controller.internal_model.k")
@@ -317,12 +325,42 @@ class InternalModel(_Node):
 
 
 @dataclass
+class Sim(_Node):
+    """Serrani–Isidori–Marconi adaptive internal model per joint (issue 10; core
+    ``control::sim_model``): ζ̇ = (F + GΨ̂)ζ − ``k_s`` G s, ν = Ψ̂ζ − ``k_s`` s,
+    s = sat(``sat_level``, ė̂ + ``k`` ê), Ψ̂̇ = −``gamma`` s Wζ/(``mu`` + ζᵀWζ)
+    (``normalised``) or −``gamma`` s Wζ/``mu``; two states per frequency σ0·h for h in
+    ``harmonics``; ``f_poles``: groups (re, 0) = a real pole, (re, im > 0) = the pair
+    re ± j im; ``weights``: diag W (``[]`` = all 1); ``tol_scale_*``: absolute-
+    tolerance scales of the ζ and Ψ̂ − Ψ0 states. ``ka`` and the observer come from the
+    :class:`Controller`.
+    """
+
+    harmonics: list[float] = _d("controller.sim.harmonics")
+    f_poles: list[tuple[float, float]] = _d("controller.sim.f_poles")
+    k: float = _d("controller.sim.k")
+    k_s: float = _d("controller.sim.k_s")
+    sat_level: float = _d("controller.sim.sat_level")
+    gamma: float = _d("controller.sim.gamma")
+    normalised: bool = _d("controller.sim.normalised")
+    mu: float = _d("controller.sim.mu")
+    weights: list[float] = _d("controller.sim.weights")
+    t_adapt: float = _d("controller.sim.t_adapt")
+    sigma0: float = _d("controller.sim.sigma0")
+    tol_scale_zeta: float = _d("controller.sim.tol_scale_zeta")
+    tol_scale_psi: float = _d("controller.sim.tol_scale_psi")
+
+
+@dataclass
 class Controller(_Node):
     """Controller choice and gains (SPEC 2, 3).
 
-    ``kind``: "nonadaptive" (SPEC 3.1: ``kp``, ``kd``, ``ka``), "adaptive" (SPEC 3.3:
-    stabiliser ``kc1``, ``kc2`` tuned by BB-BC, plus ``ka``, ``observer``,
-    ``internal_model``), "pd" (SPEC 3.5 baseline: ``pd_kp``, ``pd_kd``) or "none".
+    ``kind``: "nonadaptive" (SPEC 3.1, ν = −kp e − kd ė − ka θ̈: ``kp`` [1/s²], ``kd``
+    [1/s], ``ka`` [-]), "adaptive" (SPEC 3.3, v_s = −kc1 ê − kc2 ė̂ − ka θ̈: stabiliser
+    ``kc1`` [1/s²], ``kc2`` [1/s] tuned by BB-BC, plus ``ka``, ``observer``,
+    ``internal_model``), "sim" (the Serrani–Isidori–Marconi structure: ``sim``, ``ka``,
+    ``observer``), "pd" (SPEC 3.5 baseline τ = −pd_kp e − pd_kd ė: ``pd_kp``
+    [N m/rad], ``pd_kd`` [N m s/rad]) or "none". ν is a joint acceleration [rad/s²].
     ``vibration_gains``: K_f as 2 × n_flex row-major over the controller model's
     flexible rates, empty = off; only the acceleration laws ("nonadaptive",
     "adaptive") use it, any other kind refuses it.
@@ -344,12 +382,14 @@ class Controller(_Node):
     model: Optional[Plant] = _d("controller.model")
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)
+    sim: Sim = field(default_factory=Sim)
 
 
 @dataclass
 class Disturbance(_Node):
     """Exosystem disturbance (SPEC 3.4, Table II): ``kind`` "none" or "exosystem";
-    ẇ = S(σ)w from ``w0``; σ = ``sigma_values[0]`` before ``sigma_times[0]`` and so on
+    ẇ = S(σ)w from ``w0`` ([rad/s²] with entry "acceleration", [N m] with "torque");
+    σ [rad/s] = ``sigma_values[0]`` before ``sigma_times[0]`` [s] and so on
     (``len(sigma_values) == len(sigma_times) + 1``).
 
     ``entry`` [interp] says where w enters: "acceleration" (default) adds w to the
@@ -357,6 +397,9 @@ class Disturbance(_Node):
     SPEC 3.4's reading τ_d = w. Under feedback linearisation a torque disturbance is
     amplified by D_r = [M⁻¹B]_θθ (≈ 7.7e3 (kg m²)⁻¹ on joint 2 of the paper model), so
     π/20 N m means ~600 rad/s² and the paper's loop cannot hold the set-point.
+
+    ``harmonic_amplitude`` a > 0 (beyond the paper) adds a harmonic of order
+    ``harmonic_order`` n: ρ_i(w) = w_i + a |w| T_n(w_i/|w|) = w_i + a |w| cos(n(σt + φ_i)).
     """
 
     kind: str = _d("disturbance.kind")
@@ -364,6 +407,8 @@ class Disturbance(_Node):
     w0: tuple[float, float] = _d("disturbance.w0")
     sigma_times: list[float] = _d("disturbance.sigma_times")
     sigma_values: list[float] = _d("disturbance.sigma_values")
+    harmonic_order: int = _d("disturbance.harmonic_order")
+    harmonic_amplitude: float = _d("disturbance.harmonic_amplitude")
 
 
 @dataclass
@@ -483,12 +528,57 @@ def large_exosystem() -> Scenario:
                      disturbance=s.disturbance.replace(w0=(math.pi / 3, -math.pi / 3)))
 
 
+def sim_case1() -> Scenario:
+    """Issue 10, SIM design for case 1: exact controller model, C_f = 0, quintic reference
+    over 1.5 s, disturbance as joint acceleration, w0 = (π/20, −π/20), σ 1 → 2 at 7 s,
+    20 s; observer g = 50, one frequency, F poles −3, −4, K_s = 20, k = 1, γ = 60
+    (normalised, μ = 1e-6), adaptation from 4 s (benchmarks/results/adaptive_sim.md).
+    """
+    return Scenario(
+        name="sim-case1",
+        plant=Plant(coulomb_friction=0.0),
+        payload=PayloadSchedule.constant(),
+        controller=Controller(kind="sim", ka=1.0, observer=Observer(g=50.0), sim=Sim()),
+        reference=Reference(kind="quintic", target=(math.pi / 2, -math.pi / 2), duration=1.5),
+        disturbance=Disturbance(kind="exosystem", entry="acceleration", w0=(math.pi / 20, -math.pi / 20),
+                                sigma_times=[7.0], sigma_values=[1.0, 2.0]),
+        t_end=20.0,
+        dt_out=0.01,
+    )
+
+
+def sim_case2() -> Scenario:
+    """Issue 10, SIM design for case 2 (σ 10 → 40 at 7 s, 14 s): observer g = 100,
+    σ0 = 10, F poles −10 ± 10j, K_s = 50, γ = 200, W = diag(1600, 1).
+    """
+    s = sim_case1()
+    return s.replace(name="sim-case2", t_end=14.0,
+                     controller=s.controller.replace(
+                         observer=Observer(g=100.0),
+                         sim=Sim(sigma0=10.0, f_poles=[(-10.0, 10.0)], k_s=50.0, gamma=200.0,
+                                 weights=[1600.0, 1.0])),
+                     disturbance=s.disturbance.replace(sigma_values=[10.0, 40.0]))
+
+
+def sim_g10() -> Scenario:
+    """Issue 10, SIM design for case 1 behind the paper's g = 10 observer: F poles
+    −0.5 ± 1j, K_s = 20, γ = 30.
+    """
+    s = sim_case1()
+    return s.replace(name="sim-g10",
+                     controller=s.controller.replace(observer=Observer(g=10.0),
+                                                     sim=Sim(f_poles=[(-0.5, 1.0)], gamma=30.0)))
+
+
 SCENARIOS = {
     "nonadaptive": nonadaptive,
     "nonadaptive-smooth": nonadaptive_smooth,
     "adaptive-case1": adaptive_case1,
     "adaptive-case2": adaptive_case2,
     "large-exo": large_exosystem,
+    "sim-case1": sim_case1,
+    "sim-case2": sim_case2,
+    "sim-g10": sim_g10,
 }
 
 

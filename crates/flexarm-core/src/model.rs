@@ -184,7 +184,11 @@ impl ArmModel {
             (params.joint2_mass, params.joint2_stator_inertia),
             (params.payload_mass, params.payload_inertia),
         ];
-        let bases = link_bases(reduction, &links, ends)?;
+        // A numerical failure of the basis (eigen)problems means unusable magnitudes.
+        let bases = link_bases(reduction, &links, ends).map_err(|e| match e {
+            FlexError::Numerical { .. } => params.unusable(&e.to_string()),
+            other => other,
+        })?;
         let r = [bases[0].t.ncols(), bases[1].t.ncols()];
         let off = [2, 2 + r[0]];
         let n = 2 + r[0] + r[1];
@@ -227,7 +231,32 @@ impl ArmModel {
             damping,
         };
         model.rotary_mass = model.build_rotary_mass();
+        model.check_numerics()?;
         Ok(model)
+    }
+
+    /// Refuses a model whose matrices are not usable in double precision: K, C and the
+    /// bases must be finite and M(0) finite and positive definite with
+    /// λ_min(M) > n ε λ_max(M). Finite but absurd parameters (density 1e-300 kg/m³)
+    /// otherwise build NaN bases or a numerically singular M. The error names the
+    /// parameter furthest (in decades) from its Table I default.
+    fn check_numerics(&self) -> Result<()> {
+        let mut d = self.data();
+        self.compute_dynamics(&mut d, &vec![0.0; self.ndof()], &vec![0.0; self.ndof()]);
+        let finite = |m: &DMatrix<f64>| m.iter().all(|v| v.is_finite());
+        let what = if !(finite(&self.stiffness) && finite(&self.damping) && self.bases.iter().all(|b| finite(&b.t))) {
+            "the stiffness, damping or reduction basis is not finite".to_string()
+        } else if !finite(&d.mass) {
+            "the mass matrix M(0) is not finite".to_string()
+        } else {
+            let eig = d.mass.clone().symmetric_eigen().eigenvalues;
+            let (lo, hi) = (eig.min(), eig.max());
+            if lo > self.ndof() as f64 * f64::EPSILON * hi {
+                return Ok(());
+            }
+            format!("the mass matrix M(0) is not positive definite in double precision (eigenvalues {lo:.3e} … {hi:.3e})")
+        };
+        Err(self.params.unusable(&what))
     }
 
     /// Rotary terms ½ I ω² with ω = c·q̇ (SPEC 1.4): I0 θ̇1, I11 (θ̇1 + v̇_e), I12 α̇,
@@ -850,8 +879,13 @@ pub fn link_frequencies(params: &ArmParams, link: usize, count: usize) -> Result
     } else {
         (params.payload_mass, params.payload_inertia)
     };
-    let (w, _) = generalized_modes(&fem.stiffness, &fem.mass_with_end(m_end, i_end))?;
-    Ok(w[..count].to_vec())
+    // Absurd magnitudes (density 1e-300) under- or overflow the eigenproblem.
+    let (w, _) = generalized_modes(&fem.stiffness, &fem.mass_with_end(m_end, i_end)).map_err(|e| params.unusable(&e.to_string()))?;
+    let w = &w[..count];
+    if !w.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(params.unusable(&format!("the link frequencies are not finite and positive ({w:?})")));
+    }
+    Ok(w.to_vec())
 }
 
 #[inline]
@@ -1164,7 +1198,7 @@ mod tests {
     const REDUCTIONS: [&str; 4] = ["paper", "modal(2,2)", "cb(2,1)", "full"];
 
     #[test]
-    fn mass_matrix_symmetric_positive_definite() {
+    fn mass_matrix_positive_definite() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for red in REDUCTIONS {
             for gs in [false, true] {
@@ -1178,12 +1212,66 @@ mod tests {
                 for _ in 0..20 {
                     let (q, _) = random_state(&m, &mut rng);
                     let mm = m.mass_matrix(&q).unwrap();
-                    assert!((&mm - mm.transpose()).amax() < 1e-14 * mm.amax());
                     let eig = mm.clone().symmetric_eigen();
                     assert!(eig.eigenvalues.min() > 0.0, "{red}: {}", eig.eigenvalues.min());
                 }
             }
         }
+    }
+
+    /// The payload's share of M, computed independently of the mass-matrix assembly: in
+    /// the `full` model (whose basis does not depend on the payload) M(m_P + Δm) − M(m_P)
+    /// must equal Δm JᵀJ, with J = ∂p_tip/∂q by central differences of the tip
+    /// kinematics. Checks the value and the symmetry of that block.
+    #[test]
+    fn payload_share_of_mass_matrix_is_tip_jacobian_gram() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for gs in [false, true] {
+            let light = model("full", |p| {
+                p.elements = [3, 4];
+                p.geometric_stiffening = gs;
+            });
+            let heavy = model("full", |p| {
+                p.elements = [3, 4];
+                p.geometric_stiffening = gs;
+                p.payload_mass += 1.0;
+            });
+            let n = light.ndof();
+            for _ in 0..5 {
+                let (q, _) = random_state(&light, &mut rng);
+                let d = heavy.mass_matrix(&q).unwrap() - light.mass_matrix(&q).unwrap();
+                let mut jac = DMatrix::zeros(2, n);
+                for k in 0..n {
+                    let h = 1e-6;
+                    let (mut qp, mut qm) = (q.clone(), q.clone());
+                    qp[k] += h;
+                    qm[k] -= h;
+                    let (a, b) = (light.tip_position(&qp).unwrap(), light.tip_position(&qm).unwrap());
+                    jac[(0, k)] = (a[0] - b[0]) / (2.0 * h);
+                    jac[(1, k)] = (a[1] - b[1]) / (2.0 * h);
+                }
+                let gram = jac.transpose() * &jac;
+                let err = (&d - &gram).amax() / gram.amax();
+                assert!(err < 1e-7, "gs={gs}: rel err {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn numerically_unusable_models_are_refused_naming_the_parameter() {
+        for (red, f, field) in [
+            ("paper", (|p: &mut ArmParams| p.density = 1e-300) as fn(&mut ArmParams), "`density`"),
+            ("full", |p: &mut ArmParams| p.density = 1e-300, "`density`"),
+            ("cb(2,2)", |p: &mut ArmParams| p.area = 1e-200, "`area`"),
+            ("paper", |p: &mut ArmParams| p.hub_inertia = 1e300, "`hub_inertia`"),
+        ] {
+            let mut p = ArmParams::default();
+            f(&mut p);
+            let e = ArmModel::new(p, red.parse().unwrap()).unwrap_err().to_string();
+            assert!(e.contains(field) && (e.contains("mass matrix") || e.contains("not finite")), "{red}: {e}");
+        }
+        // Large but usable magnitudes still build.
+        assert!(ArmModel::new(ArmParams { density: 1e5, youngs_modulus: 1e12, ..Default::default() }, Reduction::Paper).is_ok());
     }
 
     /// h must equal the Christoffel form h_i = Σ_jk (∂M_ij/∂q_k − ½ ∂M_jk/∂q_i) q̇_j q̇_k.

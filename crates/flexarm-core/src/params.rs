@@ -124,6 +124,37 @@ impl ArmParams {
         self.density * self.area
     }
 
+    /// The positive magnitudes as (field, value, Table I default).
+    fn magnitudes(&self) -> [(&'static str, f64, f64); 12] {
+        let d = ArmParams::default();
+        [
+            ("link_lengths[0]", self.link_lengths[0], d.link_lengths[0]),
+            ("link_lengths[1]", self.link_lengths[1], d.link_lengths[1]),
+            ("youngs_modulus", self.youngs_modulus, d.youngs_modulus),
+            ("density", self.density, d.density),
+            ("area", self.area, d.area),
+            ("area_moment", self.area_moment, d.area_moment),
+            ("hub_inertia", self.hub_inertia, d.hub_inertia),
+            ("payload_mass", self.payload_mass, d.payload_mass),
+            // Defaults 0: measured against the link mass / a 1 g cm² inertia.
+            ("payload_inertia", self.payload_inertia, 1e-3),
+            ("joint2_mass", self.joint2_mass, 0.35),
+            ("joint2_stator_inertia", self.joint2_stator_inertia, 1e-3),
+            ("joint2_rotor_inertia", self.joint2_rotor_inertia, 1e-3),
+        ]
+    }
+
+    /// The error for parameters that pass their range checks but give a numerically
+    /// unusable model (`what` went wrong): it names the magnitude furthest, in decades,
+    /// from its Table I default, and that default.
+    pub fn unusable(&self, what: &str) -> FlexError {
+        let decades = |v: f64, d: f64| if v > 0.0 { (v / d).log10().abs() } else { 0.0 };
+        let m = self.magnitudes();
+        let worst = m.iter().max_by(|a, b| decades(a.1, a.2).total_cmp(&decades(b.1, b.2))).unwrap_or(&m[0]);
+        let default = ArmParams::default().magnitudes().iter().find(|d| d.0 == worst.0).map_or(0.0, |d| d.1);
+        FlexError::param(worst.0, worst.1, format!("{what}: give physical magnitudes (Table I: {} = {default})", worst.0))
+    }
+
     /// Checks every field; the error names the field and the allowed range.
     pub fn validate(&self) -> Result<()> {
         check_positive("link_lengths[0]", self.link_lengths[0])?;

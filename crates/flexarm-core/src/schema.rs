@@ -49,7 +49,7 @@ use crate::basis::Reduction;
 use crate::closed_loop::{ClosedLoopConfig, ControllerSpec, DisturbanceEntry, ObserverInit};
 use crate::control::{
     self, AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModelParams, NonAdaptiveGains,
-    PdGains, PiecewiseConstant, VibrationFeedback,
+    PdGains, PiecewiseConstant, SimController, SimInternalModel, SimParams, VibrationFeedback,
 };
 use crate::error::{check_positive, FlexError, Result};
 use crate::integrate::IntegratorOptions;
@@ -58,13 +58,15 @@ use crate::params::{ArmParams, Damping};
 use crate::simulate::ValidityEnvelope;
 
 /// The controller kinds a scenario may name in `controller.kind`.
-pub const CONTROLLER_KINDS: [&str; 4] = ["nonadaptive", "adaptive", "pd", "none"];
+pub const CONTROLLER_KINDS: [&str; 5] = ["nonadaptive", "adaptive", "sim", "pd", "none"];
 
 /// The kinds that command a joint acceleration and so accept `controller.vibration_gains`.
 pub const VIBRATION_KINDS: [&str; 2] = ["nonadaptive", "adaptive"];
 
-/// Largest number of output intervals `t_end / dt_out` accepted (refused before allocating).
-pub const MAX_OUTPUT_INTERVALS: f64 = 5e7;
+/// Largest number of output intervals `t_end / dt_out` accepted (refused before
+/// allocating): every sample holds tens of floats (≈ 50 for the adaptive loop, 0.4 GB
+/// at 1e6 samples); a 5e7 grid would need tens of GB.
+pub const MAX_OUTPUT_INTERVALS: f64 = 1e6;
 
 /// Relabels a core error with the scenario path: `prefix` is put in front of the
 /// field, and a leading internal name listed in `renames` (internal → user) is
@@ -335,6 +337,81 @@ impl InternalModel {
     }
 }
 
+/// The Serrani–Isidori–Marconi adaptive internal model per joint (issue 10,
+/// [`control::sim_model`]): `harmonics` (frequencies σ0·h), `f_poles` groups (re, 0) a
+/// real pole, (re, im > 0) the pair re ± j im, `k`, stabiliser gain `k_s`, `sat_level`,
+/// `gamma`, `normalised` gradient with `mu`, diagonal `weights` (`[]` = all 1),
+/// `t_adapt`, `sigma0`, absolute-tolerance scales `tol_scale_zeta`, `tol_scale_psi`.
+/// `ka` and the observer are the controller's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Sim {
+    pub harmonics: Vec<f64>,
+    pub f_poles: Vec<[f64; 2]>,
+    pub k: f64,
+    pub k_s: f64,
+    pub sat_level: f64,
+    pub gamma: f64,
+    pub normalised: bool,
+    pub mu: f64,
+    pub weights: Vec<f64>,
+    pub t_adapt: f64,
+    pub sigma0: f64,
+    pub tol_scale_zeta: f64,
+    pub tol_scale_psi: f64,
+}
+
+impl Default for Sim {
+    fn default() -> Self {
+        let d = SimParams::default();
+        Sim {
+            harmonics: d.harmonics().to_vec(),
+            f_poles: d.pole_groups().to_vec(),
+            k: d.k,
+            k_s: d.k_s,
+            sat_level: d.sat_level,
+            gamma: d.gamma,
+            normalised: d.normalised,
+            mu: d.mu,
+            weights: vec![],
+            t_adapt: d.t_adapt,
+            sigma0: d.sigma0,
+            tol_scale_zeta: d.tol_scale_zeta,
+            tol_scale_psi: d.tol_scale_psi,
+        }
+    }
+}
+
+impl Sim {
+    fn build(&self, ka: f64) -> Result<SimInternalModel> {
+        let rel = at("controller.sim.", &[]);
+        let mut p = SimParams::new(&self.harmonics, &self.f_poles).map_err(&rel)?;
+        p.k = self.k;
+        p.k_s = self.k_s;
+        p.ka = ka;
+        p.sat_level = self.sat_level;
+        p.gamma = self.gamma;
+        p.normalised = self.normalised;
+        p.mu = self.mu;
+        p.t_adapt = self.t_adapt;
+        p.sigma0 = self.sigma0;
+        p.tol_scale_zeta = self.tol_scale_zeta;
+        p.tol_scale_psi = self.tol_scale_psi;
+        if !self.weights.is_empty() {
+            if self.weights.len() != p.dim() {
+                return Err(FlexError::shape(
+                    "controller.sim.weights",
+                    format!("{} entries", self.weights.len()),
+                    format!("{} entries (2 per harmonic) or [] for all 1", p.dim()),
+                ));
+            }
+            let d = p.dim();
+            p.weights[..d].copy_from_slice(&self.weights);
+        }
+        SimInternalModel::new(p).map_err(rel)
+    }
+}
+
 /// Controller choice and gains (SPEC 2, 3), flat: `kind` (see [`CONTROLLER_KINDS`])
 /// and every kind's gains. "nonadaptive" (SPEC 3.1) uses `kp`, `kd`, `ka`; "adaptive"
 /// (SPEC 3.3) `kc1`, `kc2`, `ka`, `observer`, `internal_model`; "pd" (SPEC 3.5)
@@ -359,6 +436,7 @@ pub struct Controller {
     pub model: Option<Plant>,
     pub observer: Observer,
     pub internal_model: InternalModel,
+    pub sim: Sim,
 }
 
 impl Default for Controller {
@@ -379,6 +457,7 @@ impl Default for Controller {
             model: None,
             observer: Observer::default(),
             internal_model: InternalModel::default(),
+            sim: Sim::default(),
         }
     }
 }
@@ -396,6 +475,12 @@ impl Controller {
                 let gains = AdaptiveGains::new(self.kc1, self.kc2, self.ka).map_err(rel)?;
                 let ctrl = AdaptiveController::new(observer, self.internal_model.build()?, gains).map_err(at("controller.", &[]))?;
                 ControllerSpec::Adaptive { ctrl, observer_init }
+            }
+            "sim" => {
+                crate::error::check_nonneg("controller.ka", self.ka)?;
+                let (observer, observer_init) = self.observer.build()?;
+                let ctrl = SimController::new(observer, self.sim.build(self.ka)?).map_err(at("controller.", &[]))?;
+                ControllerSpec::Sim { ctrl, observer_init }
             }
             other => return Err(FlexError::param("controller.kind", format!("{other:?}"), one_of(&CONTROLLER_KINDS))),
         })
@@ -446,6 +531,10 @@ pub struct Disturbance {
     pub w0: [f64; 2],
     pub sigma_times: Vec<f64>,
     pub sigma_values: Vec<f64>,
+    /// Order n and relative amplitude a of the harmonic ρ_i = w_i + a|w|T_n(w_i/|w|)
+    /// (beyond the paper; a = 0 = none).
+    pub harmonic_order: u32,
+    pub harmonic_amplitude: f64,
 }
 
 impl Default for Disturbance {
@@ -457,6 +546,8 @@ impl Default for Disturbance {
             w0: e.w0,
             sigma_times: e.sigma.switch_times().to_vec(),
             sigma_values: e.sigma.values().to_vec(),
+            harmonic_order: e.harmonic.0,
+            harmonic_amplitude: e.harmonic.1,
         }
     }
 }
@@ -474,7 +565,11 @@ impl Disturbance {
             "exosystem" => {
                 let sigma = PiecewiseConstant::new(self.sigma_times.clone(), self.sigma_values.clone())
                     .map_err(at("disturbance.", &[("times", "sigma_times"), ("values", "sigma_values")]))?;
-                Some(Exosystem::new(self.w0, sigma).map_err(at("disturbance.", &[("sigma", "sigma_values")]))?)
+                Some(
+                    Exosystem::new(self.w0, sigma)
+                        .and_then(|e| e.with_harmonic(self.harmonic_order, self.harmonic_amplitude))
+                        .map_err(at("disturbance.", &[("sigma", "sigma_values")]))?,
+                )
             }
             other => return Err(FlexError::param("disturbance.kind", format!("{other:?}"), one_of(&["none", "exosystem"]))),
         };

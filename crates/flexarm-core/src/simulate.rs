@@ -244,10 +244,16 @@ pub fn check_stiffness<P: PlantModel>(model: &P, opts: &IntegratorOptions, horiz
     let w_max = model.frequencies(false)?.last().copied().unwrap_or(0.0);
     // Dormand–Prince is stable for h·ω ≲ 3.3 on the imaginary axis.
     let steps = w_max * horizon / 3.3;
-    if steps > EXPLICIT_STEP_LIMIT.min(opts.max_steps as f64) {
+    // Only stiffness refuses: a small `max_steps` ends the run as max_steps_exceeded.
+    if steps > EXPLICIT_STEP_LIMIT {
+        let other = if model.label() == "full" {
+            " or a reduced model such as 'paper' or 'modal(m1,m2)'"
+        } else {
+            " or a shorter horizon"
+        };
         return Err(FlexError::Unsupported(format!(
             "model '{}' is stiff (highest frequency {w_max:.3e} rad/s): method 'dopri5' would need about {steps:.1e} steps \
-             for {horizon} s; use method='radau5' (implicit) or a reduced model such as 'paper' or 'modal(m1,m2)'",
+             for {horizon} s; use method='radau5' (implicit){other}",
             model.label()
         )));
     }

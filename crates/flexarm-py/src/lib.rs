@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 mod closed_loop;
 mod errors;
 mod exact;
+mod guard;
 mod kinematics;
 mod model;
 mod optim;

@@ -8,7 +8,7 @@
 //!   results produced elsewhere, e.g. by a Dask evaluator).
 //!
 //! Weights come as a dict with the keys of `CostWeights` (`itae`, `control_energy`,
-//! `overshoot`, `horizon`, `diverged_penalty`); missing keys take the core defaults,
+//! `overshoot`, `adaptation`, `horizon`, `diverged_penalty`); missing keys take the core defaults,
 //! unknown keys raise `ParameterError`.
 
 use flexarm_core::bbbc::BbbcOptions;
@@ -23,9 +23,10 @@ use pyo3::types::PyDict;
 
 use crate::closed_loop::config_and_spec_from_dict;
 use crate::errors::{to_py, IntoPy};
+use crate::guard;
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
 
-const WEIGHT_KEYS: [&str; 5] = ["itae", "control_energy", "overshoot", "horizon", "diverged_penalty"];
+const WEIGHT_KEYS: [&str; 6] = ["itae", "control_energy", "overshoot", "adaptation", "horizon", "diverged_penalty"];
 
 /// Cost weights from an optional dict (missing keys → defaults; validated).
 fn weights_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<CostWeights> {
@@ -40,6 +41,7 @@ fn weights_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<CostWeights> {
                 "itae" => w.itae = num()?,
                 "control_energy" => w.control_energy = num()?,
                 "overshoot" => w.overshoot = num()?,
+                "adaptation" => w.adaptation = num()?,
                 "horizon" => w.horizon = if v.is_none() { None } else { Some(num()?) },
                 "diverged_penalty" => w.diverged_penalty = num()?,
                 other => {
@@ -57,6 +59,7 @@ fn weights_dict<'py>(py: Python<'py>, w: &CostWeights) -> PyResult<Bound<'py, Py
     d.set_item("itae", w.itae)?;
     d.set_item("control_energy", w.control_energy)?;
     d.set_item("overshoot", w.overshoot)?;
+    d.set_item("adaptation", w.adaptation)?;
     d.set_item("horizon", w.horizon)?;
     d.set_item("diverged_penalty", w.diverged_penalty)?;
     Ok(d)
@@ -105,22 +108,28 @@ fn tune_scenario<'py>(
         ..Default::default()
     };
     let names: Vec<&str> = params.iter().map(String::as_str).collect();
+    guard::check_threads(threads).py_err()?;
     let error = PyErrorSlot::new();
-    let outcome = py.detach(|| -> Result<_, FlexError> {
-        let go = || tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error));
-        match threads {
-            None => go(),
-            Some(t) => rayon::ThreadPoolBuilder::new()
-                .num_threads(t.max(1))
-                .build()
-                .map_err(|e| FlexError::param("threads", t, format!("could not build a thread pool: {e}")))?
-                .install(go),
-        }
+    let (outcome, raised) = guard::run(py, || {
+        guard::with_threads(threads, || {
+            tuning::tune(&cfg, &spec, &names, &lower, &upper, &opts, &w, python_callback(callback.as_ref(), &error))
+        })
+        .and_then(|r| r)
     });
+    if let Some(e) = raised {
+        return Err(match outcome {
+            Ok(o) => guard::attach_partial(py, e, outcome_dict(py, &o, &w)?),
+            Err(_) => e,
+        });
+    }
     if let Some(e) = error.take() {
         return Err(e);
     }
-    let o = outcome.py_err()?;
+    outcome_dict(py, &outcome.py_err()?, &w)
+}
+
+/// The result dict of [`tune_scenario`].
+fn outcome_dict<'py>(py: Python<'py>, o: &tuning::TuneOutcome, w: &CostWeights) -> PyResult<Bound<'py, PyDict>> {
     let out = result_dict(py, &o.bbbc)?;
     out.set_item("params", &o.names)?;
     let gains = PyDict::new(py);
@@ -129,7 +138,7 @@ fn tune_scenario<'py>(
     }
     out.set_item("gains", gains)?;
     out.set_item("baseline_cost", o.baseline_cost)?;
-    out.set_item("weights", weights_dict(py, &w)?)?;
+    out.set_item("weights", weights_dict(py, w)?)?;
     Ok(out)
 }
 
@@ -138,7 +147,7 @@ fn tune_scenario<'py>(
 /// Returns a dict `total`, `itae`, `control_energy`, `overshoot` (NaN for a failed
 /// run), `failed_at` (None or the failure time).
 #[pyfunction]
-#[pyo3(signature = (t, q, theta_ref, tau, status, t_fail=None, weights=None))]
+#[pyo3(signature = (t, q, theta_ref, tau, status, t_fail=None, weights=None, sigma=None, adapted_frequency=None))]
 #[allow(clippy::too_many_arguments)]
 fn tune_cost<'py>(
     py: Python<'py>,
@@ -149,9 +158,21 @@ fn tune_cost<'py>(
     status: &str,
     t_fail: Option<f64>,
     weights: Option<Bound<'py, PyDict>>,
+    sigma: Option<PyReadonlyArray1<'py, f64>>,
+    adapted_frequency: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let w = weights_from(weights.as_ref())?;
     let m = t.len();
+    // σ(t) and the adapted frequency (M, 4) feed the adaptation-time term; both or neither.
+    let (sigma, adapted_frequency) = match (sigma, adapted_frequency) {
+        (Some(s), Some(f)) => {
+            if s.len() != m || f.shape() != [m, 4] {
+                return Err(to_py(FlexError::shape("adapted_frequency", format!("({}, {}) with sigma ({})", f.shape()[0], f.shape()[1], s.len()), format!("({m}, 4) with sigma ({m})"))));
+            }
+            (s.as_array().to_vec(), f.as_array().iter().copied().collect())
+        }
+        _ => (vec![], vec![]),
+    };
     let n = q.shape()[1];
     for (name, a, expected) in [("q", &q, "n >= 2"), ("theta_ref", &theta_ref, "2"), ("tau", &tau, "2")] {
         let sh = a.shape();
@@ -166,8 +187,9 @@ fn tune_cost<'py>(
         "diverged" => Status::Diverged { t: tf },
         "step_size_too_small" => Status::StepSizeTooSmall { t: tf },
         "max_steps_exceeded" => Status::MaxStepsExceeded { t: tf },
+        "interrupted" => Status::Interrupted { t: tf },
         other => {
-            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\"")))
+            return Err(to_py(FlexError::param("status", format!("{other:?}"), "one of \"ok\", \"diverged\", \"step_size_too_small\", \"max_steps_exceeded\", \"interrupted\"")))
         }
     };
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };
@@ -183,12 +205,13 @@ fn tune_cost<'py>(
         tau: flat(&tau),
         tau_net: vec![],
         tau_d: vec![],
-        sigma: vec![],
+        sigma,
         payload: vec![],
         theta_ddot: vec![],
         controller_state: vec![],
         controller_state_names: vec![],
-        adapted_frequency: vec![],
+        adapted_frequency,
+        stability: None,
         validity: ValidityMonitor::default(),
         status: st,
         stats: Stats::default(),
@@ -199,6 +222,7 @@ fn tune_cost<'py>(
     out.set_item("itae", c.itae)?;
     out.set_item("control_energy", c.control_energy)?;
     out.set_item("overshoot", c.overshoot)?;
+    out.set_item("adaptation_time", c.adaptation_time)?;
     out.set_item("failed_at", c.failed_at)?;
     Ok(out)
 }
