@@ -962,10 +962,11 @@ mod tests {
         }
         let full = crate::model::ArmModel::new(ArmParams::default(), crate::basis::Reduction::Full).unwrap();
         let wf = full.linear_frequencies(false).unwrap();
-        // Equal up to the eigensolver's round-off, which grows like (ω/ω_min)²·ε for the
-        // highest modes (measured 6e-10 at 8.8e4 rad/s).
+        // Equal up to the round-off of the generalised eigensolver, ≈ ε·(ω_max/ω_min)²
+        // ≈ 4e-10 here (measured 6e-10 at 8.8e4 rad/s, 2e-11 at 64 rad/s).
+        let round_off = 1e-15 * (free[free.len() - 1] / free[0]).powi(2);
         for (a, b) in free.iter().zip(&wf) {
-            assert!((a / b - 1.0).abs() < 1e-12 * (a / free[0]).powi(2).max(1.0), "{a} vs {b}");
+            assert!((a / b - 1.0).abs() < round_off, "{a} vs {b}");
         }
     }
 
