@@ -91,6 +91,32 @@ class ArmModel:
     def basis(self, link: int) -> _Array: ...  # T_k (2 n_k, r_k)
     def deflection(self, q: ArrayLike) -> dict[str, Any]: ...  # SPEC 1.7
 
+class ExactArmModel:
+    """The geometrically exact arm (issue 13): each link an inextensible elastica, its
+    tangent angle φ of ``degree`` per element; q = (θ1, θ2, φ1 nodes, φ2 nodes) [rad]."""
+
+    def __init__(self, params: _Params = None, degree: int = 2, gauss: Optional[int] = None) -> None: ...
+    @property
+    def ndof(self) -> int: ...
+    @property
+    def coordinate_names(self) -> list[str]: ...
+    @property
+    def degree(self) -> int: ...
+    @property
+    def gauss(self) -> int: ...
+    @property
+    def reduction(self) -> str: ...  # "exact(p=…,g=…)"
+    @property
+    def params(self) -> ArmParams: ...
+    def mass_matrix(self, q: ArrayLike) -> _Array: ...  # M(q) (n, n)
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> _Array: ...  # h(q, q̇) (n,)
+    def stiffness(self) -> _Array: ...  # K (n, n)
+    def accel(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _Array: ...  # q̈ for τ [N m] (n,)
+    def energy(self, q: ArrayLike, qd: ArrayLike) -> float: ...  # T + V [J]
+    def tip_position(self, q: ArrayLike) -> _Array: ...  # [m] (2,)
+    def linear_frequencies(self, joints_locked: bool = True) -> _Array: ...  # [rad/s]
+    def deflection(self, q: ArrayLike) -> dict[str, Any]: ...  # peaks and node positions
+
 class BbbcState:
     """BB-BC as an ask/tell state (SPEC 5); see ``flexarm.optimize.BBBC``."""
 
@@ -123,7 +149,7 @@ def clamped_free_frequencies_analytic(
     length: float, ei: float, rho_a: float, tip_mass: float = 0.0, count: int = 3
 ) -> _Array: ...  # length [m], ei [N m²], rho_a [kg/m], tip_mass [kg] → [rad/s]
 def simulate_open_loop(
-    model: ArmModel,
+    model: ArmModel | ExactArmModel,
     t: ArrayLike,
     tau: ArrayLike,
     q0: Optional[ArrayLike] = None,
@@ -196,6 +222,8 @@ def tune_cost(
     status: str,
     t_fail: Optional[float] = None,
     weights: Optional[dict[str, Any]] = None,
+    sigma: Optional[_Array] = None,
+    adapted_frequency: Optional[_Array] = None,
 ) -> dict[str, Any]: ...
 
 
