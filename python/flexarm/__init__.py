@@ -1,9 +1,9 @@
 """flexarm: simulator and controller workbench for flexible two-link robot arms.
 
 The physics runs in the Rust core (``flexarm._core``); this package is its Python
-front: ``ArmParams``, ``ArmModel``, ``link_frequencies``, ``simulate_open_loop``,
-closed-loop ``simulate``/``simulate_many`` of ``scenarios`` (with your own
-controller: ``controllers``), the exception tree of
+front: ``ArmParams``, ``ArmModel``, the geometrically exact ``ExactArmModel``,
+``link_frequencies``, ``simulate_open_loop``, closed-loop ``simulate``/``simulate_many`` of
+``scenarios`` (with your own controller: ``controllers``), the exception tree of
 ``flexarm.errors`` and the submodules ``analysis``, ``scenarios`` and ``optimize``.
 
 Docstrings cite "SPEC x.y": sections of the project's specification, shipped with the
@@ -14,7 +14,7 @@ paper's equations. Units are SI and given in brackets ([rad], [N m], [kg m²], .
 """
 
 from . import _core
-from ._core import ArmModel, ArmParams, clamped_free_frequencies_analytic, link_frequencies
+from ._core import ArmModel, ArmParams, ExactArmModel, clamped_free_frequencies_analytic, link_frequencies
 from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, UnsupportedError
 from .simulation import OpenLoopResult, simulate_open_loop
 from .closed_loop import Result, load, simulate, simulate_many
@@ -28,6 +28,7 @@ __version__ = _core.__version__
 __all__ = [
     "ArmModel",
     "ArmParams",
+    "ExactArmModel",
     "FlexarmError",
     "NumericalError",
     "OpenLoopResult",

@@ -4,10 +4,157 @@
 
 use crate::basis::Reduction;
 use crate::error::{FlexError, Result};
+use crate::exact::{ExactArmModel, ExactData};
 use crate::input::SampledTorque;
 use crate::integrate::{fd_delta, integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
-use crate::model::{solve_spd, ArmData, ArmModel};
+use crate::model::{solve_spd, ArmData, ArmModel, Deflection};
 use nalgebra::DMatrix;
+
+/// What running and recording a plant needs: the small-deflection [`ArmModel`] and the
+/// geometrically exact [`ExactArmModel`] implement it, so both share the open-loop
+/// driver, the recorder and the validity monitor.
+pub trait PlantModel {
+    /// Per-run workspace (preallocated buffers of the right-hand side).
+    type Data;
+    /// Number of coordinates n.
+    fn ndof(&self) -> usize;
+    /// A fresh workspace.
+    fn data(&self) -> Self::Data;
+    /// q̈ for joint torques τ (friction subtracted) into `qdd`. Allocation-free.
+    fn accel(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()>;
+    /// T + V with the payload held in `d`.
+    fn energy(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]) -> f64;
+    /// World positions of joint 2 and of the tip.
+    fn joint_and_tip(&self, d: &mut Self::Data, q: &[f64]) -> ([f64; 2], [f64; 2]);
+    /// Slope and deflection peaks of one configuration (SPEC 1.7).
+    fn deflection(&self, d: &mut Self::Data, q: &[f64]) -> Deflection;
+    /// Linearised natural frequencies about the straight arm, ascending.
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>>;
+    /// Name of the model in messages and results ("paper", "full", "exact(p=2,g=6)" ...).
+    fn label(&self) -> String;
+    /// The stiff part of the open-loop Jacobian, M⁻¹[K | C] (n × 2n) at (q, q̇), for a
+    /// model that knows it (then radau5 needs finite differences only for the joint
+    /// columns); false = not available (plain finite differences).
+    fn stiff_part(&self, _d: &mut Self::Data, _q: &[f64], _qd: &[f64], _minv_kc: &mut DMatrix<f64>) -> bool {
+        false
+    }
+    /// Reductions to suggest instead of this model when an explicit method is refused
+    /// (", or …"; empty when there is none to suggest).
+    fn alternatives(&self) -> &'static str {
+        ""
+    }
+}
+
+/// A shared model is the model (call sites hold plants as `Arc`).
+impl<P: PlantModel> PlantModel for std::sync::Arc<P> {
+    type Data = P::Data;
+    fn ndof(&self) -> usize {
+        (**self).ndof()
+    }
+    fn data(&self) -> P::Data {
+        (**self).data()
+    }
+    fn accel(&self, d: &mut P::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        (**self).accel(d, q, qd, tau, qdd)
+    }
+    fn energy(&self, d: &mut P::Data, q: &[f64], qd: &[f64]) -> f64 {
+        (**self).energy(d, q, qd)
+    }
+    fn joint_and_tip(&self, d: &mut P::Data, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        (**self).joint_and_tip(d, q)
+    }
+    fn deflection(&self, d: &mut P::Data, q: &[f64]) -> Deflection {
+        (**self).deflection(d, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        (**self).frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        (**self).label()
+    }
+    fn stiff_part(&self, d: &mut P::Data, q: &[f64], qd: &[f64], minv_kc: &mut DMatrix<f64>) -> bool {
+        (**self).stiff_part(d, q, qd, minv_kc)
+    }
+    fn alternatives(&self) -> &'static str {
+        (**self).alternatives()
+    }
+}
+
+impl PlantModel for ArmModel {
+    type Data = ArmData;
+    fn ndof(&self) -> usize {
+        ArmModel::ndof(self)
+    }
+    fn data(&self) -> ArmData {
+        ArmModel::data(self)
+    }
+    fn accel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        self.accel_into(d, q, qd, tau)?;
+        qdd.copy_from_slice(d.rhs.as_slice());
+        Ok(())
+    }
+    fn energy(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) -> f64 {
+        self.energy_with(d, q, qd)
+    }
+    fn joint_and_tip(&self, _d: &mut ArmData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        self.joint_and_tip_position(q)
+    }
+    fn deflection(&self, _d: &mut ArmData, q: &[f64]) -> Deflection {
+        ArmModel::deflection(self, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        self.linear_frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        self.reduction().to_string()
+    }
+    fn stiff_part(&self, d: &mut ArmData, q: &[f64], qd: &[f64], minv_kc: &mut DMatrix<f64>) -> bool {
+        let n = ArmModel::ndof(self);
+        self.compute_dynamics(d, q, qd);
+        minv_kc.columns_mut(0, n).copy_from(self.stiffness());
+        minv_kc.columns_mut(n, n).copy_from(ArmModel::damping(self));
+        solve_spd(&mut d.mass, &mut d.rhs, Some(minv_kc)).is_ok()
+    }
+    fn alternatives(&self) -> &'static str {
+        match self.reduction() {
+            Reduction::Paper => "",
+            Reduction::Modal(..) => ", or the reduced model 'paper' or a modal(m1,m2) with fewer modes",
+            Reduction::CraigBampton(..) => ", or a reduced model such as 'paper' or 'modal(m1,m2)', or a cb(m1,m2) with fewer modes",
+            Reduction::Full => ", or a reduced model such as 'paper' or 'modal(m1,m2)'",
+        }
+    }
+}
+
+impl PlantModel for ExactArmModel {
+    type Data = ExactData;
+    fn ndof(&self) -> usize {
+        ExactArmModel::ndof(self)
+    }
+    fn data(&self) -> ExactData {
+        ExactArmModel::data(self)
+    }
+    fn accel(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
+        self.accel_into(d, q, qd, tau)?;
+        qdd.copy_from_slice(d.rhs.as_slice());
+        Ok(())
+    }
+    fn energy(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) -> f64 {
+        self.energy_with(d, q, qd)
+    }
+    fn joint_and_tip(&self, d: &mut ExactData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
+        let nodes = self.node_positions_with(d, q);
+        (nodes[self.params().elements[0]], nodes[nodes.len() - 1])
+    }
+    fn deflection(&self, d: &mut ExactData, q: &[f64]) -> Deflection {
+        self.deflection_with(d, q)
+    }
+    fn frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
+        self.linear_frequencies(joints_locked)
+    }
+    fn label(&self) -> String {
+        ExactArmModel::label(self)
+    }
+}
 
 /// Small-deflection envelope (SPEC 1.7): a run whose peaks exceed it is flagged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,9 +214,9 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn new(model: &ArmModel, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
+    pub fn new<P: PlantModel>(model: &P, envelope: ValidityEnvelope, capacity: usize) -> Result<Self> {
         let n = model.ndof();
-        let lowest_flexible = model.linear_frequencies(true)?.first().copied().unwrap_or(f64::INFINITY);
+        let lowest_flexible = model.frequencies(true)?.first().copied().unwrap_or(f64::INFINITY);
         Ok(Recorder {
             traj: ArmTrajectory {
                 ndof: n,
@@ -88,15 +235,15 @@ impl Recorder {
     }
 
     /// Records one sample (q, q̇ at time t) computed with the plant workspace `data`.
-    pub fn push(&mut self, model: &ArmModel, data: &mut ArmData, t: f64, q: &[f64], qd: &[f64]) {
+    pub fn push<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
         let tr = &mut self.traj;
         tr.t.push(t);
         tr.q.extend_from_slice(q);
         tr.qd.extend_from_slice(qd);
-        let (_, tip) = model.joint_and_tip_position(q);
+        let (_, tip) = model.joint_and_tip(data, q);
         tr.tip.extend_from_slice(&tip);
-        tr.energy.push(model.energy_with(data, q, qd));
-        let d = model.deflection(q);
+        tr.energy.push(model.energy(data, q, qd));
+        let d = model.deflection(data, q);
         let v = &mut tr.validity;
         for k in 0..2 {
             v.peak_slope[k] = v.peak_slope[k].max(d.max_slope[k]);
@@ -136,41 +283,38 @@ pub const STIFFNESS_RATIO: f64 = 100.0;
 /// The user's `max_steps` plays no part (a small budget ends the run with
 /// `max_steps_exceeded`). The message names the implicit and automatic methods and
 /// only reductions other than the one in use. `Method::Auto` and `Radau5` pass.
-pub fn check_stiffness(model: &ArmModel, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
+pub fn check_stiffness<P: PlantModel>(model: &P, opts: &IntegratorOptions, horizon: f64) -> Result<()> {
     // Stability boundary h·ω of the explicit method on the imaginary axis.
     let boundary = match opts.method {
         Method::Dopri5 => 3.3,
         Method::Dop853 => 6.1,
         Method::Auto | Method::Radau5 => return Ok(()),
     };
-    let w = model.linear_frequencies(false)?;
+    let w = model.frequencies(false)?;
     let (Some(&w_min), Some(&w_max)) = (w.first(), w.last()) else { return Ok(()) };
     let steps = w_max * horizon / boundary;
     if w_max <= STIFFNESS_RATIO * w_min || steps <= EXPLICIT_STEP_LIMIT {
         return Ok(());
     }
-    let reduced = match model.reduction() {
-        Reduction::Paper => "",
-        Reduction::Modal(..) => ", or the reduced model 'paper' or a modal(m1,m2) with fewer modes",
-        Reduction::CraigBampton(..) => ", or a reduced model such as 'paper' or 'modal(m1,m2)', or a cb(m1,m2) with fewer modes",
-        Reduction::Full => ", or a reduced model such as 'paper' or 'modal(m1,m2)'",
-    };
     Err(FlexError::Unsupported(format!(
         "model '{}' is stiff (highest frequency {w_max:.3e} rad/s, {:.0}× its lowest): method '{}' would need about \
-         {steps:.1e} steps for {horizon} s by stability alone; use method='auto' or 'radau5' (implicit){reduced}",
-        model.reduction(),
+         {steps:.1e} steps for {horizon} s by stability alone; use method='auto' or 'radau5' (implicit){}",
+        model.label(),
         w_max / w_min,
-        opts.method.as_str()
+        opts.method.as_str(),
+        model.alternatives()
     )))
 }
 
 /// Checks that an initial state has length n and is finite.
-pub fn initial_state(model: &ArmModel, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
+pub fn initial_state<P: PlantModel>(model: &P, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
     let n = model.ndof();
     match v {
         None => Ok(vec![0.0; n]),
         Some(v) => {
-            model.check_len(field, v)?;
+            if v.len() != n {
+                return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({n},)")));
+            }
             if let Some(i) = v.iter().position(|x| !x.is_finite()) {
                 return Err(FlexError::param(format!("{field}[{i}]"), v[i], "must be finite"));
             }
@@ -198,24 +342,24 @@ impl Torques<'_> {
 }
 
 /// Open-loop arm under joint torques τ(t). State x = (q, q̇).
-struct OpenLoop<'a> {
-    model: &'a ArmModel,
-    data: ArmData,
+struct OpenLoop<'a, P: PlantModel> {
+    model: &'a P,
+    data: P::Data,
     torques: Torques<'a>,
-    /// Jacobian workspace: [K | C] → M⁻¹[K | C] (n × 2n), a perturbed state and its f.
+    /// Jacobian workspace: M⁻¹[K | C] (n × 2n), a perturbed state and its f.
     minv_kc: DMatrix<f64>,
     xp: Vec<f64>,
     fp: Vec<f64>,
 }
 
-impl<'a> OpenLoop<'a> {
-    fn new(model: &'a ArmModel, torques: Torques<'a>) -> Self {
+impl<'a, P: PlantModel> OpenLoop<'a, P> {
+    fn new(model: &'a P, torques: Torques<'a>) -> Self {
         let n = model.ndof();
         OpenLoop { model, data: model.data(), torques, minv_kc: DMatrix::zeros(n, 2 * n), xp: vec![0.0; 2 * n], fp: vec![0.0; 2 * n] }
     }
 }
 
-impl OdeSystem for OpenLoop<'_> {
+impl<P: PlantModel> OdeSystem for OpenLoop<'_, P> {
     fn dim(&self) -> usize {
         2 * self.model.ndof()
     }
@@ -225,9 +369,8 @@ impl OdeSystem for OpenLoop<'_> {
         let tau = self.torques.value(t);
         let (q, qd) = x.split_at(n);
         dx[..n].copy_from_slice(qd);
-        match self.model.accel_into(&mut self.data, q, qd, tau) {
-            Ok(()) => dx[n..].copy_from_slice(self.data.rhs.as_slice()),
-            Err(_) => dx[n..].fill(f64::NAN), // non-SPD mass matrix: the run diverges
+        if self.model.accel(&mut self.data, q, qd, tau, &mut dx[n..]).is_err() {
+            dx[n..].fill(f64::NAN); // non-SPD mass matrix: the run diverges
         }
     }
 
@@ -240,10 +383,7 @@ impl OdeSystem for OpenLoop<'_> {
         let n = self.model.ndof();
         let nx = 2 * n;
         let (q, qd) = x.split_at(n);
-        self.model.compute_dynamics(&mut self.data, q, qd);
-        self.minv_kc.columns_mut(0, n).copy_from(self.model.stiffness());
-        self.minv_kc.columns_mut(n, n).copy_from(self.model.damping());
-        if solve_spd(&mut self.data.mass, &mut self.data.rhs, Some(&mut self.minv_kc)).is_err() {
+        if !self.model.stiff_part(&mut self.data, q, qd, &mut self.minv_kc) {
             return None;
         }
         jac.fill(0.0);
@@ -282,8 +422,8 @@ impl OdeSystem for OpenLoop<'_> {
 
 /// Integrates the arm under the joint torques `torques`, recording on the grid `t`
 /// (N ≥ 2, strictly increasing). Returns the trajectory with status and statistics.
-pub fn simulate_open_loop(
-    model: &ArmModel,
+pub fn simulate_open_loop<P: PlantModel>(
+    model: &P,
     t: &[f64],
     torques: Torques<'_>,
     q0: Option<&[f64]>,

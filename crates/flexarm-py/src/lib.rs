@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 mod closed_loop;
 mod controllers;
 mod errors;
+mod exact;
 mod guard;
 mod kinematics;
 mod model;
@@ -16,6 +17,7 @@ mod tuning;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     model::register(m)?;
+    exact::register(m)?;
     closed_loop::register(m)?;
     controllers::register(m)?;
     optim::register(m)?;
