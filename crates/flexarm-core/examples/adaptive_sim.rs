@@ -50,7 +50,7 @@ fn run(c: &Case, controller: Arc<dyn Controller>) -> (ClosedLoopResult, f64) {
     let ctrl_model = Arc::new(ArmModel::new(nominal(), "paper".parse().unwrap()).unwrap());
     let n = (c.t_end / 0.01).round() as usize;
     let cfg = ClosedLoopConfig {
-        plant,
+        plant: plant.into(),
         payload: c.payload.clone(),
         controller_model: ctrl_model,
         controller,

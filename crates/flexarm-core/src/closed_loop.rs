@@ -35,9 +35,243 @@ pub use crate::blocks::{
 use crate::control::{exosystem, PiecewiseConstant, Reference, StabilityCheck};
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
+use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
 use crate::model::{ArmData, ArmModel};
-use crate::params::joint_friction;
-use crate::simulate::{check_stiffness, initial_state, Recorder, ValidityEnvelope, ValidityMonitor};
+use crate::params::{joint_friction, ArmParams};
+use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor};
+
+/// The plant block: the small-deflection [`ArmModel`] (any reduction) or the
+/// geometrically exact [`ExactArmModel`] (issue 13).
+///
+/// The configuration holds the plant as this enum, so configurations stay one type
+/// (schema, tuning and mixed batches need no type parameter), while the loop itself is
+/// generic over [`LoopPlant`] and monomorphised per plant: the right-hand side has no
+/// per-call dispatch and the `ArmModel` loop compiles to what it was before.
+#[derive(Debug, Clone)]
+pub enum Plant {
+    Small(Arc<ArmModel>),
+    Exact(Arc<ExactArmModel>),
+}
+
+impl From<Arc<ArmModel>> for Plant {
+    fn from(m: Arc<ArmModel>) -> Self {
+        Plant::Small(m)
+    }
+}
+
+impl From<Arc<ExactArmModel>> for Plant {
+    fn from(m: Arc<ExactArmModel>) -> Self {
+        Plant::Exact(m)
+    }
+}
+
+impl Plant {
+    pub fn params(&self) -> &ArmParams {
+        match self {
+            Plant::Small(m) => m.params(),
+            Plant::Exact(m) => m.params(),
+        }
+    }
+
+    pub fn ndof(&self) -> usize {
+        match self {
+            Plant::Small(m) => m.ndof(),
+            Plant::Exact(m) => m.ndof(),
+        }
+    }
+
+    /// "paper", "cb(3,3)", "exact(p=6,g=8)" …
+    pub fn label(&self) -> String {
+        match self {
+            Plant::Small(m) => m.label(),
+            Plant::Exact(m) => m.label(),
+        }
+    }
+
+    pub fn coordinate_names(&self) -> &[String] {
+        match self {
+            Plant::Small(m) => m.coordinate_names(),
+            Plant::Exact(m) => m.coordinate_names(),
+        }
+    }
+
+    /// [`initial_state`] over this plant's coordinates.
+    pub fn initial_state(&self, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
+        match self {
+            Plant::Small(m) => initial_state(m, field, v),
+            Plant::Exact(m) => initial_state(m, field, v),
+        }
+    }
+}
+
+/// M̂, ĥ of the controller model at the current state with the payload they include
+/// (the inner loop's, [`InnerLoop::links`]).
+pub type Links<'a> = (&'a DMatrix<f64>, &'a nalgebra::DVector<f64>, f64);
+
+/// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
+/// with the input gain M⁻¹B, the payload in the workspace, friction parameters, and
+/// the measurement map from the plant state onto the controller model's coordinates.
+pub trait LoopPlant: PlantModel {
+    /// Precomputed measurement map with its scratch.
+    type Map;
+    fn params(&self) -> &ArmParams;
+    /// The payload mass held in a workspace.
+    fn payload(d: &mut Self::Data) -> &mut f64;
+    /// (q̈ at τ0, M⁻¹B) left in a workspace by [`Self::accel_and_input_gain`].
+    fn solution(d: &Self::Data) -> (&[f64], &DMatrix<f64>);
+    /// The map onto `controller`'s coordinates (θ and the flexible coordinates).
+    fn measurement_map(&self, controller: &ArmModel) -> Result<Self::Map>;
+    /// Controller-model state (qc, q̇c) of the plant state (q, q̇). Allocation-free.
+    fn measure(&self, map: &mut Self::Map, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]);
+    /// True when the plant's M and h are the controller model's up to the payload
+    /// (same links and basis): the loop then evaluates the links once per RHS.
+    fn shares_links(&self, _map: &Self::Map, _controller: &ArmModel) -> bool {
+        false
+    }
+    /// q̈ = M⁻¹F(τ0) (friction included) and M⁻¹B into `d`; `links` is given only when
+    /// [`Self::shares_links`] holds, with the controller state (qc, q̇c) = (q, q̇).
+    fn accel_and_input_gain(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()>;
+}
+
+/// dst = P src (P dense).
+fn apply(p: &DMatrix<f64>, src: &[f64], dst: &mut [f64]) {
+    for (i, di) in dst.iter_mut().enumerate() {
+        *di = (0..p.ncols()).map(|j| p[(i, j)] * src[j]).sum();
+    }
+}
+
+/// Measurement map of a small-deflection plant: per link the mass-weighted projection
+/// of its basis onto the controller's ([`ArmModel::projection_from`]), or the identity.
+pub struct SmallMap {
+    proj: [DMatrix<f64>; 2],
+    same_basis: bool,
+    plant_links: [std::ops::Range<usize>; 2],
+    ctrl_links: [std::ops::Range<usize>; 2],
+}
+
+impl LoopPlant for ArmModel {
+    type Map = SmallMap;
+    fn params(&self) -> &ArmParams {
+        ArmModel::params(self)
+    }
+    fn payload(d: &mut ArmData) -> &mut f64 {
+        &mut d.payload_mass
+    }
+    fn solution(d: &ArmData) -> (&[f64], &DMatrix<f64>) {
+        (d.rhs.as_slice(), &d.input_gain)
+    }
+    fn measurement_map(&self, ctrl: &ArmModel) -> Result<SmallMap> {
+        let same_basis = self.reduction() == ctrl.reduction() && (0..2).all(|k| self.basis(k) == ctrl.basis(k));
+        Ok(SmallMap {
+            proj: ctrl.projection_from(self)?,
+            same_basis,
+            plant_links: [self.link_range(0), self.link_range(1)],
+            ctrl_links: [ctrl.link_range(0), ctrl.link_range(1)],
+        })
+    }
+    fn measure(&self, map: &mut SmallMap, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]) {
+        if map.same_basis {
+            qc.copy_from_slice(q);
+            qcd.copy_from_slice(qd);
+            return;
+        }
+        for (dst, src) in [(qc, q), (qcd, qd)] {
+            dst[..2].copy_from_slice(&src[..2]);
+            for k in 0..2 {
+                apply(&map.proj[k], &src[map.plant_links[k].clone()], &mut dst[map.ctrl_links[k].clone()]);
+            }
+        }
+    }
+    /// Same basis, and the parameters equal up to payload and friction.
+    fn shares_links(&self, map: &SmallMap, ctrl: &ArmModel) -> bool {
+        map.same_basis && {
+            let (mut pp, cp) = (self.params().clone(), ctrl.params());
+            pp.payload_mass = cp.payload_mass;
+            pp.viscous_friction = cp.viscous_friction;
+            pp.coulomb_friction = cp.coulomb_friction;
+            pp.friction_epsilon = cp.friction_epsilon;
+            pp == *cp
+        }
+    }
+    fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()> {
+        match links {
+            Some((mass, bias, payload)) => {
+                // M and h from the controller's (same coordinates): copy, then add the
+                // payload difference ([`ArmModel::add_payload_mass`]).
+                d.mass.copy_from(mass);
+                d.bias.copy_from(bias);
+                let dm = d.payload_mass - payload;
+                self.add_payload_mass(d, q, qd, dm);
+                self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
+            }
+            None => self.accel_and_input_gain_into(d, q, qd, tau0, true),
+        }
+    }
+}
+
+/// Measurement map of the exact plant (SPEC 1.2 coordinates from the exact
+/// configuration). Per link k the controller's FEM nodal vector is sampled at its
+/// material nodes s_j = j L_k / n_k in the link's clamped frame ([`ClampedSampler`]:
+/// w(s_j) = ∫₀^{s_j} sin φ_k ds, w'(s_j) = φ_k(s_j), and their rates) and projected onto
+/// the controller's basis by its own mass-weighted least squares,
+/// η_k = (T_kᵀM_kT_k)⁻¹T_kᵀM_k d_k ([`ArmModel::nodal_projection`]); θ is taken as is
+/// (the tangent angles at the clamped hub ends, SPEC 1.3). In the small-deflection
+/// limit the map is the identity on the controller's own shapes.
+pub struct ExactMap {
+    samplers: [ClampedSampler; 2],
+    proj: [DMatrix<f64>; 2],
+    ctrl_links: [std::ops::Range<usize>; 2],
+    /// Scratch: nodal vectors and rates per link.
+    d: [Vec<f64>; 2],
+    dd: [Vec<f64>; 2],
+}
+
+impl LoopPlant for ExactArmModel {
+    type Map = ExactMap;
+    fn params(&self) -> &ArmParams {
+        ExactArmModel::params(self)
+    }
+    fn payload(d: &mut ExactData) -> &mut f64 {
+        &mut d.payload_mass
+    }
+    fn solution(d: &ExactData) -> (&[f64], &DMatrix<f64>) {
+        (d.rhs.as_slice(), &d.input_gain)
+    }
+    fn measurement_map(&self, ctrl: &ArmModel) -> Result<ExactMap> {
+        let sampler = |k: usize| {
+            let fem = ctrl.link_fem(k);
+            if (fem.length - self.params().link_lengths[k]).abs() > 1e-12 * fem.length {
+                return Err(FlexError::param(
+                    format!("link_lengths[{k}]"),
+                    self.params().link_lengths[k],
+                    format!("the plant and the controller model must have the same link lengths (controller: {})", fem.length),
+                ));
+            }
+            let s: Vec<f64> = (1..=fem.n).map(|j| fem.length * j as f64 / fem.n as f64).collect();
+            self.clamped_sampler(k, &s)
+        };
+        let dims = [2 * ctrl.link_fem(0).n, 2 * ctrl.link_fem(1).n];
+        Ok(ExactMap {
+            samplers: [sampler(0)?, sampler(1)?],
+            proj: ctrl.nodal_projection()?,
+            ctrl_links: [ctrl.link_range(0), ctrl.link_range(1)],
+            d: dims.map(|m| vec![0.0; m]),
+            dd: dims.map(|m| vec![0.0; m]),
+        })
+    }
+    fn measure(&self, map: &mut ExactMap, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]) {
+        qc[..2].copy_from_slice(&q[..2]);
+        qcd[..2].copy_from_slice(&qd[..2]);
+        for k in 0..2 {
+            map.samplers[k].eval(q, qd, &mut map.d[k], &mut map.dd[k]);
+            apply(&map.proj[k], &map.d[k], &mut qc[map.ctrl_links[k].clone()]);
+            apply(&map.proj[k], &map.dd[k], &mut qcd[map.ctrl_links[k].clone()]);
+        }
+    }
+    fn accel_and_input_gain(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau0: [f64; 2], _links: Option<Links<'_>>) -> Result<()> {
+        self.accel_and_input_gain_into(d, q, qd, tau0, true)
+    }
+}
 
 /// Where the exosystem output w enters the plant **[interp]**.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -80,8 +314,9 @@ impl Record {
 /// Everything that defines one closed-loop run.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopConfig {
-    /// The plant (its `params.payload_mass` shapes its basis; the dynamics use `payload`).
-    pub plant: Arc<ArmModel>,
+    /// The plant (its `params.payload_mass` shapes a reduced basis; the dynamics use
+    /// `payload`).
+    pub plant: Plant,
     /// Payload mass schedule m_P(t) (SPEC 1.6).
     pub payload: PiecewiseConstant,
     /// The controller's own model (nominal parameters, may use another reduction).
@@ -111,6 +346,8 @@ pub struct ClosedLoopConfig {
 /// outside the recorded set ([`Record`]) are empty.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopResult {
+    /// The plant's label ([`Plant::label`]) and coordinate count.
+    pub plant: String,
     pub ndof: usize,
     pub n_controller: usize,
     pub t: Vec<f64>,
@@ -201,14 +438,13 @@ fn controller_failure(e: FlexError) -> Failure {
 }
 
 /// The wired diagram with its preallocated scratch.
-struct ClosedLoop<'a> {
+struct ClosedLoop<'a, P: LoopPlant> {
     cfg: &'a ClosedLoopConfig,
-    plant_data: ArmData,
+    plant: &'a P,
+    plant_data: P::Data,
     inner: InnerLoop,
-    /// Projection plant → controller flexible coordinates, per link.
-    proj: [DMatrix<f64>; 2],
-    /// True when the controller uses the plant's own basis (no projection needed).
-    same_basis: bool,
+    /// Plant state → controller-model coordinates.
+    map: P::Map,
     qc: Vec<f64>,
     qcd: Vec<f64>,
     meas: Measurement,
@@ -228,12 +464,9 @@ struct ClosedLoop<'a> {
     message: Option<String>,
 }
 
-impl<'a> ClosedLoop<'a> {
-    fn new(cfg: &'a ClosedLoopConfig, record_signals: &[Signal]) -> Result<Self> {
-        let same_basis = Arc::ptr_eq(&cfg.plant, &cfg.controller_model)
-            || (cfg.plant.reduction() == cfg.controller_model.reduction()
-                && (0..2).all(|k| cfg.plant.basis(k) == cfg.controller_model.basis(k)));
-        let proj = cfg.controller_model.projection_from(&cfg.plant)?;
+impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
+    fn new(cfg: &'a ClosedLoopConfig, plant: &'a P, record_signals: &[Signal]) -> Result<Self> {
+        let map = plant.measurement_map(&cfg.controller_model)?;
         let mut events: Vec<(f64, Event)> = cfg.payload.switch_times().iter().map(|&t| (t, Event::Payload)).collect();
         if let Some(exo) = &cfg.exosystem {
             events.extend(exo.sigma.switch_times().iter().map(|&t| (t, Event::Sigma)));
@@ -250,19 +483,12 @@ impl<'a> ClosedLoop<'a> {
         // Stable: at equal times payload, σ and adaptation switch before the sample.
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         // The controller's model is the plant's up to payload and friction: the plant's
-        // M and h are then the controller's plus the payload difference
-        // ([`ArmModel::add_payload_mass`]), so the links are evaluated once per RHS.
-        let shared_links = same_basis && {
-            let (mut pp, cp) = (cfg.plant.params().clone(), cfg.controller_model.params());
-            pp.payload_mass = cp.payload_mass;
-            pp.viscous_friction = cp.viscous_friction;
-            pp.coulomb_friction = cp.coulomb_friction;
-            pp.friction_epsilon = cp.friction_epsilon;
-            pp == *cp
-        };
+        // M and h are then the controller's plus the payload difference, so the links
+        // are evaluated once per RHS.
+        let shared_links = plant.shares_links(&map, &cfg.controller_model);
         let nc = cfg.controller_model.ndof();
-        let mut plant_data = cfg.plant.data();
-        plant_data.payload_mass = cfg.payload.value_at_segment(0);
+        let mut plant_data = plant.data();
+        *P::payload(&mut plant_data) = cfg.payload.value_at_segment(0);
         let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
         let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
         let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
@@ -271,10 +497,10 @@ impl<'a> ClosedLoop<'a> {
         }
         Ok(ClosedLoop {
             cfg,
+            plant,
             plant_data,
             inner,
-            proj,
-            same_basis,
+            map,
             qc: vec![0.0; nc],
             qcd: vec![0.0; nc],
             meas: Measurement::new(nc - 2),
@@ -293,7 +519,7 @@ impl<'a> ClosedLoop<'a> {
     }
 
     fn n(&self) -> usize {
-        self.cfg.plant.ndof()
+        self.plant.ndof()
     }
 
     fn nc_states(&self) -> usize {
@@ -302,7 +528,7 @@ impl<'a> ClosedLoop<'a> {
 
     /// Fills `self.meas` (and the controller-model state) from the plant state; θ̈ = NaN.
     fn measure(&mut self, t: f64, q: &[f64], qd: &[f64]) {
-        self.project(q, qd);
+        self.plant.measure(&mut self.map, q, qd, &mut self.qc, &mut self.qcd);
         let m = &mut self.meas;
         m.t = t;
         m.theta = [q[0], q[1]];
@@ -312,30 +538,9 @@ impl<'a> ClosedLoop<'a> {
         m.q_flex.copy_from_slice(&self.qc[2..]);
         m.q_flex_dot.copy_from_slice(&self.qcd[2..]);
         if self.needs_tip {
-            m.tip = self.cfg.plant.joint_and_tip_position(q).1;
+            m.tip = self.plant.joint_and_tip(&mut self.plant_data, q).1;
         }
         m.adapting = self.adapting;
-    }
-
-    /// Maps the plant state onto the controller model's coordinates.
-    fn project(&mut self, q: &[f64], qd: &[f64]) {
-        if self.same_basis {
-            self.qc.copy_from_slice(q);
-            self.qcd.copy_from_slice(qd);
-            return;
-        }
-        let (plant, ctrl) = (&self.cfg.plant, &self.cfg.controller_model);
-        for (dst, src) in [(&mut self.qc, q), (&mut self.qcd, qd)] {
-            dst[0] = src[0];
-            dst[1] = src[1];
-            for k in 0..2 {
-                let (rc, rp) = (ctrl.link_range(k), plant.link_range(k));
-                let p = &self.proj[k];
-                for (i, di) in rc.clone().enumerate() {
-                    dst[di] = (0..p.ncols()).map(|j| p[(i, j)] * src[rp.start + j]).sum();
-                }
-            }
-        }
     }
 
     /// The controller's output at the current measurement.
@@ -370,22 +575,10 @@ impl<'a> ClosedLoop<'a> {
         let (tau0, a) = (aff.tau0, aff.a);
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        let plant = &self.cfg.plant;
-        if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
-            // Plant M and h from the controller's (same coordinates): copy, then add
-            // the payload difference.
-            let p = &mut self.plant_data;
-            p.mass.copy_from(mass);
-            p.bias.copy_from(bias);
-            let dm = p.payload_mass - payload;
-            plant.add_payload_mass(p, &self.qc, &self.qcd, dm);
-            plant.accel_and_input_gain_from_dynamics(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
-        } else {
-            plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
-        }
-        .map_err(rhs_failure)?;
-        let pd = &self.plant_data;
-        let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
+        let links = if model_fresh { self.inner.links() } else { None };
+        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], links).map_err(rhs_failure)?;
+        let (rhs, gain) = P::solution(&self.plant_data);
+        let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
             (Some(exo), DisturbanceEntry::Torque) => Vector2::from(exo.disturbance([w[0], w[1]])),
@@ -393,7 +586,7 @@ impl<'a> ClosedLoop<'a> {
                 rhs_failure(FlexError::Numerical { context: "disturbance".into(), detail: "plant input gain D_r is singular".into() })
             })?,
         };
-        let x0_r = Vector2::new(pd.rhs[0], pd.rhs[1]) + y_r * tau_d;
+        let x0_r = Vector2::new(rhs[0], rhs[1]) + y_r * tau_d;
         let theta_ddot = if a == Matrix2::zeros() {
             x0_r
         } else {
@@ -422,10 +615,10 @@ impl<'a> ClosedLoop<'a> {
         let aff = aff.0;
         let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
-        let pd = &self.plant_data;
+        let (rhs, gain) = P::solution(&self.plant_data);
         dx[..n].copy_from_slice(qd);
         for i in 0..n {
-            dx[n + i] = pd.rhs[i] + pd.input_gain[(i, 0)] * push[0] + pd.input_gain[(i, 1)] * push[1];
+            dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
         }
         self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
         let m = if self.sampled { &self.held_meas } else { &self.meas };
@@ -485,7 +678,7 @@ impl<'a> ClosedLoop<'a> {
     }
 }
 
-impl OdeSystem for ClosedLoop<'_> {
+impl<P: LoopPlant> OdeSystem for ClosedLoop<'_, P> {
     fn dim(&self) -> usize {
         2 * self.n() + self.nc_states() + if self.cfg.exosystem.is_some() { 2 } else { 0 }
     }
@@ -506,7 +699,7 @@ impl OdeSystem for ClosedLoop<'_> {
         match self.events[index].1 {
             Event::Payload => {
                 self.payload_segment += 1;
-                self.plant_data.payload_mass = self.cfg.payload.value_at_segment(self.payload_segment);
+                *P::payload(&mut self.plant_data) = self.cfg.payload.value_at_segment(self.payload_segment);
             }
             Event::Sigma => self.sigma_segment += 1,
             Event::Adapt => self.adapting = true,
@@ -574,12 +767,19 @@ impl ClosedLoopConfig {
 /// controller failure are statuses of the result.
 pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> {
     cfg.validate()?;
-    let plant = &cfg.plant;
+    match &cfg.plant {
+        Plant::Small(m) => run(cfg, &**m),
+        Plant::Exact(m) => run(cfg, &**m),
+    }
+}
+
+/// [`simulate_closed_loop`] on one kind of plant.
+fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResult> {
     let t_out = &cfg.t_out;
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();
     let record_signals = Signal::parse_list("record.signals", &cfg.record.signals, &cfg.controller_model)?;
-    let mut sys = ClosedLoop::new(cfg, &record_signals)?;
+    let mut sys = ClosedLoop::new(cfg, plant, &record_signals)?;
     let nc = sys.nc_states();
     let mut x0 = initial_state(plant, "q0", cfg.q0.as_deref())?;
     x0.extend(initial_state(plant, "qd0", cfg.qd0.as_deref())?);
@@ -600,6 +800,7 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
     let fcap = if full { cap } else { 0 };
     let ns = record_signals.len();
     let mut out = ClosedLoopResult {
+        plant: plant.label(),
         ndof: n,
         n_controller: nc,
         t: Vec::with_capacity(cap),
@@ -641,15 +842,16 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
             out.qd.extend_from_slice(&x[n..2 * n]);
             return;
         }
-        energy_data.payload_mass = s.plant_data.payload_mass;
+        let payload = *P::payload(&mut s.plant_data);
+        *P::payload(&mut energy_data) = payload;
         rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
-        let (pp, qd) = (plant.params(), &x[n..n + 2]);
+        let (pp, qd) = (LoopPlant::params(plant), &x[n..n + 2]);
         out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));
-        out.payload.push(s.plant_data.payload_mass);
+        out.payload.push(payload);
         let xc = &x[2 * n..2 * n + nc];
         out.controller_state.extend_from_slice(xc);
         if let Some(f) = cfg.controller.adapted_frequencies(xc) {

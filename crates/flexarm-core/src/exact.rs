@@ -55,6 +55,14 @@ use crate::params::{joint_friction, ArmParams, Damping};
 
 /// Largest polynomial degree of φ per element.
 pub const MAX_DEGREE: usize = 8;
+
+/// Default discretisation of the exact plant in a scenario (`plant.exact_elements`,
+/// `plant.exact_degree`, `plant.exact_gauss`): one element of degree 6 per link with 8
+/// Gauss nodes, within 2.2e-8 m of the converged tip on E1
+/// (`benchmarks/results/exact_plant.md`) at 14 DOF.
+pub const DEFAULT_ELEMENTS: [usize; 2] = [1, 1];
+pub const DEFAULT_DEGREE: usize = 6;
+pub const DEFAULT_GAUSS: usize = 8;
 /// Largest number of Gauss nodes per element.
 pub const MAX_GAUSS: usize = 32;
 
@@ -182,6 +190,70 @@ pub struct ExactData {
     elem_ra: Vec<f64>,
     /// Node positions (world) at the element boundaries, chain order.
     nodes: Vec<[f64; 2]>,
+}
+
+/// One quadrature point of a [`ClampedSampler`]: φ there is Σ_a shape_a q[dofs_a]
+/// (shape 0 for the clamped root node).
+#[derive(Debug, Clone, Copy)]
+struct SamplePoint {
+    weight: f64,
+    dofs: [usize; MAX_DEGREE + 1],
+    shape: [f64; MAX_DEGREE + 1],
+}
+
+impl SamplePoint {
+    #[inline]
+    fn value(&self, x: &[f64]) -> f64 {
+        self.dofs.iter().zip(&self.shape).map(|(&i, &c)| c * x[i]).sum()
+    }
+}
+
+/// Transverse displacement and tangent angle of one link at chosen material points,
+/// in the link's clamped frame (the closed loop's measurement of the exact plant in the
+/// small-deflection coordinates of SPEC 1.2). At arc length s_j
+///
+///   w(s_j) = ∫₀^{s_j} sin φ ds,   ẇ(s_j) = ∫₀^{s_j} cos φ · φ̇ ds,   w'(s_j) := φ(s_j),
+///
+/// the offset of the material point from the frame's axis (exact for the inextensible
+/// centreline r(s) = ∫ e(ψ0 + φ)) and its tangent angle, which the small-deflection
+/// model calls the slope (as in [`ExactArmModel::deflection_with`]). The integrals use
+/// the model's g-point rule on every piece of [s_{j−1}, s_j] inside one element, so at
+/// the model's own element boundaries w is the model's node position.
+#[derive(Debug, Clone)]
+pub struct ClampedSampler {
+    pts: Vec<SamplePoint>,
+    /// End of the points of interval j in `pts`.
+    ends: Vec<usize>,
+    slope: Vec<SamplePoint>,
+}
+
+impl ClampedSampler {
+    /// Number of material points.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+
+    /// Writes (w_1, w'_1, …, w_m, w'_m) to `u` and their rates to `ud` (the FEM DOF order
+    /// of SPEC 1.2) for the exact state (q, q̇). Allocation-free.
+    pub fn eval(&self, q: &[f64], qd: &[f64], u: &mut [f64], ud: &mut [f64]) {
+        let (mut w, mut wd, mut start) = (0.0, 0.0, 0);
+        for (j, &end) in self.ends.iter().enumerate() {
+            for pt in &self.pts[start..end] {
+                let (sn, cs) = pt.value(q).sin_cos();
+                w += pt.weight * sn;
+                wd += pt.weight * cs * pt.value(qd);
+            }
+            start = end;
+            u[2 * j] = w;
+            ud[2 * j] = wd;
+            u[2 * j + 1] = self.slope[j].value(q);
+            ud[2 * j + 1] = self.slope[j].value(qd);
+        }
+    }
 }
 
 /// Kinematic state at an element boundary while walking the chain.
@@ -808,6 +880,50 @@ impl ExactArmModel {
             }
         }
         out
+    }
+
+    /// The sampler of link k's clamped-frame field at the material points `s` (arc
+    /// lengths, strictly increasing in (0, L_k]): see [`ClampedSampler`].
+    pub fn clamped_sampler(&self, k: usize, s: &[f64]) -> Result<ClampedSampler> {
+        let (l, ne, p) = (self.le[k], self.params.elements[k], self.degree);
+        let length = self.params.link_lengths[k];
+        if s.iter().any(|x| !(x.is_finite() && *x > 0.0 && *x <= length * (1.0 + 1e-12))) || s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(FlexError::param("s", format!("{s:?}"), format!("must increase strictly within (0, {length}]")));
+        }
+        let lag_nodes: Vec<f64> = (0..=p).map(|a| a as f64 / p as f64).collect();
+        let rule = gauss_legendre(self.gauss);
+        // φ at arc length x: element e, local ξ, shape values on its DOFs.
+        let point = |x: f64, weight: f64| {
+            let e = ((x / l).floor() as usize).min(ne - 1);
+            let xi = (x / l - e as f64).clamp(0.0, 1.0);
+            let vals = lagrange(&lag_nodes, xi);
+            let mut pt = SamplePoint { weight, dofs: [0; MAX_DEGREE + 1], shape: [0.0; MAX_DEGREE + 1] };
+            for a in 0..=p {
+                if let Some(i) = Self::local_dof(self.off[k], p, e, a) {
+                    (pt.dofs[a], pt.shape[a]) = (i, vals[a]);
+                }
+            }
+            pt
+        };
+        let (mut pts, mut ends, mut slope) = (Vec::new(), Vec::with_capacity(s.len()), Vec::with_capacity(s.len()));
+        let mut x0 = 0.0;
+        for &x1 in s {
+            let x1 = x1.min(length);
+            // [x0, x1] split at the element boundaries, the g-point rule on each piece.
+            let mut a = x0;
+            while a < x1 - 1e-12 * length {
+                let e = ((a / l + 1e-9).floor() as usize).min(ne - 1);
+                let b = ((e + 1) as f64 * l).min(x1);
+                for &(xg, wg) in &rule {
+                    pts.push(point(a + (b - a) * xg, (b - a) * wg));
+                }
+                a = b;
+            }
+            ends.push(pts.len());
+            slope.push(point(x1, 1.0));
+            x0 = x1;
+        }
+        Ok(ClampedSampler { pts, ends, slope })
     }
 
     /// Natural frequencies [rad/s] linearised about the straight arm (as

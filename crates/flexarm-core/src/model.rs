@@ -839,8 +839,7 @@ impl ArmModel {
     /// link's beam mass. Returns (P₁, P₂), each r_k × r_k,from. Exact (identity) when
     /// the bases coincide.
     pub fn projection_from(&self, from: &ArmModel) -> Result<[DMatrix<f64>; 2]> {
-        let mut out = [DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)];
-        for (k, out_k) in out.iter_mut().enumerate() {
+        for k in 0..2 {
             let (a, b) = (&self.links[k], &from.links[k]);
             if a.n != b.n || a.length != b.length {
                 return Err(FlexError::param(
@@ -849,14 +848,25 @@ impl ArmModel {
                     format!("the plant and the controller model must share the FEM links (controller: {} elements, L = {})", a.n, a.length),
                 ));
             }
+        }
+        let [p0, p1] = self.nodal_projection()?;
+        Ok([p0 * &from.bases[0].t, p1 * &from.bases[1].t])
+    }
+
+    /// Per link the mass-weighted least-squares projection of FEM nodal vectors d_k =
+    /// (u_1, v_1, …) onto this model's basis: η_k = (T_kᵀ M_k T_k)⁻¹ T_kᵀ M_k d_k
+    /// (r_k × 2n_k; M_k the link's consistent mass). Exact on the span of T_k.
+    pub fn nodal_projection(&self) -> Result<[DMatrix<f64>; 2]> {
+        let mut out = [DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)];
+        for (k, out_k) in out.iter_mut().enumerate() {
             let t = &self.bases[k].t;
-            let mt = &a.mass * t;
+            let mt = &self.links[k].mass * t;
             let gram = t.transpose() * &mt;
             let chol = gram.cholesky().ok_or_else(|| FlexError::Numerical {
                 context: "projection".into(),
                 detail: "basis Gram matrix not positive definite".into(),
             })?;
-            *out_k = chol.solve(&(mt.transpose() * &from.bases[k].t));
+            *out_k = chol.solve(&mt.transpose());
         }
         Ok(out)
     }

@@ -54,6 +54,7 @@ use crate::control::{
 };
 use crate::error::{check_positive, FlexError, Result};
 use crate::integrate::IntegratorOptions;
+use crate::exact::ExactArmModel;
 use crate::model::ArmModel;
 use crate::params::{ArmParams, Damping};
 use crate::simulate::ValidityEnvelope;
@@ -107,7 +108,11 @@ fn int_in(field: &str, v: i64, lo: i64, hi: i64) -> Result<usize> {
 
 /// The arm (SPEC 1.1 Table I, 1.2, 1.4, 1.5, 1.7): the fields of [`ArmParams`] with the
 /// damping as two fields (`modal_damping` ζ, `rayleigh_damping` (α, β); at most one
-/// set) and the `reduction` name (`paper`, `full`, `modal(m1,m2)`, `cb(m1,m2)`).
+/// set) and the `reduction` name (`paper`, `full`, `modal(m1,m2)`, `cb(m1,m2)`, or, for
+/// the plant only, `exact`: the geometrically exact plant [`ExactArmModel`] with
+/// `exact_elements` elements of degree `exact_degree` and `exact_gauss` Gauss nodes per
+/// link, defaults [`crate::exact::DEFAULT_ELEMENTS`] …; `elements` then only shapes the
+/// default controller model, which is `paper` on the same physical parameters).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Plant {
@@ -131,7 +136,16 @@ pub struct Plant {
     pub modal_damping: f64,
     pub rayleigh_damping: [f64; 2],
     pub reduction: String,
+    /// Elements per link of the exact plant (`reduction = "exact"`).
+    pub exact_elements: [i64; 2],
+    /// Polynomial degree of the tangent angle per element (1..=8).
+    pub exact_degree: i64,
+    /// Gauss nodes per element (exact_degree + 2 ..= 32).
+    pub exact_gauss: i64,
 }
+
+/// The reduction name that selects the exact plant.
+pub const EXACT: &str = "exact";
 
 impl Default for Plant {
     fn default() -> Self {
@@ -163,6 +177,9 @@ impl Plant {
             modal_damping,
             rayleigh_damping,
             reduction: reduction.to_string(),
+            exact_elements: crate::exact::DEFAULT_ELEMENTS.map(|n| n as i64),
+            exact_degree: crate::exact::DEFAULT_DEGREE as i64,
+            exact_gauss: crate::exact::DEFAULT_GAUSS as i64,
         }
     }
 
@@ -200,9 +217,35 @@ impl Plant {
         self.reduction.parse().map_err(at(prefix, &[]))
     }
 
-    /// The model (validated parameters and reduction).
+    /// The small-deflection model (validated parameters and reduction).
     pub fn model(&self, prefix: &str) -> Result<ArmModel> {
         ArmModel::new(self.params(prefix)?, self.reduction(prefix)?)
+    }
+
+    /// True when `reduction` names the exact plant.
+    pub fn is_exact(&self) -> bool {
+        self.reduction.trim().eq_ignore_ascii_case(EXACT)
+    }
+
+    /// The plant block: [`Self::model`], or the exact plant for `reduction = "exact"`.
+    /// Errors are named `{prefix}field`.
+    pub fn plant(&self, prefix: &str) -> Result<crate::closed_loop::Plant> {
+        if !self.is_exact() {
+            return self.model(prefix).map(|m| Arc::new(m).into()).map_err(|e| match e {
+                FlexError::InvalidParameter { field, value, allowed } if field == format!("{prefix}reduction") => {
+                    FlexError::InvalidParameter { field, value, allowed: format!("{allowed}, or \"{EXACT}\" (geometrically exact plant)") }
+                }
+                other => other,
+            });
+        }
+        let mut p = self.params(prefix)?;
+        for (k, &n) in self.exact_elements.iter().enumerate() {
+            p.elements[k] = int_in(&format!("{prefix}exact_elements[{k}]"), n, 1, crate::params::MAX_ELEMENTS as i64)?;
+        }
+        let degree = int_in(&format!("{prefix}exact_degree"), self.exact_degree, 1, crate::exact::MAX_DEGREE as i64)?;
+        let gauss = int_in(&format!("{prefix}exact_gauss"), self.exact_gauss, 1, crate::exact::MAX_GAUSS as i64)?;
+        let m = ExactArmModel::new(p, degree, gauss).map_err(at(prefix, &[("degree", "exact_degree"), ("gauss", "exact_gauss")]))?;
+        Ok(Arc::new(m).into())
     }
 }
 
@@ -640,25 +683,29 @@ impl Scenario {
     /// Validates the scenario and builds the run's configuration. Errors name the
     /// dotted field.
     pub fn build(&self) -> Result<ClosedLoopConfig> {
-        let plant = Arc::new(self.plant.model("plant.")?);
+        let plant = self.plant.plant("plant.")?;
         let payload = self.payload.build(plant.params().payload_mass)?;
         let controller_model = match &self.controller.model {
+            Some(m) if m.is_exact() => {
+                return Err(FlexError::param("controller.model.reduction", format!("{:?}", m.reduction), "must be a small-deflection reduction (the controller's own model); \"exact\" is a plant only"))
+            }
             Some(m) => Arc::new(m.model("controller.model.")?),
             None => {
-                // The plant's structure with the nominal Table I payload (SPEC 1.6).
-                let mut p = plant.params().clone();
+                // The plant's structure with the nominal Table I payload (SPEC 1.6); for
+                // the exact plant the small-deflection `paper` model of the same arm.
+                let mut p = self.plant.params("plant.")?;
                 p.payload_mass = ArmParams::default().payload_mass;
-                if p == *plant.params() {
-                    plant.clone()
-                } else {
-                    Arc::new(ArmModel::new(p, plant.reduction())?)
+                match &plant {
+                    crate::closed_loop::Plant::Small(m) if p == *m.params() => m.clone(),
+                    crate::closed_loop::Plant::Small(m) => Arc::new(ArmModel::new(p, m.reduction())?),
+                    crate::closed_loop::Plant::Exact(_) => Arc::new(ArmModel::new(p, Reduction::Paper)?),
                 }
             }
         };
         let controller = self.controller.build(controller_model.ndof() - 2)?;
         // Initial state first: a quintic reference starts from q0's joint angles.
-        let q0 = crate::simulate::initial_state(&plant, "q0", self.q0.as_deref())?;
-        crate::simulate::initial_state(&plant, "qd0", self.qd0.as_deref())?;
+        let q0 = plant.initial_state("q0", self.q0.as_deref())?;
+        plant.initial_state("qd0", self.qd0.as_deref())?;
         let reference = self.reference.build([q0[0], q0[1]])?;
         let (exosystem, disturbance_entry) = self.disturbance.build()?;
         let t_out = self.output_grid()?;

@@ -353,6 +353,7 @@ mod tests {
     /// Three samples, dt = 0.5, reference (1, −1); hand-computed terms in the test.
     fn synthetic(status: Status) -> ClosedLoopResult {
         ClosedLoopResult {
+            plant: "paper".into(),
             ndof: 3,
             n_controller: 0,
             t: vec![0.0, 0.5, 1.0],
@@ -422,7 +423,7 @@ mod tests {
         q0[0] = 0.05;
         q0[1] = -0.05;
         ClosedLoopConfig {
-            plant: plant.clone(),
+            plant: plant.clone().into(),
             payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
             controller_model: plant,
             controller: Arc::new(ZeroTorque),

@@ -21,7 +21,7 @@ fn grid(t_end: f64, dt: f64) -> Vec<f64> {
 fn config(params: ArmParams, reduction: &str, controller: Arc<dyn Controller>, reference: Reference, t_end: f64) -> ClosedLoopConfig {
     let plant = Arc::new(ArmModel::new(params, reduction.parse().unwrap()).unwrap());
     ClosedLoopConfig {
-        plant: plant.clone(),
+        plant: plant.clone().into(),
         payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
         controller_model: plant,
         controller,

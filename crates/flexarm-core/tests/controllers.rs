@@ -23,7 +23,7 @@ fn config(controller: Arc<dyn Controller>, t_end: f64) -> ClosedLoopConfig {
     let params = ArmParams { coulomb_friction: 0.0, ..Default::default() };
     let plant = Arc::new(ArmModel::new(params, "paper".parse().unwrap()).unwrap());
     ClosedLoopConfig {
-        plant: plant.clone(),
+        plant: plant.clone().into(),
         payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
         controller_model: plant,
         controller,

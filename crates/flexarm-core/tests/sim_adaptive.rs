@@ -209,7 +209,7 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
     let plant = Arc::new(ArmModel::new(params, "paper".parse().unwrap()).unwrap());
     let t_out: Vec<f64> = (0..=120).map(|i| i as f64 * 0.1).collect();
     let cfg = ClosedLoopConfig {
-        plant: plant.clone(),
+        plant: plant.clone().into(),
         payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
         controller_model: plant,
         controller: Arc::new(SimAdaptive { ctrl: c, observer_init: ObserverInit::Zero }),

@@ -28,7 +28,7 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfi
 fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64) -> PyResult<Bound<'py, PyDict>> {
     let n = r.ndof;
     let m = r.t.len();
-    let out = result_common(py, cfg.plant.coordinate_names(), cfg.plant.reduction().to_string(), r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
+    let out = result_common(py, cfg.plant.coordinate_names(), r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
     out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
     out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
     out.set_item("tau_net", rows_to_py(py, r.tau_net, 2)?)?;

@@ -189,6 +189,7 @@ fn tune_cost<'py>(
     let st = Status::from_name(status, tf).py_err()?;
     let flat = |a: &PyReadonlyArray2<'py, f64>| -> Vec<f64> { a.as_array().iter().copied().collect() };
     let r = ClosedLoopResult {
+        plant: String::new(),
         ndof: n,
         n_controller: 0,
         t: t.as_array().to_vec(),
