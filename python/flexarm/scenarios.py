@@ -229,7 +229,11 @@ class Plant(_Node):
     ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7); ``modal_damping`` ζ
     [-] per retained mode; ``rayleigh_damping`` (α [1/s], β [s]) on flexible DOFs;
     ``reduction``: basis name as understood by the core (SPEC 1.5: paper, full,
-    modal(m1, m2), cb(m1, m2)). The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
+    modal(m1, m2), cb(m1, m2)), or ``"exact"``: the geometrically exact plant (issue 13,
+    :class:`flexarm.ExactArmModel`) with ``exact_elements`` elements of degree
+    ``exact_degree`` and ``exact_gauss`` Gauss nodes per link; ``elements`` then only
+    shapes the controller's model, which defaults to ``paper`` on the same parameters.
+    The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
     """
 
     link_lengths: tuple[float, float] = _d("plant.link_lengths")
@@ -251,6 +255,9 @@ class Plant(_Node):
     modal_damping: float = _d("plant.modal_damping")
     rayleigh_damping: tuple[float, float] = _d("plant.rayleigh_damping")
     reduction: str = _d("plant.reduction")
+    exact_elements: tuple[int, int] = _d("plant.exact_elements")
+    exact_degree: int = _d("plant.exact_degree")
+    exact_gauss: int = _d("plant.exact_gauss")
 
 
 @dataclass
