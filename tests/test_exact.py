@@ -55,3 +55,75 @@ def test_bad_arguments_are_named():
     m = fa.ExactArmModel(fa.ArmParams(elements=(1, 1)))
     with pytest.raises(fa.ShapeError, match="q0"):
         fa.simulate_open_loop(m, np.linspace(0, 1, 3), np.zeros((3, 2)), q0=np.zeros(3))
+
+
+# ---------------------------------------------------------------- the closed loop
+
+def _exact_scenario(**plant):
+    return fa.scenarios.nonadaptive_smooth().with_values({
+        "payload": fa.scenarios.PayloadSchedule.constant(), "t_end": 0.3, "method": "auto",
+        "plant.reduction": "exact", "plant.exact_elements": (1, 1), "plant.exact_degree": 3,
+        "plant.exact_gauss": 5, **{f"plant.{k}": v for k, v in plant.items()}})
+
+
+def test_exact_plant_defaults_come_from_the_core():
+    d = fa._core.scenario_defaults()["plant"]
+    p = fa.scenarios.Plant()
+    assert (tuple(p.exact_elements), p.exact_degree, p.exact_gauss) == (tuple(d["exact_elements"]), d["exact_degree"],
+                                                                        d["exact_gauss"]) == ((1, 1), 6, 8)
+
+
+def test_zero_torque_closed_loop_on_the_exact_plant_is_its_open_loop_run():
+    # Controller "none" commands τ = 0: the closed loop must integrate the same ODE as
+    # the open-loop driver (an independent path through the core) from the same start.
+    s = _exact_scenario(coulomb_friction=0.0).with_values({"controller.kind": "none", "rtol": 1e-10, "atol": 1e-12})
+    m = fa.ExactArmModel(fa.ArmParams(elements=(1, 1), coulomb_friction=0.0), degree=3, gauss=5)
+    q0 = np.zeros(m.ndof)
+    q0[2:] = 0.3 * np.sin(np.arange(m.ndof - 2))  # tangent angles up to 0.3 rad
+    r = fa.simulate(s.replace(q0=list(q0)))
+    o = fa.simulate_open_loop(m, r.t, np.zeros((r.t.size, 2)), q0=q0, rtol=1e-10, atol=1e-12)
+    assert r.status == o.status == "ok" and r.reduction == o.reduction == "exact(p=3,g=5)"
+    assert list(r.coordinate_names) == list(m.coordinate_names)
+    np.testing.assert_allclose(r.q, o.q, atol=1e-8)
+    np.testing.assert_allclose(r.tip, o.tip, atol=1e-8)
+    np.testing.assert_allclose(r.energy, o.energy, rtol=1e-8)
+    assert r.validity["peak_slope"][0] == pytest.approx(o.validity["peak_slope"][0], rel=1e-6)
+
+
+def test_the_controller_model_of_the_exact_plant_is_paper():
+    # The controller's signals are those of the paper model (q3, v_e, q5), the plant's
+    # coordinates the exact tangent angles.
+    r = fa.simulate(_exact_scenario(), record=["q_flex"])
+    assert r.status == "ok"
+    assert sorted(r.signals) == ["q3", "q5", "v_e"]
+    assert r.coordinate_names[2] == "phi1_1" and len(r.coordinate_names) == 8
+    # Small quintic move: the measured v_e (link-1 end slope) is the plant's own end
+    # tangent angle up to the least-squares projection of the shape (measured 1.7 %).
+    phi_end = r.q[:, 4]
+    assert np.max(np.abs(r.signals["v_e"] - phi_end)) < 0.05 * np.max(np.abs(phi_end))
+
+
+def test_batches_mix_plants_and_say_which_ran():
+    small = _exact_scenario().with_values({"plant.reduction": "paper"})
+    rs = fa.simulate_many([small, _exact_scenario()])
+    assert [r.status for r in rs] == ["ok", "ok"]
+    assert [r.reduction for r in rs] == ["paper", "exact(p=3,g=5)"]
+
+
+@pytest.mark.parametrize("key,value,field", [
+    ("plant.exact_degree", 0, "plant.exact_degree"),
+    ("plant.exact_gauss", 4, "plant.exact_gauss"),
+    ("plant.exact_elements", (1, 0), "plant.exact_elements[1]"),
+    ("plant.reduction", "exactly", "plant.reduction"),
+])
+def test_bad_exact_plant_settings_name_the_field(key, value, field):
+    with pytest.raises(fa.ParameterError, match=field.replace("[", r"\[").replace("]", r"\]")) as e:
+        fa.simulate(_exact_scenario().with_values({key: value}))
+    if key == "plant.reduction":
+        assert '"exact"' in str(e.value)
+
+
+def test_the_controller_model_cannot_be_exact():
+    s = _exact_scenario().with_values({"controller.model": fa.scenarios.Plant(reduction="exact")})
+    with pytest.raises(fa.ParameterError, match="controller.model.reduction"):
+        fa.simulate(s)

@@ -133,7 +133,7 @@ fn small_amplitude_closed_loop_differs_from_full_at_the_nonlinear_order() {
 /// destabilises the ka = 1 loop through the neglected ones (spillover, as on the
 /// small-deflection plants), at a rate that grows with their frequency. Stiffness-
 /// proportional damping (β = 1e-3 s, every mode overdamped) keeps the stiff links from
-/// ringing at ≥ 6e3 rad/s, which only costs integration steps.
+/// ringing at ≥ 6e4 rad/s, which only costs integration steps.
 #[test]
 fn rigid_limit_follows_the_designed_error_dynamics() {
     let target = [0.3, -0.2];
