@@ -30,6 +30,7 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from .kinematics import arm_model, of_result
 
@@ -42,6 +43,7 @@ __all__ = [
     "bbbc_convergence",
     "payload_sweep",
     "basin_map",
+    "plant_difference",
     "comparison",
     "side_by_side",
     "overview",
@@ -456,6 +458,48 @@ _QUANTITY_LABEL = {
     "error": "error $\\theta_{j}-\\theta_r$ [rad]",
     "tau": "$\\tau_{j}$ [N m]",
 }
+
+
+def plant_difference(amplitude, peak_slope, tip, theta, statuses=None,
+                     title="Plant difference against deflection amplitude", ax=None):
+    """The difference between plants under the same controller and an input scaled by
+    ``amplitude`` (a, N values). ``peak_slope`` (the peak slope [rad] each run reached),
+    ``tip`` (largest tip distance [m]) and ``theta`` (largest |Δθ| [rad]) are (N,) arrays
+    or dicts ``{pair label: (N,)}`` for several plant pairs; ``statuses`` likewise (text
+    per point, drawn where it is not "ok"). Left: tip distance against peak slope
+    (log-log, points marked with a); right: tip distance (solid) and |Δθ| (dashed) per
+    unit a against a — flat where the difference is linear in a, rising where the
+    geometry takes over. Two panels."""
+    a = np.asarray(amplitude, float)
+    as_dict = (lambda v: v if isinstance(v, Mapping) else {"": v})
+    slope, tip, theta = as_dict(peak_slope), as_dict(tip), as_dict(theta)
+    statuses = as_dict(statuses) if statuses is not None else {}
+    fig, axes, own = _axes(ax, 10.0, 4.0, ncols=2)
+    left, right = axes[0, 0], axes[0, 1]
+    for i, lab in enumerate(tip):
+        c = f"C{i}"
+        x, y, th = np.asarray(slope[lab], float), np.asarray(tip[lab], float), np.asarray(theta[lab], float)
+        left.loglog(x, y, "o-", color=c, ms=4, label=lab)
+        right.loglog(a, y / a, "o-", color=c, ms=4, label=f"{lab}: tip / a [m]".lstrip(": "))
+        right.loglog(a, th / a, "s--", color=c, ms=4, label=f"{lab}: |Δθ| / a [rad]".lstrip(": "))
+        for xi, yi, ai in zip(x, y, a):
+            left.annotate(f"a = {ai:g}", (xi, yi), xytext=(4, -10), textcoords="offset points", fontsize=7, color=c)
+        for ai, yi, st in zip(a, y / a, statuses.get(lab, ())):
+            if st != "ok":
+                right.annotate(st, (ai, yi), xytext=(4, 4), textcoords="offset points", fontsize=7, color="tab:red")
+    left.axvline(0.1, color="k", ls=":", lw=1)
+    left.annotate("small-deflection envelope", xy=(0.1, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
+                  textcoords="offset points", fontsize=7, va="top", rotation=90)
+    left.set_xlabel("peak slope [rad]")
+    left.set_ylabel("max tip distance [m]")
+    right.set_xlabel("amplitude a (input scale)")
+    right.set_ylabel("difference per unit a")
+    for x in (left, right):
+        x.grid(alpha=0.3, which="both")
+        x.xaxis.set_minor_formatter(NullFormatter())
+        x.legend(fontsize=7, loc="best")
+    _caption(fig, axes, own, title)
+    return fig
 
 
 def _check_quantity(quantity):

@@ -9,7 +9,9 @@ Stages (each printed with its elapsed time):
 3. the runs: non-adaptive (literal step, constant-payload twin, quintic reference,
    geometric stiffening), adaptive cases 1/2 untuned and tuned, large exosystem, the
    paper's 800/60 gains in the adaptive loop, the torque reading of the disturbance,
-   the most favourable adaptation variant, controller-vs-plant reduction spillover;
+   the most favourable adaptation variant, controller-vs-plant reduction spillover, the
+   literal step and adaptive case 1 on the geometrically exact plant (issue 13) and a
+   step-amplitude study of the difference between the exact and the `paper` plant;
 4. Figs. 3-13 as PNG; 5. extra figures, payload sweep, basin-of-attraction map, GIF;
 6. ``REPORT.md`` and a self-contained ``report.html`` with the claims table of SPEC 6,
    every number and verdict computed from this invocation's runs (claim 9 is read from
@@ -49,9 +51,22 @@ PAPER_NEGLECTED = (344.0, 245.0)
 #: Budgets of the two modes. ``tune_bounds`` is the BB-BC box for (Kc1, Kc2).
 BUDGETS = {
     "full": dict(population=20, iterations=15, sweep_n=20, basin_n=13, anim_every=100, study_t=60.0,
-                 tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                 tune_bounds=((1.0, 150.0), (0.1, 40.0)), exact=None, amplitudes=(0.01, 0.03, 0.1, 0.3, 1.0)),
     "quick": dict(population=4, iterations=2, sweep_n=6, basin_n=5, anim_every=None, anim_frames=6,
-                  study_t=20.0, tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                  study_t=20.0, tune_bounds=((1.0, 150.0), (0.1, 40.0)),
+                  exact=dict(exact_elements=(1, 1), exact_degree=3, exact_gauss=5), amplitudes=(0.01, 0.1, 1.0)),
+}
+#: Horizon of the step-amplitude study of the exact plant [s].
+AMPLITUDE_T_END = 2.0
+#: Plant pairs of the amplitude study: label → (plant values of the exact run, of the
+#: small-deflection run). The second pair shares its linearisation (degree 2 on the
+#: `full` mesh), so its difference is the geometry alone; "exact" stands for the
+#: budget's discretisation.
+AMPLITUDE_PAIRS = {
+    "exact vs paper": ("exact", {}),
+    "exact p=2 vs full, 2 elements": (
+        {"reduction": "exact", "elements": (2, 2), "exact_elements": (2, 2), "exact_degree": 2, "exact_gauss": 4},
+        {"reduction": "full", "elements": (2, 2)}),
 }
 
 #: The paper's figures: file → (caption, kind, run, joint).
@@ -73,7 +88,8 @@ EXTRA_FILES = [
     "flex_nonadaptive.png", "flex_case1.png", "adapted_frequency_case1.png", "adapted_frequency_variant.png",
     "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png",
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png",
-    "spillover.png", "torque_reading.png", "comparison_optimised.png", "animation_case1.gif",
+    "spillover.png", "torque_reading.png", "comparison_optimised.png", "exact_plant_step.png",
+    "exact_plant_case1.png", "exact_plant_amplitude.png", "animation_case1.gif",
     "animation_frame.png", "REPORT.md", "report.html",
 ]
 
@@ -244,6 +260,31 @@ def _spillover(plant_red: str, ctrl_red: str) -> S.Scenario:
     return s.with_values({"name": f"spillover plant {plant_red} / controller {ctrl_red}",
                           "plant.reduction": plant_red,
                           "controller.model": dataclasses.replace(s.plant, reduction=ctrl_red)})
+
+
+def _exact(base: S.Scenario, discretisation: Optional[dict], name: str) -> S.Scenario:
+    """``base`` on the geometrically exact plant (the controller keeps its `paper` model;
+    ``discretisation``: exact_elements/degree/gauss, None = the core defaults)."""
+    values = {"name": name, "plant.reduction": "exact", "method": "auto"}
+    values.update({f"plant.{k}": v for k, v in (discretisation or {}).items()})
+    return base.with_values(values)
+
+
+def _amplitude_scen(a: float, plant: dict) -> S.Scenario:
+    """The step a·θd under the joint PD (no model: neither plant's modes feed back through
+    a controller model), no Coulomb friction, constant 0.2 kg, 2 s, on the plant ``plant``."""
+    values = {"name": f"PD step × {a:g}, plant {plant.get('reduction', 'paper')}", "payload": S.PayloadSchedule.constant(),
+              "t_end": AMPLITUDE_T_END, "controller.kind": "pd", "plant.coulomb_friction": 0.0, "method": "auto",
+              "rtol": 1e-7, "atol": 1e-10, "reference.target": tuple(float(x) for x in a * STEP)}
+    values.update({f"plant.{k}": v for k, v in plant.items()})
+    return S.nonadaptive().with_values(values)
+
+
+def _plant_difference(small, exact) -> tuple:
+    """Largest tip distance [m] and largest |Δθ| [rad] between two runs on their common grid."""
+    n = min(small.t.size, exact.t.size)
+    return (float(np.max(np.hypot(*(small.tip[:n] - exact.tip[:n]).T))),
+            float(np.max(np.abs(small.theta[:n] - exact.theta[:n]))))
 
 
 def _payload_scen(base: S.Scenario, m: float) -> S.Scenario:
@@ -489,6 +530,9 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         "sim-g10": S.sim_g10(),
         "sim-large-exo": S.sim_case1().with_values({"name": "sim-case1, w0 = (π/3, −π/3)",
                                                     "disturbance.w0": (math.pi / 3, -math.pi / 3)}),
+        # the geometrically exact plant (issue 13), the controllers keeping their `paper` model
+        "nonadaptive-exact": _exact(lit, budget["exact"], "nonadaptive, exact plant"),
+        "case1-exact": _exact(case1_t, budget["exact"], "adaptive-case1 (BB-BC), exact plant"),
     }
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
@@ -506,6 +550,20 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     basin_base = res["large-exo"].scenario
     basin_scen = [basin_base.with_values({"name": f"basin {a:.3f},{b:.3f}", "disturbance.w0": (float(a), float(b)),
                                           "dt_out": 0.01}) for a in A_grid for b in A_grid]
+    amps = np.asarray(budget["amplitudes"], float)
+    exact_plant = {"reduction": "exact", **(budget["exact"] or {})}
+    plants = [(ex if ex != "exact" else exact_plant, small) for ex, small in AMPLITUDE_PAIRS.values()]
+    t0 = time.perf_counter()
+    amp_res = simulate_many([_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps], threads=threads)
+    amp = dict(a=amps, tip={}, theta={}, slope={}, status={}, runs={})
+    for i, lab in enumerate(AMPLITUDE_PAIRS):
+        ex, small = amp_res[2 * i * amps.size:(2 * i + 1) * amps.size], amp_res[(2 * i + 1) * amps.size:(2 * i + 2) * amps.size]
+        amp["tip"][lab], amp["theta"][lab] = np.array([_plant_difference(b, e) for e, b in zip(ex, small)]).T
+        amp["slope"][lab] = np.array([np.max(r.validity["peak_slope"]) for r in ex])
+        amp["status"][lab] = [e.status if e.status == b.status else f"{e.status}/{b.status}" for e, b in zip(ex, small)]
+        amp["runs"][lab] = (ex[0].reduction, small[0].reduction)
+    log.info(f"step-amplitude study (PD, exact vs small-deflection plants): {len(amp_res)} runs in "
+             f"{time.perf_counter() - t0:.1f} s")
     t0 = time.perf_counter()
     sweep_res = simulate_many(sweep_scen, threads=threads)
     log.info(f"payload sweep: {len(sweep_res)} runs in {time.perf_counter() - t0:.1f} s")
@@ -580,6 +638,16 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
                      quantity="tau", title="Control on Θ2: non-optimised vs optimised", t_max=3.0) \
         .savefig(out / "comparison_optimised.png", dpi=110)
 
+    for key, small, title in (("nonadaptive-exact", "nonadaptive", "literal non-adaptive step"),
+                              ("case1-exact", "case1", "adaptive case 1")):
+        plots.comparison({f"plant {res[small].reduction}": res[small], f"plant {res[key].reduction}": res[key]}, 2,
+                         title=f"Θ2, {title}: two plants, controller model paper") \
+            .savefig(out / ("exact_plant_step.png" if small == "nonadaptive" else "exact_plant_case1.png"), dpi=110)
+    plots.plant_difference(amp["a"], amp["slope"], amp["tip"], amp["theta"], statuses=amp["status"],
+                           title=f"Joint PD, step × a: exact plant {amp['runs'][next(iter(AMPLITUDE_PAIRS))][0]} vs "
+                                 "small-deflection plants") \
+        .savefig(out / "exact_plant_amplitude.png", dpi=110)
+
     t0 = time.perf_counter()
     rc1 = res["case1"]
     if budget.get("anim_every"):
@@ -594,7 +662,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
 
     # ---------------------------------------------------------------- 6 report
     log.stage("claims, REPORT.md and report.html")
-    ctx = dict(res=res, tuned=tuned, fem=fem, exact=exact, masses=masses, ov=ov, st=st, sweep_status=sweep_status,
+    ctx = dict(res=res, tuned=tuned, fem=fem, exact=exact, amp=amp, masses=masses, ov=ov, st=st, sweep_status=sweep_status,
                sweep_res=sweep_res, A_grid=A_grid, converged=converged, basin_metric=basin_metric,
                basin_thr=BASIN_THR, basin_res=basin_res, repo_root=repo_root)
     claims = _claims(ctx)
@@ -636,9 +704,10 @@ def _claims(c) -> list:
     out = []
 
     def envnote(*keys):
+        plants = "plant " + ", ".join(sorted({res[k].reduction for k in keys})) + "; "
         bad = [res[k].scenario.name for k in keys if not res[k].within_envelope]
-        return ("built from runs outside the small-deflection envelope: " + "; ".join(bad)) if bad else \
-            "all runs inside the envelope"
+        return plants + (("built from runs outside the small-deflection envelope: " + "; ".join(bad)) if bad else
+                         "all runs inside the envelope")
 
     step_band = BAND * np.abs(STEP)
 
@@ -842,7 +911,38 @@ def _claims(c) -> list:
 
     # 9 benchmark
     out.append(_claim9(_benchmark_claim9(c.get("repo_root"))))
+    out.append(_claim_exact(res, c["amp"]))
     return out
+
+
+def _claim_exact(res, amp) -> dict:
+    """Beyond the paper (issue 13): what the small-deflection plant misses, measured on
+    the geometrically exact plant with the controllers' `paper` model."""
+    parts = []
+    for small, key in (("nonadaptive", "nonadaptive-exact"), ("case1", "case1-exact")):
+        a, b = res[small], res[key]
+        tip, th = _plant_difference(a, b)
+        parts.append(f"{a.scenario.name}: plant {a.reduction} {a.status}, final max|e| {_fmt(_final_err(a))} rad, peak "
+                     f"slope {_fmt(np.max(a.validity['peak_slope']))} rad; plant {b.reduction} {b.status}"
+                     + (f" at t = {b.t_fail:.3g} s" if b.t_fail else f", final max|e| {_fmt(_final_err(b))} rad")
+                     + f", peak slope {_fmt(np.max(b.validity['peak_slope']))} rad; max |Δθ| {_fmt(th)} rad, "
+                       f"max tip distance {_fmt(tip)} m")
+    lab0, lab1 = AMPLITUDE_PAIRS
+    per = {lab: amp["tip"][lab] / amp["a"] for lab in AMPLITUDE_PAIRS}
+    parts.append("joint PD, step × a (a = " + ", ".join(f"{x:g}" for x in amp["a"]) + ", 2 s): peak slope "
+                 + ", ".join(_fmt(x, 2) for x in amp["slope"][lab0]) + " rad; tip distance per unit a, "
+                 + "; ".join(f"{' vs '.join(amp['runs'][lab])}: " + ", ".join(_fmt(x, 2) for x in per[lab]) + " m"
+                             for lab in AMPLITUDE_PAIRS))
+    ok = [r.status == "ok" for r in (res["nonadaptive-exact"], res["case1-exact"])]
+    return dict(id="E", claim="Beyond the paper: the laws on a geometrically exact plant (issue 13)",
+                measured="; ".join(parts), verdict="finding",
+                reading=f"literal step on the exact plant: {'runs' if ok[0] else 'fails'}; adaptive case 1: "
+                        f"{'runs' if ok[1] else 'fails (the paper model neglects modes the exact plant has, as with cb(3,3))'}"
+                        f"; PD step: tip difference per unit amplitude vs paper grows {_fmt(per[lab0][-1] / per[lab0][0], 2)}× "
+                        f"from a = {amp['a'][0]:g} to {amp['a'][-1]:g} (geometry alone, same linearisation: "
+                        f"{_fmt(per[lab1][-1] / per[lab1][0], 2)}×)",
+                envelope=f"plants {res['nonadaptive'].reduction} and {res['nonadaptive-exact'].reduction}; the exact "
+                         "plant is valid at any deflection")
 
 
 # --------------------------------------------------------------------------------------
@@ -954,8 +1054,9 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
     R.img("bbbc_convergence.png", "BB-BC convergence (best cost, spread, best gains per iteration)")
 
     R.h(2, "3. Runs")
-    R.table(["run", "status", "final 1 s max|e| [rad]", "overshoot [%]", "peak |τ| [N m]", "envelope", "wall [s]"],
-            [[r.scenario.name, r.status + (f" @ {r.t_fail:.3g} s" if r.t_fail else ""), _fmt(_final_err(r)),
+    R.table(["run", "plant", "status", "final 1 s max|e| [rad]", "overshoot [%]", "peak |τ| [N m]", "envelope",
+             "wall [s]"],
+            [[r.scenario.name, r.reduction, r.status + (f" @ {r.t_fail:.3g} s" if r.t_fail else ""), _fmt(_final_err(r)),
               _fmt(_overshoot(r)), _fmt(_peak_tau(r)), "inside" if r.within_envelope else "OUTSIDE: " + _env(r),
               _fmt(r.wall_time)] for r in res.values()])
 
@@ -1047,6 +1148,25 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
                 "the feedback-linearising loop on the richer model is itself not stable (its undamped higher modes "
                 "are zero dynamics); read the mismatch run as spillover on top of that, beyond the paper."))
     R.img("spillover.png", "Θ2 error with mismatched and matched controller models")
+    R.h(3, "Large deflection: the geometrically exact plant")
+    ne, ce, am = res["nonadaptive-exact"], res["case1-exact"], c["amp"]
+    R.p(f"The same controllers (their own model still `paper`) on the geometrically exact plant {ne.reduction} "
+        "(planar elastica, `plant.reduction = \"exact\"`). Literal step: "
+        f"{ne.status}, final max|e| {_fmt(_final_err(ne))} rad, peak slope {_fmt(ne.validity['peak_slope'])} rad "
+        f"(small-deflection plant {_env(res['nonadaptive'])}). Adaptive case 1 (BB-BC): {ce.status}"
+        + (f" at t = {ce.t_fail:.3g} s" if ce.t_fail else "") + " — so do the cb(3,3) and `full` plants under the "
+        "`paper` controller model (spillover, above): the exact plant has the modes that model neglects. "
+        "Step-amplitude study under the joint PD (no controller model), step × a for a = "
+        + ", ".join(f"{x:g}" for x in am["a"]) + ": max tip distance "
+        + "; ".join(f"{' vs '.join(am['runs'][lab])}: " + ", ".join(f"{_fmt(x, 2)} m" for x in am["tip"][lab])
+                    for lab in AMPLITUDE_PAIRS)
+        + ". Against `paper` the difference is first the modes it neglects (proportional to a, flat per unit a); "
+        "against `full` on the same mesh (same linearisation) it is the geometry alone (quadratic in a); at a = 1 "
+        "(peak slope " + _fmt(am["slope"][next(iter(AMPLITUDE_PAIRS))][-1], 2) + " rad) the two agree: the "
+        "geometry dominates.")
+    R.img("exact_plant_step.png", "Θ2, literal step: small-deflection plant vs geometrically exact plant")
+    R.img("exact_plant_case1.png", "Θ2, adaptive case 1: small-deflection plant vs geometrically exact plant")
+    R.img("exact_plant_amplitude.png", "Plant difference against deflection amplitude (step scaled by a)")
     R.h(3, "Animation")
     R.p("`animation_case1.gif` shows the deformed arm (true scale) in adaptive case 1; one frame:")
     R.img("animation_frame.png", "Deformed arm at the largest tip deflection, adaptive case 1")
