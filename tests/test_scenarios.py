@@ -78,7 +78,8 @@ def test_schema_field_names():
         "link_lengths", "youngs_modulus", "density", "area", "area_moment", "hub_inertia",
         "payload_mass", "payload_inertia", "joint2_mass", "joint2_stator_inertia",
         "joint2_rotor_inertia", "viscous_friction", "coulomb_friction", "friction_epsilon",
-        "elements", "geometric_stiffening", "modal_damping", "rayleigh_damping", "reduction",
+        "elements", "geometric_stiffening", "modal_damping", "rayleigh_damping", "reduction", "exact_elements",
+        "exact_degree", "exact_gauss",
     ]
     assert names(sc.PayloadSchedule) == ["times", "masses"]
     assert names(sc.Reference) == ["kind", "target", "duration", "start"]
