@@ -57,10 +57,10 @@ fn measurement_map_returns_the_modal_coordinates_of_a_small_shape() {
             // |w_meas − ε w| ≤ ∫|sin φ − φ| ≤ L max|φ|³/6 at every node, and for the rates
             // ∫|φ̇|·|cos φ − 1| ≤ L (ε̇/ε) max|φ|³/2 (φ̇ = (ε̇/ε) φ); the slopes are exact.
             // The projection multiplies by at most its ∞-norm.
-            let phi_max = (2..ex.ndof()).map(|i| q[i].abs()).fold(0.0, f64::max);
+            let phi_max = q[2..].iter().fold(0.0f64, |m, x| m.max(x.abs()));
             let proj = ctrl.nodal_projection().unwrap();
-            for k in 0..2 {
-                let norm = proj[k].row_iter().map(|r| r.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+            for (k, p) in proj.iter().enumerate() {
+                let norm = p.row_iter().map(|r| r.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
                 let l = ArmParams::default().link_lengths[k];
                 let (bound, bound_d) = (norm * l * phi_max.powi(3) / 6.0, norm * l * eps_dot / eps * phi_max.powi(3) / 2.0);
                 for i in ctrl.link_range(k) {
