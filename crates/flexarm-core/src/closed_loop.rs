@@ -38,7 +38,7 @@ use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Sta
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
 use crate::model::{ArmData, ArmModel};
 use crate::params::{joint_friction, ArmParams};
-use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor};
+use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
 
 /// The plant block: the small-deflection [`ArmModel`] (any reduction) or the
 /// geometrically exact [`ExactArmModel`] (issue 13).
@@ -109,16 +109,11 @@ impl Plant {
 pub type Links<'a> = (&'a DMatrix<f64>, &'a nalgebra::DVector<f64>, f64);
 
 /// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
-/// with the input gain M⁻¹B, the payload in the workspace, friction parameters, and
-/// the measurement map from the plant state onto the controller model's coordinates.
+/// with the input gain M⁻¹B (left in the workspace's `rhs` and `input_gain`), and the
+/// measurement map from the plant state onto the controller model's coordinates.
 pub trait LoopPlant: PlantModel {
     /// Precomputed measurement map with its scratch.
     type Map;
-    fn params(&self) -> &ArmParams;
-    /// The payload mass held in a workspace.
-    fn payload(d: &mut Self::Data) -> &mut f64;
-    /// (q̈ at τ0, M⁻¹B) left in a workspace by [`Self::accel_and_input_gain`].
-    fn solution(d: &Self::Data) -> (&[f64], &DMatrix<f64>);
     /// The map onto `controller`'s coordinates (θ and the flexible coordinates).
     fn measurement_map(&self, controller: &ArmModel) -> Result<Self::Map>;
     /// Controller-model state (qc, q̇c) of the plant state (q, q̇). Allocation-free.
@@ -151,15 +146,6 @@ pub struct SmallMap {
 
 impl LoopPlant for ArmModel {
     type Map = SmallMap;
-    fn params(&self) -> &ArmParams {
-        ArmModel::params(self)
-    }
-    fn payload(d: &mut ArmData) -> &mut f64 {
-        &mut d.payload_mass
-    }
-    fn solution(d: &ArmData) -> (&[f64], &DMatrix<f64>) {
-        (d.rhs.as_slice(), &d.input_gain)
-    }
     fn measurement_map(&self, ctrl: &ArmModel) -> Result<SmallMap> {
         let same_basis = self.reduction() == ctrl.reduction() && (0..2).all(|k| self.basis(k) == ctrl.basis(k));
         Ok(SmallMap {
@@ -228,15 +214,6 @@ pub struct ExactMap {
 
 impl LoopPlant for ExactArmModel {
     type Map = ExactMap;
-    fn params(&self) -> &ArmParams {
-        ExactArmModel::params(self)
-    }
-    fn payload(d: &mut ExactData) -> &mut f64 {
-        &mut d.payload_mass
-    }
-    fn solution(d: &ExactData) -> (&[f64], &DMatrix<f64>) {
-        (d.rhs.as_slice(), &d.input_gain)
-    }
     fn measurement_map(&self, ctrl: &ArmModel) -> Result<ExactMap> {
         let sampler = |k: usize| {
             let fem = ctrl.link_fem(k);
@@ -488,7 +465,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let shared_links = plant.shares_links(&map, &cfg.controller_model);
         let nc = cfg.controller_model.ndof();
         let mut plant_data = plant.data();
-        *P::payload(&mut plant_data) = cfg.payload.value_at_segment(0);
+        *plant_data.payload_mass_mut() = cfg.payload.value_at_segment(0);
         let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
         let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
         let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
@@ -577,7 +554,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
         let links = if model_fresh { self.inner.links() } else { None };
         self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], links).map_err(rhs_failure)?;
-        let (rhs, gain) = P::solution(&self.plant_data);
+        let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
@@ -615,7 +592,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let aff = aff.0;
         let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
-        let (rhs, gain) = P::solution(&self.plant_data);
+        let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         dx[..n].copy_from_slice(qd);
         for i in 0..n {
             dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
@@ -699,7 +676,7 @@ impl<P: LoopPlant> OdeSystem for ClosedLoop<'_, P> {
         match self.events[index].1 {
             Event::Payload => {
                 self.payload_segment += 1;
-                *P::payload(&mut self.plant_data) = self.cfg.payload.value_at_segment(self.payload_segment);
+                *self.plant_data.payload_mass_mut() = self.cfg.payload.value_at_segment(self.payload_segment);
             }
             Event::Sigma => self.sigma_segment += 1,
             Event::Adapt => self.adapting = true,
@@ -842,11 +819,11 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
             out.qd.extend_from_slice(&x[n..2 * n]);
             return;
         }
-        let payload = *P::payload(&mut s.plant_data);
-        *P::payload(&mut energy_data) = payload;
+        let payload = *s.plant_data.payload_mass_mut();
+        *energy_data.payload_mass_mut() = payload;
         rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
-        let (pp, qd) = (LoopPlant::params(plant), &x[n..n + 2]);
+        let (pp, qd) = (plant.params(), &x[n..n + 2]);
         out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);

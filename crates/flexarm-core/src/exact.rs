@@ -52,6 +52,7 @@ use crate::error::{FlexError, Result};
 use crate::fem::generalized_modes;
 use crate::model::{link_damping, solve_spd, Deflection};
 use crate::params::{joint_friction, ArmParams, Damping};
+use crate::simulate::PlantModel;
 
 /// Largest polynomial degree of φ per element.
 pub const MAX_DEGREE: usize = 8;
@@ -518,15 +519,6 @@ impl ExactArmModel {
             nodes: vec![[0.0; 2]; ne + 1],
         }
     }
-
-    /// Checks that `v` has length n.
-    pub fn check_len(&self, field: &str, v: &[f64]) -> Result<()> {
-        if v.len() != self.ndof() {
-            return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({},)", self.ndof())));
-        }
-        Ok(())
-    }
-
     /// Frame angle and rate of link k: θ1 (link 1), α = θ1 + φ1(L1) + θ2 (link 2).
     fn frame(&self, k: usize, x: &[f64]) -> f64 {
         if k == 0 {
@@ -779,52 +771,6 @@ impl ExactArmModel {
         }
     }
 
-    /// M(q) (allocating convenience).
-    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
-        self.check_len("q", q)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, &vec![0.0; self.ndof()]);
-        Ok(d.mass)
-    }
-
-    /// h(q, q̇) (allocating convenience).
-    pub fn bias(&self, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, qd);
-        Ok(d.bias)
-    }
-
-    /// q̈ (allocating convenience).
-    pub fn accel(&self, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.accel_into(&mut d, q, qd, tau)?;
-        Ok(d.rhs)
-    }
-
-    /// T + V = ½ q̇ᵀM q̇ + ½ qᵀK q with the payload of `d`.
-    pub fn energy_with(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) -> f64 {
-        self.compute_dynamics(d, q, qd);
-        let n = self.ndof();
-        let mut e = 0.0;
-        for j in 0..n {
-            for i in 0..n {
-                e += 0.5 * qd[i] * d.mass[(i, j)] * qd[j] + 0.5 * q[i] * self.stiffness[(i, j)] * q[j];
-            }
-        }
-        e
-    }
-
-    /// T + V with the nominal payload.
-    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Result<f64> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        Ok(self.energy_with(&mut self.data(), q, qd))
-    }
-
     /// World positions of the element boundaries of both links (chain order: hub,
     /// link-1 nodes, joint 2 = node n1, link-2 nodes, tip), (n1 + n2 + 1) points.
     /// `d` is a workspace (its kinematic buffers are overwritten).
@@ -845,11 +791,6 @@ impl ExactArmModel {
         (ends[0].0, ends[1].0)
     }
 
-    /// World tip position.
-    pub fn tip_position(&self, q: &[f64]) -> Result<[f64; 2]> {
-        self.check_len("q", q)?;
-        Ok(self.joint_and_tip_position(q).1)
-    }
 
     /// Jacobian of the tip position, 2 × n (∂r_tip/∂q = b_i + C_i 𝐉 r_tip).
     pub fn tip_jacobian(&self, q: &[f64]) -> Result<DMatrix<f64>> {

@@ -34,6 +34,7 @@ use crate::kinematics::LinkFrames;
 use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
 use crate::params::{joint_friction, ArmParams, Damping};
 use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
+use crate::simulate::PlantModel;
 
 /// Calls `$f(args…, n)` with `n` a literal for the small model sizes 2..=12 (so an
 /// `#[inline(always)]` kernel is compiled once per size, its short loops unrolled) and
@@ -358,15 +359,6 @@ impl ArmModel {
             gq: vec![0.0; self.r[0].max(self.r[1])],
         }
     }
-
-    /// Checks that `v` has length n.
-    pub fn check_len(&self, field: &str, v: &[f64]) -> Result<()> {
-        if v.len() != self.ndof() {
-            return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({},)", self.ndof())));
-        }
-        Ok(())
-    }
-
     /// Point kinematics on link k at quadrature point p (or the end when `p` is None).
     /// Fills `gq` with G η when geometric stiffening is on.
     fn point_kin(&self, k: usize, p: Option<usize>, q: &[f64], qd: &[f64], gq: &mut [f64]) -> PointKin {
@@ -724,52 +716,6 @@ impl ArmModel {
         }
     }
 
-    /// M(q) (allocating convenience).
-    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
-        self.check_len("q", q)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, &vec![0.0; self.ndof()]);
-        Ok(d.mass)
-    }
-
-    /// h(q, q̇) (allocating convenience).
-    pub fn bias(&self, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, qd);
-        Ok(d.bias)
-    }
-
-    /// q̈ (allocating convenience).
-    pub fn accel(&self, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.accel_into(&mut d, q, qd, tau)?;
-        Ok(d.rhs)
-    }
-
-    /// Mechanical energy T + V = ½ q̇ᵀM q̇ + ½ qᵀK q with payload `payload_mass`.
-    pub fn energy_with(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) -> f64 {
-        self.compute_dynamics(d, q, qd);
-        let n = self.ndof();
-        let mut e = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                e += 0.5 * qd[i] * d.mass[(i, j)] * qd[j] + 0.5 * q[i] * self.stiffness[(i, j)] * q[j];
-            }
-        }
-        e
-    }
-
-    /// T + V with the nominal payload.
-    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Result<f64> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        Ok(self.energy_with(&mut self.data(), q, qd))
-    }
-
     /// World position of the end of link 1 (joint 2) and of the tip of link 2 (SPEC 1.3),
     /// through the link frames of [`crate::kinematics`] from the model's end rows.
     pub fn joint_and_tip_position(&self, q: &[f64]) -> ([f64; 2], [f64; 2]) {
@@ -790,11 +736,6 @@ impl ArmModel {
         (frames.origin[1], frames.to_world(1, s2, u2))
     }
 
-    /// World position of the tip of link 2.
-    pub fn tip_position(&self, q: &[f64]) -> Result<[f64; 2]> {
-        self.check_len("q", q)?;
-        Ok(self.joint_and_tip_position(q).1)
-    }
 
     /// Largest nodal deflection ratio and slope of each link (validity monitor, SPEC 1.7).
     pub fn deflection(&self, q: &[f64]) -> Deflection {
@@ -1460,13 +1401,13 @@ mod tests {
         for _ in 0..5 {
             let (q, qd) = random_state(&m, &mut rng);
             let tau = [0.7, -0.3];
-            let qdd = m.accel(&q, &qd, tau).unwrap();
+            let qdd = m.acceleration(&q, &qd, tau).unwrap();
             // Converged to ~1e-9 relative at this step (checked from 1e-3 down to 3e-6).
             let eps = 1e-5;
             let shift = |s: f64| -> f64 {
                 let qs: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + s * b).collect();
                 let qds: Vec<f64> = qd.iter().zip(qdd.iter()).map(|(a, b)| a + s * b).collect();
-                m.energy(&qs, &qds).unwrap()
+                m.nominal_energy(&qs, &qds).unwrap()
             };
             // Fourth-order central difference.
             let de = (8.0 * (shift(eps) - shift(-eps)) - (shift(2.0 * eps) - shift(-2.0 * eps))) / (12.0 * eps);

@@ -8,22 +8,116 @@ use crate::exact::{ExactArmModel, ExactData};
 use crate::input::SampledTorque;
 use crate::integrate::{fd_delta, integrate, IntegratorOptions, Method, OdeSystem, Stats, Status};
 use crate::model::{solve_spd, ArmData, ArmModel, Deflection};
-use nalgebra::DMatrix;
+use crate::params::ArmParams;
+use nalgebra::{DMatrix, DVector};
+
+/// The buffers every plant workspace has: M(q), h(q, q̇), the force / acceleration
+/// vector, the input gain M⁻¹B and the payload mass in force.
+pub trait Workspace {
+    fn mass(&self) -> &DMatrix<f64>;
+    fn bias(&self) -> &DVector<f64>;
+    fn rhs(&self) -> &DVector<f64>;
+    fn input_gain(&self) -> &DMatrix<f64>;
+    fn payload_mass_mut(&mut self) -> &mut f64;
+}
+
+macro_rules! workspace {
+    ($t:ty) => {
+        impl Workspace for $t {
+            fn mass(&self) -> &DMatrix<f64> {
+                &self.mass
+            }
+            fn bias(&self) -> &DVector<f64> {
+                &self.bias
+            }
+            fn rhs(&self) -> &DVector<f64> {
+                &self.rhs
+            }
+            fn input_gain(&self) -> &DMatrix<f64> {
+                &self.input_gain
+            }
+            fn payload_mass_mut(&mut self) -> &mut f64 {
+                &mut self.payload_mass
+            }
+        }
+    };
+}
+workspace!(ArmData);
+workspace!(ExactData);
 
 /// What running and recording a plant needs: the small-deflection [`ArmModel`] and the
 /// geometrically exact [`ExactArmModel`] implement it, so both share the open-loop
-/// driver, the recorder and the validity monitor.
+/// driver, the recorder, the validity monitor and the allocating conveniences below.
 pub trait PlantModel {
     /// Per-run workspace (preallocated buffers of the right-hand side).
-    type Data;
+    type Data: Workspace;
     /// Number of coordinates n.
     fn ndof(&self) -> usize;
+    /// The physical parameters (friction, payload, …).
+    fn params(&self) -> &ArmParams;
     /// A fresh workspace.
     fn data(&self) -> Self::Data;
+    /// M(q) and h(q, q̇) into `d`. Allocation-free.
+    fn dynamics(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]);
+    /// K (n × n), V = ½ qᵀKq.
+    fn stiffness_matrix(&self) -> &DMatrix<f64>;
     /// q̈ for joint torques τ (friction subtracted) into `qdd`. Allocation-free.
     fn accel(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()>;
-    /// T + V with the payload held in `d`.
-    fn energy(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]) -> f64;
+    /// T + V = ½ q̇ᵀM q̇ + ½ qᵀK q with the payload held in `d`.
+    fn energy(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]) -> f64 {
+        self.dynamics(d, q, qd);
+        let (m, k) = (d.mass(), self.stiffness_matrix());
+        let n = self.ndof();
+        let mut e = 0.0;
+        for j in 0..n {
+            for i in 0..n {
+                e += 0.5 * qd[i] * m[(i, j)] * qd[j] + 0.5 * q[i] * k[(i, j)] * q[j];
+            }
+        }
+        e
+    }
+    /// Checks that `v` has length n (the error names `field`).
+    fn check_len(&self, field: &str, v: &[f64]) -> Result<()> {
+        let n = self.ndof();
+        if v.len() != n {
+            return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({n},)")));
+        }
+        Ok(())
+    }
+    /// M(q) (allocating convenience).
+    fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        self.check_len("q", q)?;
+        let mut d = self.data();
+        self.dynamics(&mut d, q, &vec![0.0; self.ndof()]);
+        Ok(d.mass().clone())
+    }
+    /// h(q, q̇) (allocating convenience).
+    fn bias(&self, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
+        self.check_len("q", q)?;
+        self.check_len("qd", qd)?;
+        let mut d = self.data();
+        self.dynamics(&mut d, q, qd);
+        Ok(d.bias().clone())
+    }
+    /// q̈ for joint torques τ (allocating convenience).
+    fn acceleration(&self, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<DVector<f64>> {
+        self.check_len("q", q)?;
+        self.check_len("qd", qd)?;
+        let mut qdd = DVector::zeros(self.ndof());
+        self.accel(&mut self.data(), q, qd, tau, qdd.as_mut_slice())?;
+        Ok(qdd)
+    }
+    /// T + V with the nominal payload (allocating convenience).
+    fn nominal_energy(&self, q: &[f64], qd: &[f64]) -> Result<f64> {
+        self.check_len("q", q)?;
+        self.check_len("qd", qd)?;
+        Ok(self.energy(&mut self.data(), q, qd))
+    }
+    /// World position of the tip (allocating convenience).
+    fn tip_position(&self, q: &[f64]) -> Result<[f64; 2]> {
+        self.check_len("q", q)?;
+        Ok(self.joint_and_tip(&mut self.data(), q).1)
+    }
     /// World positions of joint 2 and of the tip.
     fn joint_and_tip(&self, d: &mut Self::Data, q: &[f64]) -> ([f64; 2], [f64; 2]);
     /// Slope and deflection peaks of one configuration (SPEC 1.7).
@@ -51,8 +145,17 @@ impl<P: PlantModel> PlantModel for std::sync::Arc<P> {
     fn ndof(&self) -> usize {
         (**self).ndof()
     }
+    fn params(&self) -> &ArmParams {
+        (**self).params()
+    }
     fn data(&self) -> P::Data {
         (**self).data()
+    }
+    fn dynamics(&self, d: &mut P::Data, q: &[f64], qd: &[f64]) {
+        (**self).dynamics(d, q, qd)
+    }
+    fn stiffness_matrix(&self) -> &DMatrix<f64> {
+        (**self).stiffness_matrix()
     }
     fn accel(&self, d: &mut P::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
         (**self).accel(d, q, qd, tau, qdd)
@@ -85,6 +188,9 @@ impl PlantModel for ArmModel {
     fn ndof(&self) -> usize {
         ArmModel::ndof(self)
     }
+    fn params(&self) -> &ArmParams {
+        ArmModel::params(self)
+    }
     fn data(&self) -> ArmData {
         ArmModel::data(self)
     }
@@ -93,8 +199,11 @@ impl PlantModel for ArmModel {
         qdd.copy_from_slice(d.rhs.as_slice());
         Ok(())
     }
-    fn energy(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) -> f64 {
-        self.energy_with(d, q, qd)
+    fn dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
+        self.compute_dynamics(d, q, qd)
+    }
+    fn stiffness_matrix(&self) -> &DMatrix<f64> {
+        self.stiffness()
     }
     fn joint_and_tip(&self, _d: &mut ArmData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         self.joint_and_tip_position(q)
@@ -130,6 +239,9 @@ impl PlantModel for ExactArmModel {
     fn ndof(&self) -> usize {
         ExactArmModel::ndof(self)
     }
+    fn params(&self) -> &ArmParams {
+        ExactArmModel::params(self)
+    }
     fn data(&self) -> ExactData {
         ExactArmModel::data(self)
     }
@@ -138,8 +250,11 @@ impl PlantModel for ExactArmModel {
         qdd.copy_from_slice(d.rhs.as_slice());
         Ok(())
     }
-    fn energy(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) -> f64 {
-        self.energy_with(d, q, qd)
+    fn dynamics(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) {
+        self.compute_dynamics(d, q, qd)
+    }
+    fn stiffness_matrix(&self) -> &DMatrix<f64> {
+        self.stiffness()
     }
     fn joint_and_tip(&self, d: &mut ExactData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         let nodes = self.node_positions_with(d, q);

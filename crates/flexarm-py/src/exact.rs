@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{to_py, IntoPy};
-use crate::model::{matrix_to_py, params_arg, rows_to_py, vec_to_py, vector_arg, PyArmParams};
+use crate::model::{matrix_to_py, params_arg, plant_accel, plant_bias, plant_energy, plant_mass_matrix, plant_tip_position, rows_to_py, vec_to_py, vector_arg, PyArmParams};
 
 /// The geometrically exact two-link arm (issue 13): each link an inextensible planar
 /// elastica, its tangent angle φ_k(s) interpolated by C0 polynomials of `degree` on
@@ -95,15 +95,12 @@ impl PyExactArmModel {
 
     /// M(q), (n, n).
     fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        Ok(matrix_to_py(py, &self.inner.mass_matrix(&q).py_err()?))
+        plant_mass_matrix(py, &*self.inner, q)
     }
 
     /// h(q, q̇) (velocity-product terms), (n,).
     fn bias<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        Ok(vec_to_py(py, self.inner.bias(&q, &qd).py_err()?.as_slice().to_vec()))
+        plant_bias(py, &*self.inner, q, qd)
     }
 
     /// K, (n, n): ½qᵀKq = ½EI Σ∫φ'² ds.
@@ -113,23 +110,17 @@ impl PyExactArmModel {
 
     /// q̈ for joint torques τ (2,) with joint friction subtracted, (n,).
     fn accel<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, tau: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        let tau = vector_arg(tau, "tau", 2)?;
-        Ok(vec_to_py(py, self.inner.accel(&q, &qd, [tau[0], tau[1]]).py_err()?.as_slice().to_vec()))
+        plant_accel(py, &*self.inner, q, qd, tau)
     }
 
     /// Mechanical energy T + V [J] with the nominal payload.
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        self.inner.energy(&q, &qd).py_err()
+        plant_energy(&*self.inner, q, qd)
     }
 
     /// World position of the tip of link 2 [m], (2,).
     fn tip_position<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        Ok(vec_to_py(py, self.inner.tip_position(&q).py_err()?.to_vec()))
+        plant_tip_position(py, &*self.inner, q)
     }
 
     /// Natural frequencies [rad/s] linearised about the straight arm, ascending

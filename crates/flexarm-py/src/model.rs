@@ -22,7 +22,7 @@ use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::input::{Interp, SampledTorque};
 use flexarm_core::params::ArmParams;
 use flexarm_core::schema::Plant;
-use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
+use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, PlantModel, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
@@ -419,15 +419,12 @@ impl PyArmModel {
 
     /// M(q), (n, n).
     fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        Ok(matrix_to_py(py, &self.inner.mass_matrix(&q).py_err()?))
+        plant_mass_matrix(py, &*self.inner, q)
     }
 
     /// h(q, q̇) (velocity-product terms), (n,).
     fn bias<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        Ok(vec_to_py(py, self.inner.bias(&q, &qd).py_err()?.as_slice().to_vec()))
+        plant_bias(py, &*self.inner, q, qd)
     }
 
     /// K, (n, n) (zero on the joint rows).
@@ -453,24 +450,17 @@ impl PyArmModel {
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        let tau = vector_arg(tau, "tau", 2)?;
-        let a = self.inner.accel(&q, &qd, [tau[0], tau[1]]).py_err()?;
-        Ok(vec_to_py(py, a.as_slice().to_vec()))
+        plant_accel(py, &*self.inner, q, qd, tau)
     }
 
     /// Mechanical energy T + V [J] with the nominal payload.
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let q = vector_arg(q, "q", self.n())?;
-        let qd = vector_arg(qd, "qd", self.n())?;
-        self.inner.energy(&q, &qd).py_err()
+        plant_energy(&*self.inner, q, qd)
     }
 
     /// World position of the tip of link 2 [m], (2,).
     fn tip_position<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vector_arg(q, "q", self.n())?;
-        Ok(vec_to_py(py, self.inner.tip_position(&q).py_err()?.to_vec()))
+        plant_tip_position(py, &*self.inner, q)
     }
 
     /// Natural frequencies [rad/s] linearised about the straight arm, ascending.
@@ -499,7 +489,7 @@ impl PyArmModel {
     fn deflection<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
         let q = vector_arg(q, "q", self.n())?;
         let m = &self.inner;
-        let dfl = m.deflection(&q);
+        let dfl = ArmModel::deflection(m, &q);
         let out = PyDict::new(py);
         out.set_item("max_deflection_ratio", vec_to_py(py, dfl.max_deflection_ratio.to_vec()))?;
         out.set_item("max_slope", vec_to_py(py, dfl.max_slope.to_vec()))?;
@@ -690,6 +680,40 @@ impl OpenLoopPlant {
             OpenLoopPlant::Exact(m) => (m.coordinate_names(), m.label()),
         }
     }
+}
+
+
+/// The Python methods `ArmModel` and `ExactArmModel` share: argument conversion around
+/// the core's [`PlantModel`] conveniences (errors name the argument).
+pub(crate) fn plant_mass_matrix<'py, P: PlantModel>(py: Python<'py>, m: &P, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let q = vector_arg(q, "q", m.ndof())?;
+    Ok(matrix_to_py(py, &m.mass_matrix(&q).py_err()?))
+}
+
+pub(crate) fn plant_bias<'py, P: PlantModel>(py: Python<'py>, m: &P, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (q, qd) = (vector_arg(q, "q", m.ndof())?, vector_arg(qd, "qd", m.ndof())?);
+    Ok(vec_to_py(py, m.bias(&q, &qd).py_err()?.as_slice().to_vec()))
+}
+
+pub(crate) fn plant_accel<'py, P: PlantModel>(
+    py: Python<'py>,
+    m: &P,
+    q: &Bound<'py, PyAny>,
+    qd: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (q, qd, tau) = (vector_arg(q, "q", m.ndof())?, vector_arg(qd, "qd", m.ndof())?, vector_arg(tau, "tau", 2)?);
+    Ok(vec_to_py(py, m.acceleration(&q, &qd, [tau[0], tau[1]]).py_err()?.as_slice().to_vec()))
+}
+
+pub(crate) fn plant_energy<P: PlantModel>(m: &P, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let (q, qd) = (vector_arg(q, "q", m.ndof())?, vector_arg(qd, "qd", m.ndof())?);
+    m.nominal_energy(&q, &qd).py_err()
+}
+
+pub(crate) fn plant_tip_position<'py, P: PlantModel>(py: Python<'py>, m: &P, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = vector_arg(q, "q", m.ndof())?;
+    Ok(vec_to_py(py, m.tip_position(&q).py_err()?.to_vec()))
 }
 
 /// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, message
