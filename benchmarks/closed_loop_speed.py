@@ -3,9 +3,12 @@
 Issue 11 goal 1. The E3-type run (non-adaptive loop, quintic reference over 1.5 s,
 payload schedule 0.2/1.2/0.5 kg, Coulomb + viscous friction, 4 s, rtol 1e-8) through
 ``flexarm.simulate`` and through ``benchmarks/scipy_reference.py`` (the same model in
-numpy, RK45 of ``solve_ivp``), plus adaptive case 1 at its defaults. Medians of
-repeated runs; the SciPy loop runs fewer times (it takes seconds). The two
-trajectories are compared on the 1 ms output grid.
+numpy, RK45 of ``solve_ivp``), plus adaptive case 1 at its defaults, each with the
+default record and with ``record="light"``. Medians of repeated runs; the SciPy loop
+runs fewer times (it takes seconds). The two trajectories are compared on the 1 ms
+output grid. Accuracy against the implementation before the speed work: E3 and
+adaptive case 1 at rtol 1e-10 / atol 1e-12 against ``closed_loop_reference.npz``
+(main at 200f1c7, every 10th sample of the 1 ms grid).
 
     python benchmarks/closed_loop_speed.py [--repeat 15] [--scipy-repeat 3]
 
@@ -28,6 +31,7 @@ from machine import cpu_model
 from scipy_reference import check_against_flexarm, run as scipy_run
 
 OUT = Path(__file__).parent / "results" / "closed_loop_speed.md"
+REFERENCE = Path(__file__).parent / "results" / "closed_loop_reference.npz"
 
 
 def timed(fn, repeat):
@@ -56,8 +60,14 @@ def main(argv=None):
     if r.t.shape != t.shape or np.max(np.abs(r.t - t)) > 1e-12:
         raise SystemExit("output grids differ")
     gap = float(np.max(np.abs(r.theta - x[:, :2])))
+    t_fa_light, _ = timed(lambda: fa.simulate(s, record="light"), args.repeat)
     case1 = fa.scenarios.adaptive_case1()
     t_c1, r1 = timed(lambda: fa.simulate(case1), args.repeat)
+    t_c1_light, _ = timed(lambda: fa.simulate(case1, record="light"), args.repeat)
+    z = np.load(REFERENCE)
+    tight = {"rtol": 1e-10, "atol": 1e-12}
+    e3_tight = fa.simulate(s.replace(**tight)).q[::10]
+    c1_tight = fa.simulate(case1.replace(**tight))
 
     lines = [
         "# Closed-loop speed: flexarm vs a numpy + SciPy loop",
@@ -73,10 +83,19 @@ def main(argv=None):
         f"{r.stats['steps']} | {r.stats['rhs_evals']} | status {r.status} |",
         f"| E3-type, numpy + `solve_ivp` RK45 (rtol {s.rtol:g}) | {t_sp:.2f} s | – | {nfev} | "
         f"max abs θ difference to flexarm {gap:.1e} rad |",
+        f"| E3-type, flexarm, `record=\"light\"` | {t_fa_light * 1e3:.1f} ms | {r.stats['steps']} | "
+        f"{r.stats['rhs_evals']} | |",
         f"| adaptive case 1 defaults, flexarm | {t_c1 * 1e3:.1f} ms | {r1.stats['steps']} | "
         f"{r1.stats['rhs_evals']} | status {r1.status} |",
+        f"| adaptive case 1, `record=\"light\"` | {t_c1_light * 1e3:.1f} ms | {r1.stats['steps']} | "
+        f"{r1.stats['rhs_evals']} | |",
         "",
         f"Ratio SciPy / flexarm on E3: **{t_sp / t_fa:.0f}×**.",
+        "",
+        f"Agreement with main at {z['commit']} (rtol 1e-10 / atol 1e-12, every 10th sample): E3 max |Δq| "
+        f"{np.max(np.abs(e3_tight - z['e3_q'])):.1e}; adaptive case 1 max |Δq| "
+        f"{np.max(np.abs(c1_tight.q[::10] - z['case1_q'])):.1e}, max |Δ adapted frequency| "
+        f"{np.max(np.abs(c1_tight.adapted_frequency[::10] - z['case1_af'])):.1e} rad/s.",
         "",
     ]
     OUT.write_text("\n".join(lines))

@@ -371,7 +371,19 @@ impl<'a> ClosedLoop<'a> {
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
         let plant = &self.cfg.plant;
-        if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
+        let exact_model = model_fresh && self.inner.links().is_some_and(|(_, _, payload)| payload == self.plant_data.payload_mass);
+        if exact_model {
+            // The controller's model is the plant's (payload included) up to friction:
+            // q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no second solve.
+            let (a_hat, d_hat) = self.inner.accel_and_input_gain();
+            let (pp, p) = (plant.params(), &mut self.plant_data);
+            let tau = [tau0[0] - joint_friction(pp, qd[0]), tau0[1] - joint_friction(pp, qd[1])];
+            p.input_gain.copy_from(d_hat);
+            for i in 0..q.len() {
+                p.rhs[i] = a_hat[i] + d_hat[(i, 0)] * tau[0] + d_hat[(i, 1)] * tau[1];
+            }
+            Ok(())
+        } else if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
             // Plant M and h from the controller's (same coordinates): copy, then add
             // the payload difference.
             let p = &mut self.plant_data;

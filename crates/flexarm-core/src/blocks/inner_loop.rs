@@ -50,6 +50,12 @@ impl InnerLoop {
         self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass))
     }
 
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B (all n rows) of the last ν command
+    /// (valid when [`Self::torque`] reported a fresh model evaluation).
+    pub fn accel_and_input_gain(&self) -> (&DVector<f64>, &DMatrix<f64>) {
+        (&self.data.rhs, &self.data.input_gain)
+    }
+
     /// τ(θ̈) for a command; `qc`, `qcd`: the controller-model state. The flag says
     /// whether the model's M̂, ĥ were evaluated at that state (ν commands).
     pub fn torque(&mut self, cmd: &Command, qc: &[f64], qcd: &[f64]) -> Result<(TorqueAffine, bool)> {

@@ -81,36 +81,12 @@ pub fn companion_row_from_real_roots(p: [f64; 4]) -> [f64; 4] {
 }
 
 /// Imaginary parts (≥ 0, ascending, one per conjugate pair) of the eigenvalues of the
-/// companion matrix with last row `row`. A pair of real eigenvalues reports 0. Any
-/// non-finite input, or a failed eigen-solve, gives `[NaN, NaN]`.
+/// companion matrix with last row `row` ([`super::companion`]). A pair of real
+/// eigenvalues reports 0; any non-finite input gives `[NaN, NaN]`.
 pub fn companion_frequencies(row: [f64; 4]) -> [f64; 2] {
-    if row.iter().any(|x| !x.is_finite()) {
-        return [f64::NAN; 2];
-    }
-    // Scale λ = s μ so the polynomial's roots are O(1): s = max |a_k|^{1/(4−k)}.
-    let mut s = 0.0f64;
-    for (k, a) in row.iter().enumerate() {
-        s = s.max(a.abs().powf(1.0 / (4 - k) as f64));
-    }
-    if !(s.is_finite() && s > 0.0) {
-        return [0.0; 2]; // all coefficients zero: λ⁴ = 0, no oscillation
-    }
-    let mut scaled = [0.0; 4];
-    for k in 0..4 {
-        scaled[k] = row[k] / s.powi((4 - k) as i32);
-    }
-    let m = companion(scaled);
-    let Some(schur) = nalgebra::Schur::try_new(m, f64::EPSILON, 10_000) else {
-        return [f64::NAN; 2];
-    };
-    let ev = schur.complex_eigenvalues();
-    let mut im = [0.0f64; 4];
-    for k in 0..4 {
-        im[k] = (ev[k].im * s).abs();
-    }
-    im.sort_by(|a, b| a.total_cmp(b));
-    // conjugate pairs come as equal |Im|; real eigenvalues give 0. Pair up neighbours.
-    [0.5 * (im[0] + im[1]), 0.5 * (im[2] + im[3])]
+    let mut f = [0.0; 2];
+    super::companion::companion_frequencies_into(&row, &mut f);
+    f
 }
 
 /// Adaptive-internal-model parameters (the same for both joints).

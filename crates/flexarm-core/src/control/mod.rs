@@ -13,6 +13,7 @@
 //! | [`observer`] | high-gain observer of (e, ė) per joint (SPEC 3.2) | 2 per joint: `[ê, ė̂]` |
 //! | [`internal_model`] | adaptive internal model per joint (SPEC 3.3) | 8 per joint: `[ζ1..ζ4, Ψ̂1..Ψ̂4]` |
 //! | [`sim_model`] | SIM (Serrani–Isidori–Marconi) adaptive internal model: ζ driven by the applied control | 2d per joint: `[ζ, Ψ̂ − Ψ0]` |
+//! | [`companion`] | adapted frequencies: quadratic factors of a companion polynomial | – |
 //! | [`linear_check`] | linear stability of the nominal loop with Ψ̂ frozen, along the σ path | – |
 //! | [`stabiliser`] | error-feedback laws ν0 (ν = ν0 − ka θ̈), PD baseline, vibration feedback | – |
 //!
@@ -36,6 +37,7 @@
 //! layout: [`AdaptiveController::rhs`] gives the controller-state derivatives from
 //! the measured errors, [`AdaptiveController::known_part`] gives ν0.
 
+pub mod companion;
 pub mod exosystem;
 pub mod internal_model;
 pub mod linear_check;

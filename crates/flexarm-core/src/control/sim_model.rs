@@ -36,10 +36,13 @@ use crate::error::{check_finite, check_nonneg, check_positive};
 use crate::{FlexError, Result};
 use nalgebra::{Complex, DMatrix};
 
+pub use super::companion::companion_frequencies_into;
+
 /// Largest number of internal-model frequencies.
 pub const MAX_FREQS: usize = 4;
 /// Largest internal-model dimension (2 per frequency).
 pub const MAX_IM_DIM: usize = 2 * MAX_FREQS;
+const _: () = assert!(MAX_IM_DIM <= super::companion::MAX_DEGREE);
 
 /// Parameters of the SIM internal model and its stabiliser (the same for both joints).
 /// Fixed-size storage (the first `n_freqs` harmonics, `n_groups` pole groups and
@@ -241,33 +244,6 @@ pub fn companion_matrix(row: &[f64]) -> DMatrix<f64> {
     m
 }
 
-/// Imaginary parts (≥ 0, ascending, one per conjugate pair, d/2 of them) of the roots of
-/// λ^d − Σ a_k λ^k; a pair of real roots reports 0, non-finite input NaN. The
-/// polynomial is rescaled (λ = s μ) so its roots are O(1) before the eigen-solve.
-pub fn companion_frequencies_into(row: &[f64], out: &mut [f64]) {
-    let d = row.len();
-    if row.iter().any(|x| !x.is_finite()) {
-        out.fill(f64::NAN);
-        return;
-    }
-    let s = row.iter().enumerate().fold(0.0f64, |s, (k, a)| s.max(a.abs().powf(1.0 / (d - k) as f64)));
-    if !(s.is_finite() && s > 0.0) {
-        out.fill(0.0);
-        return;
-    }
-    let scaled: Vec<f64> = row.iter().enumerate().map(|(k, a)| a / s.powi((d - k) as i32)).collect();
-    let ev = companion_matrix(&scaled).complex_eigenvalues();
-    let mut im: Vec<f64> = ev.iter().map(|z| (z.im * s).abs()).collect();
-    if im.iter().any(|x| !x.is_finite()) {
-        out.fill(f64::NAN);
-        return;
-    }
-    im.sort_by(|a, b| a.total_cmp(b));
-    for (k, o) in out.iter_mut().enumerate().take(d / 2) {
-        *o = 0.5 * (im[2 * k] + im[2 * k + 1]);
-    }
-}
-
 /// A validated SIM internal model with F and Ψ0 precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimInternalModel {
@@ -375,8 +351,11 @@ impl SimInternalModel {
     /// [`companion_frequencies_into`]).
     pub fn adapted_frequencies_into(&self, dpsi: &[f64], out: &mut [f64]) {
         let d = self.dim();
-        let row: Vec<f64> = (0..d).map(|j| self.f_row[j] + self.psi0[j] + dpsi[j]).collect();
-        companion_frequencies_into(&row, out);
+        let mut row = [0.0; MAX_IM_DIM];
+        for j in 0..d {
+            row[j] = self.f_row[j] + self.psi0[j] + dpsi[j];
+        }
+        companion_frequencies_into(&row[..d], out);
     }
 
     /// Ψ(σ) = row Φ(σ) − row F: the design row whose internal model has the frequencies

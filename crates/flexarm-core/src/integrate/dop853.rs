@@ -175,8 +175,16 @@ impl Stepper for Dop853 {
             self.r[1][i] = diff;
             self.r[2][i] = bspl;
             self.r[3][i] = diff - h * self.k[12][i] - bspl;
-            for m in 0..4 {
-                self.r[4 + m][i] = h * D[m].iter().map(|&(j, d)| d * self.k[j][i]).sum::<f64>();
+        }
+        // r_{5..8} = h Σ_j d_mj k_j, accumulated stage by stage (contiguous, vectorisable).
+        for m in 0..4 {
+            let r = &mut self.r[4 + m];
+            r.fill(0.0);
+            for &(j, d) in D[m] {
+                let hd = h * d;
+                for (ri, kj) in r.iter_mut().zip(&self.k[j]) {
+                    *ri += hd * kj;
+                }
             }
         }
     }
