@@ -371,7 +371,7 @@ impl<'a> ClosedLoop<'a> {
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
         let plant = &self.cfg.plant;
-        let exact_model = model_fresh && self.inner.links().is_some_and(|(_, _, payload, _)| payload == self.plant_data.payload_mass);
+        let exact_model = model_fresh && self.inner.links().is_some_and(|(_, _, payload)| payload == self.plant_data.payload_mass);
         if exact_model {
             // The controller's model is the plant's (payload included) up to friction:
             // q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no second solve.
@@ -383,14 +383,14 @@ impl<'a> ClosedLoop<'a> {
                 p.rhs[i] = a_hat[i] + d_hat[(i, 0)] * tau[0] + d_hat[(i, 1)] * tau[1];
             }
             Ok(())
-        } else if let (true, Some((mass, bias, payload, rows))) = (model_fresh, self.inner.links()) {
+        } else if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
             // Plant M and h from the controller's (same coordinates): copy, then add
             // the payload difference.
             let p = &mut self.plant_data;
             p.mass.copy_from(mass);
             p.bias.copy_from(bias);
             let dm = p.payload_mass - payload;
-            plant.add_payload_mass(p, rows, dm);
+            plant.add_payload_mass(p, &self.qc, &self.qcd, dm);
             plant.accel_and_input_gain_from_dynamics(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
         } else {
             plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
@@ -401,7 +401,7 @@ impl<'a> ClosedLoop<'a> {
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
             (Some(exo), DisturbanceEntry::Torque) => Vector2::from(exo.disturbance([w[0], w[1]])),
-            (Some(exo), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::from(exo.disturbance([w[0], w[1]]))).ok_or_else(|| {
+            (Some(exo), DisturbanceEntry::Acceleration) => y_r.try_inverse().map(|yi| yi * Vector2::from(exo.disturbance([w[0], w[1]]))).ok_or_else(|| {
                 rhs_failure(FlexError::Numerical { context: "disturbance".into(), detail: "plant input gain D_r is singular".into() })
             })?,
         };
@@ -409,7 +409,7 @@ impl<'a> ClosedLoop<'a> {
         let theta_ddot = if a == Matrix2::zeros() {
             x0_r
         } else {
-            (Matrix2::identity() - y_r * a).lu().solve(&x0_r).ok_or_else(|| {
+            (Matrix2::identity() - y_r * a).try_inverse().map(|m| m * x0_r).ok_or_else(|| {
                 rhs_failure(FlexError::Numerical { context: "acceleration loop".into(), detail: "I − M⁻¹B·A is singular".into() })
             })?
         };

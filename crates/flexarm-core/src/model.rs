@@ -134,26 +134,12 @@ pub struct ArmData {
     pub input_gain: DMatrix<f64>,
     /// Current payload mass m_P [kg] (the payload schedule changes it between segments).
     pub payload_mass: f64,
-    /// The payload point's terms at the state of the last [`ArmModel::compute_dynamics`].
-    pub payload_rows: PayloadRows,
     jx: Vec<f64>,
     jy: Vec<f64>,
     jex: Vec<f64>,
     jey: Vec<f64>,
     aux: Vec<f64>,
     gq: Vec<f64>,
-}
-
-/// The payload point's share of the dynamics per kilogram (link-2 frame): M and h are
-/// affine in m_P with M += m_P (J_xᵀJ_x + J_yᵀJ_y) and h += m_P (J_xᵀa_x + J_yᵀa_y),
-/// J the tip's Jacobian rows (n each) and a its velocity-product acceleration.
-/// [`ArmModel::compute_dynamics`] leaves them beside M and h, so that the dynamics at
-/// another payload mass cost one rank-2 update ([`ArmModel::add_payload_mass`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PayloadRows {
-    pub jx: Vec<f64>,
-    pub jy: Vec<f64>,
-    pub a: [f64; 2],
 }
 
 /// Kinematic quantities of one point on a link, in that link's body frame.
@@ -364,7 +350,6 @@ impl ArmModel {
             rhs: DVector::zeros(n),
             input_gain: DMatrix::zeros(n, 2),
             payload_mass: self.params.payload_mass,
-            payload_rows: PayloadRows { jx: vec![0.0; n], jy: vec![0.0; n], a: [0.0; 2] },
             jx: vec![0.0; n],
             jy: vec![0.0; n],
             jex: vec![0.0; n],
@@ -475,7 +460,7 @@ impl ArmModel {
     fn moments_kernel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], r1: usize, r2: usize) {
         let n = 2 + r1 + r2;
         let (o1, o2) = (2, 2 + r1);
-        let ArmData { mass, bias, jx: c, jy: g, jex: ex, jey: ey, aux: sp, gq: sq, payload_mass, payload_rows, .. } = d;
+        let ArmData { mass, bias, jx: c, jy: g, jex: ex, jey: ey, aux: sp, gq: sq, payload_mass, .. } = d;
         let m_sl = mass.as_mut_slice();
         let h_sl = bias.as_mut_slice();
         let th1d = qd[0];
@@ -580,17 +565,6 @@ impl ArmModel {
         for i in 0..r2 {
             h_sl[o2 + i] += a1 * sp[o2 + i] - ad2 * sq[i];
         }
-        // The tip (x = L2, w = u_tip·η2): J_x = E_x − w c, J_y = E_y + L2 c + N_tip,
-        // a = (A0 − 2α̇ẇ − α̇² L2, A1 − α̇² w).
-        let (jx, jy) = (&mut payload_rows.jx[..n], &mut payload_rows.jy[..n]);
-        for (((jxk, jyk), (exk, eyk)), ck) in jx.iter_mut().zip(jy.iter_mut()).zip(ex[..n].iter().zip(&ey[..n])).zip(&c[..n]) {
-            *jxk = exk - ut * ck;
-            *jyk = eyk + l2 * ck;
-        }
-        for (jyk, tk) in jy[o2..].iter_mut().zip(&trow[..r2]) {
-            *jyk += tk;
-        }
-        payload_rows.a = [a0 - 2.0 * alphad * utd - ad2 * l2, a1 - ad2 * ut];
     }
 
     /// Point-by-point form (geometric stiffening): adds the beam, motor and payload
@@ -598,7 +572,7 @@ impl ArmModel {
     fn dynamics_points(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
         let gs = self.params.geometric_stiffening;
-        let ArmData { mass, bias, jx, jy, jex, jey, gq, payload_mass, payload_rows, .. } = d;
+        let ArmData { mass, bias, jx, jy, jex, jey, gq, payload_mass, .. } = d;
         let m_sl = mass.as_mut_slice();
         let h_sl = bias.as_mut_slice();
         let th1d = qd[0];
@@ -630,15 +604,10 @@ impl ArmModel {
             } else {
                 (self.point_kin(1, None, q, qd, gq), &self.ends[1].u[..], *payload_mass)
             };
-            if m == 0.0 && p < np {
+            if m == 0.0 {
                 continue;
             }
             let a = self.link2_point_rows(&frame, &pk, shape, gq, jex, jey, jx, jy);
-            if p == np {
-                payload_rows.jx.copy_from_slice(jx);
-                payload_rows.jy.copy_from_slice(jy);
-                payload_rows.a = a;
-            }
             accumulate(m_sl, h_sl, n, m, jx, jy, a, None);
         }
     }
@@ -697,14 +666,20 @@ impl ArmModel {
         [vd0[0] - alphad * v[1], vd0[1] + alphad * v[0]]
     }
 
-    /// Adds `dm` × the payload point's terms `rows` (from the [`Self::compute_dynamics`]
-    /// that gave the M(q) and h(q, q̇) held in `d`) to both: turns the dynamics at one
-    /// payload mass into those at another without recomputing the links (M and h are
-    /// affine in m_P). Allocation-free.
-    pub fn add_payload_mass(&self, d: &mut ArmData, rows: &PayloadRows, dm: f64) {
-        if dm != 0.0 {
-            small_n!(self.ndof(), add_point_mass, d.mass.as_mut_slice(), d.bias.as_mut_slice(), &rows.jx, &rows.jy, rows.a, dm);
+    /// Adds `dm` × the payload point's terms to the M(q) and h(q, q̇) held in `d` (both
+    /// triangles): turns the dynamics at one payload mass into those at another
+    /// without recomputing the links (M and h are affine in m_P). Allocation-free.
+    pub fn add_payload_mass(&self, d: &mut ArmData, q: &[f64], qd: &[f64], dm: f64) {
+        if dm == 0.0 {
+            return;
         }
+        let n = self.ndof();
+        let ArmData { mass, bias, jx, jy, jex, jey, gq, .. } = d;
+        let (ve, ae) = self.joint2_rows(q, qd, gq, jex, jey);
+        let frame = self.link2_frame(q, qd, ve, ae, jex, jey);
+        let pk = self.point_kin(1, None, q, qd, gq);
+        let a = self.link2_point_rows(&frame, &pk, &self.ends[1].u, gq, jex, jey, jx, jy);
+        small_n!(n, add_point_mass, mass.as_mut_slice(), bias.as_mut_slice(), jx, jy, a, dm);
     }
 
     /// Generalised acceleration q̈ for joint torques `tau` (before friction; friction of
@@ -1373,8 +1348,8 @@ mod tests {
     }
 
     /// M and h are affine in the payload mass: the dynamics at 0.2 kg plus
-    /// `add_payload_mass(1.0)` (the tip's rank-2 terms) equal those computed at 1.2 kg
-    /// (payload folded into the link moments without stiffening, point form with it).
+    /// `add_payload_mass(1.0)` (point formulas) equal those computed at 1.2 kg (moment
+    /// form without stiffening, point form with it).
     #[test]
     fn payload_mass_update_equals_direct_evaluation() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
@@ -1388,8 +1363,7 @@ mod tests {
                 let mut a = m.data();
                 a.payload_mass = 0.2;
                 m.compute_dynamics(&mut a, &q, &qd);
-                let rows = a.payload_rows.clone();
-                m.add_payload_mass(&mut a, &rows, 1.0);
+                m.add_payload_mass(&mut a, &q, &qd, 1.0);
                 let mut b = m.data();
                 b.payload_mass = 1.2;
                 m.compute_dynamics(&mut b, &q, &qd);

@@ -199,10 +199,16 @@ pub fn smooth_sign(x: f64, eps: f64) -> f64 {
     std::f64::consts::FRAC_2_PI * (x / eps).atan()
 }
 
-/// Joint friction torque f(θ̇) = V_f θ̇ + C_f sgn_ε(θ̇) (SPEC 1.4).
+/// Joint friction torque f(θ̇) = V_f θ̇ + C_f sgn_ε(θ̇) (SPEC 1.4); without Coulomb
+/// friction the atan is skipped (the right-hand side evaluates it twice per call).
 #[inline]
 pub fn joint_friction(p: &ArmParams, rate: f64) -> f64 {
-    p.viscous_friction * rate + p.coulomb_friction * smooth_sign(rate, p.friction_epsilon)
+    let viscous = p.viscous_friction * rate;
+    if p.coulomb_friction == 0.0 {
+        viscous
+    } else {
+        viscous + p.coulomb_friction * smooth_sign(rate, p.friction_epsilon)
+    }
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
-use crate::model::{ArmData, ArmModel, PayloadRows};
+use crate::model::{ArmData, ArmModel};
 use crate::params::joint_friction;
 
 /// Joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
@@ -44,10 +44,10 @@ impl InnerLoop {
         self.links = Some((DMatrix::zeros(n, n), DVector::zeros(n)));
     }
 
-    /// M̂, ĥ, the payload mass and the payload's rows of the last ν command (if kept),
-    /// the payload term included.
-    pub fn links(&self) -> Option<(&DMatrix<f64>, &DVector<f64>, f64, &PayloadRows)> {
-        self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass, &self.data.payload_rows))
+    /// M̂, ĥ and the payload mass of the last ν command (if kept), the payload term
+    /// included.
+    pub fn links(&self) -> Option<(&DMatrix<f64>, &DVector<f64>, f64)> {
+        self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass))
     }
 
     /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B (all n rows) of the last ν command
