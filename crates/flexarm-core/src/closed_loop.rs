@@ -104,9 +104,17 @@ impl Plant {
     }
 }
 
-/// M̂, ĥ of the controller model at the current state with the payload they include
-/// (the inner loop's, [`InnerLoop::links`]).
-pub type Links<'a> = (&'a DMatrix<f64>, &'a nalgebra::DVector<f64>, f64);
+/// The controller model evaluated by the inner loop at the current state
+/// ([`InnerLoop::links`], [`InnerLoop::accel_and_input_gain`]).
+pub struct Links<'a> {
+    /// M̂ and ĥ (before factorisation) and the payload mass they include.
+    pub mass: &'a DMatrix<f64>,
+    pub bias: &'a nalgebra::DVector<f64>,
+    pub payload: f64,
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B.
+    pub accel: &'a nalgebra::DVector<f64>,
+    pub input_gain: &'a DMatrix<f64>,
+}
 
 /// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
 /// with the input gain M⁻¹B (left in the workspace's `rhs` and `input_gain`), and the
@@ -181,12 +189,23 @@ impl LoopPlant for ArmModel {
     }
     fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()> {
         match links {
-            Some((mass, bias, payload)) => {
+            Some(l) if l.payload == d.payload_mass => {
+                // The controller's model is the plant's (payload included) up to
+                // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
+                let p = self.params();
+                let tau = [tau0[0] - joint_friction(p, qd[0]), tau0[1] - joint_friction(p, qd[1])];
+                d.input_gain.copy_from(l.input_gain);
+                for i in 0..q.len() {
+                    d.rhs[i] = l.accel[i] + l.input_gain[(i, 0)] * tau[0] + l.input_gain[(i, 1)] * tau[1];
+                }
+                Ok(())
+            }
+            Some(l) => {
                 // M and h from the controller's (same coordinates): copy, then add the
                 // payload difference ([`ArmModel::add_payload_mass`]).
-                d.mass.copy_from(mass);
-                d.bias.copy_from(bias);
-                let dm = d.payload_mass - payload;
+                d.mass.copy_from(l.mass);
+                d.bias.copy_from(l.bias);
+                let dm = d.payload_mass - l.payload;
                 self.add_payload_mass(d, q, qd, dm);
                 self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
             }
@@ -552,14 +571,20 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let (tau0, a) = (aff.tau0, aff.a);
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        let links = if model_fresh { self.inner.links() } else { None };
+        let links = match (model_fresh, self.inner.links()) {
+            (true, Some((mass, bias, payload))) => {
+                let (accel, input_gain) = self.inner.accel_and_input_gain();
+                Some(Links { mass, bias, payload, accel, input_gain })
+            }
+            _ => None,
+        };
         self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], links).map_err(rhs_failure)?;
         let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
             (Some(exo), DisturbanceEntry::Torque) => Vector2::from(exo.disturbance([w[0], w[1]])),
-            (Some(exo), DisturbanceEntry::Acceleration) => y_r.lu().solve(&Vector2::from(exo.disturbance([w[0], w[1]]))).ok_or_else(|| {
+            (Some(exo), DisturbanceEntry::Acceleration) => y_r.try_inverse().map(|yi| yi * Vector2::from(exo.disturbance([w[0], w[1]]))).ok_or_else(|| {
                 rhs_failure(FlexError::Numerical { context: "disturbance".into(), detail: "plant input gain D_r is singular".into() })
             })?,
         };
@@ -567,7 +592,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let theta_ddot = if a == Matrix2::zeros() {
             x0_r
         } else {
-            (Matrix2::identity() - y_r * a).lu().solve(&x0_r).ok_or_else(|| {
+            (Matrix2::identity() - y_r * a).try_inverse().map(|m| m * x0_r).ok_or_else(|| {
                 rhs_failure(FlexError::Numerical { context: "acceleration loop".into(), detail: "I − M⁻¹B·A is singular".into() })
             })?
         };
