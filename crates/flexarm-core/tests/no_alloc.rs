@@ -80,3 +80,31 @@ fn accel_into_does_not_allocate() {
         check(ArmParams { damping: Damping::Rayleigh { alpha: 0.1, beta: 1e-4 }, joint2_mass: 0.1, payload_inertia: 1e-4, ..ArmParams::default() }, r);
     }
 }
+
+/// The exact plant's closed-loop pieces: the measurement map onto a small-deflection
+/// controller model and q̈ with the input gain M⁻¹B.
+#[test]
+fn exact_plant_loop_pieces_do_not_allocate() {
+    use flexarm_core::closed_loop::LoopPlant;
+    use flexarm_core::exact::ExactArmModel;
+    let ex = ExactArmModel::new(ArmParams { elements: [2, 3], ..ArmParams::default() }, 3, 5).unwrap();
+    let ctrl = ArmModel::new(ArmParams::default(), Reduction::Paper).unwrap();
+    let n = ex.ndof();
+    let q: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64).sin()).collect();
+    let mut qd: Vec<f64> = (0..n).map(|i| 0.5 * (i as f64).cos()).collect();
+    let (mut map, mut d) = (ex.measurement_map(&ctrl).unwrap(), ex.data());
+    let (mut qc, mut qcd) = (vec![0.0; ctrl.ndof()], vec![0.0; ctrl.ndof()]);
+    ex.measure(&mut map, &q, &qd, &mut qc, &mut qcd);
+    ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None).unwrap(); // warm-up
+    let before = allocations();
+    let mut sum = 0.0;
+    for k in 0..1000 {
+        qd[0] = 0.7 + 1e-4 * k as f64;
+        ex.measure(&mut map, &q, &qd, &mut qc, &mut qcd);
+        ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None).unwrap();
+        sum += d.rhs[0] + qc[2];
+    }
+    let count = allocations() - before;
+    assert!(sum.is_finite());
+    assert_eq!(count, 0, "{count} allocations in 1000 measure + accel_and_input_gain calls");
+}
