@@ -83,6 +83,7 @@ def test_every_plot_function_draws_into_given_axes(two_runs):
         (lambda ax: plots.adapted_frequency(r, ax=ax), 2),
         (lambda ax: plots.payload_sweep([0.1, 0.2], np.ones((2, 2)), np.ones((2, 2)), ax=ax), 2),
         (lambda ax: plots.basin_map([0.0, 1.0], np.ones((2, 2), bool), ax=ax), 1),
+        (lambda ax: plots.plant_difference([0.1, 1.0], [0.04, 0.4], [1e-4, 1e-2], [1e-4, 2e-2], ax=ax), 2),
         (lambda ax: plots.comparison(two_runs, 2, ax=ax), 1),
         (lambda ax: plots.side_by_side(two_runs, 2, ("theta", "error", "tau"), ax=ax), 6),
         (lambda ax: plots.overview(r, ax=ax), 4),

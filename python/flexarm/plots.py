@@ -471,9 +471,8 @@ def plant_difference(amplitude, peak_slope, tip, theta, statuses=None,
     unit a against a — flat where the difference is linear in a, rising where the
     geometry takes over. Two panels."""
     a = np.asarray(amplitude, float)
-    as_dict = (lambda v: v if isinstance(v, Mapping) else {"": v})
-    slope, tip, theta = as_dict(peak_slope), as_dict(tip), as_dict(theta)
-    statuses = as_dict(statuses) if statuses is not None else {}
+    slope, tip, theta = (v if isinstance(v, Mapping) else {"": v} for v in (peak_slope, tip, theta))
+    statuses = {} if statuses is None else statuses if isinstance(statuses, Mapping) else {"": statuses}
     fig, axes, own = _axes(ax, 10.0, 4.0, ncols=2)
     left, right = axes[0, 0], axes[0, 1]
     for i, lab in enumerate(tip):
@@ -497,7 +496,8 @@ def plant_difference(amplitude, peak_slope, tip, theta, statuses=None,
     for x in (left, right):
         x.grid(alpha=0.3, which="both")
         x.xaxis.set_minor_formatter(NullFormatter())
-        x.legend(fontsize=7, loc="best")
+        if x.get_legend_handles_labels()[0]:
+            x.legend(fontsize=7, loc="best")
     _caption(fig, axes, own, title)
     return fig
 

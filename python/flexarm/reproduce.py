@@ -643,9 +643,9 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         plots.comparison({f"plant {res[small].reduction}": res[small], f"plant {res[key].reduction}": res[key]}, 2,
                          title=f"Θ2, {title}: two plants, controller model paper") \
             .savefig(out / ("exact_plant_step.png" if small == "nonadaptive" else "exact_plant_case1.png"), dpi=110)
-    plots.plant_difference(amp["a"], amp["slope"], amp["tip"], amp["theta"], statuses=amp["status"],
-                           title=f"Joint PD, step × a: exact plant {amp['runs'][next(iter(AMPLITUDE_PAIRS))][0]} vs "
-                                 "small-deflection plants") \
+    named = {k: {" vs ".join(amp["runs"][lab]): v for lab, v in amp[k].items()} for k in ("slope", "tip", "theta", "status")}
+    plots.plant_difference(amp["a"], named["slope"], named["tip"], named["theta"], statuses=named["status"],
+                           title="Joint PD, step × a: geometrically exact vs small-deflection plants") \
         .savefig(out / "exact_plant_amplitude.png", dpi=110)
 
     t0 = time.perf_counter()
