@@ -1154,8 +1154,8 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
         "(planar elastica, `plant.reduction = \"exact\"`). Literal step: "
         f"{ne.status}, final max|e| {_fmt(_final_err(ne))} rad, peak slope {_fmt(ne.validity['peak_slope'])} rad "
         f"(small-deflection plant {_env(res['nonadaptive'])}). Adaptive case 1 (BB-BC): {ce.status}"
-        + (f" at t = {ce.t_fail:.3g} s" if ce.t_fail else "") + " — so do the cb(3,3) and `full` plants under the "
-        "`paper` controller model (spillover, above): the exact plant has the modes that model neglects. "
+        + (f" at t = {ce.t_fail:.3g} s" if ce.t_fail else "") + " — like the cb(3,3) plant under the "
+        "`paper` controller model (spillover, below): the exact plant has the modes that model neglects. "
         "Step-amplitude study under the joint PD (no controller model), step × a for a = "
         + ", ".join(f"{x:g}" for x in am["a"]) + ": max tip distance "
         + "; ".join(f"{' vs '.join(am['runs'][lab])}: " + ", ".join(f"{_fmt(x, 2)} m" for x in am["tip"][lab])

@@ -111,8 +111,9 @@ fn int_in(field: &str, v: i64, lo: i64, hi: i64) -> Result<usize> {
 /// set) and the `reduction` name (`paper`, `full`, `modal(m1,m2)`, `cb(m1,m2)`, or, for
 /// the plant only, `exact`: the geometrically exact plant [`ExactArmModel`] with
 /// `exact_elements` elements of degree `exact_degree` and `exact_gauss` Gauss nodes per
-/// link, defaults [`crate::exact::DEFAULT_ELEMENTS`] …; `elements` then only shapes the
-/// default controller model, which is `paper` on the same physical parameters).
+/// link, defaults 1, 6, 8 ([`crate::exact::DEFAULT_ELEMENTS`], `DEFAULT_DEGREE`,
+/// `DEFAULT_GAUSS`); `elements` then only shapes the default controller model, which is
+/// `paper` on the same physical parameters).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Plant {
