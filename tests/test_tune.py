@@ -195,7 +195,7 @@ def test_other_optimizers_tune_through_the_same_cost(case, optimizer, module):
     r = tune(case, ("kc1", "kc2"), BOUNDS, optimizer=optimizer, **KW)
     assert r.optimizer == optimizer and 0 < r.nfev <= 6 * 3
     # The reported cost is the cost of a fresh run of the tuned scenario.
-    assert r.cost == cost(flexarm.simulate(r.scenario.replace(max_steps=100_000)))
+    assert r.cost == cost(flexarm.simulate(r.scenario.replace(max_steps=r.max_steps)))
     assert r.history.best_f[-1] == r.cost and r.history.nfev[-1] == r.nfev
     with pytest.raises(flexarm.ParameterError, match="`optimizer`"):
         tune(case, ("kc1", "kc2"), BOUNDS, optimizer="pso", **KW)
@@ -209,3 +209,13 @@ def test_flat_cost_warns(case):
     with pytest.warns(FlatCostWarning, match="equals the baseline cost"):
         r = tune(still, ("pd_kp",), ((1.0, 50.0),), **KW)
     assert r.cost == r.baseline_cost == 0.0
+
+
+def test_auto_step_budget_is_five_times_the_baseline_attempts(case):
+    base = flexarm.simulate(case, record="light")
+    r = tune(case, ("kc1", "kc2"), BOUNDS, **KW)
+    assert r.max_steps == max(2000, 5 * (base.stats["steps"] + base.stats["rejected"]))
+    assert r.scenario.max_steps == case.max_steps  # the returned scenario keeps its own budget
+    assert tune(case, ("kc1", "kc2"), BOUNDS, max_steps=None, **KW).max_steps is None
+    with pytest.raises(flexarm.ParameterError, match="`max_steps`"):
+        tune(case, ("kc1", "kc2"), BOUNDS, max_steps="fast", **KW)

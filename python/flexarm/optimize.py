@@ -31,6 +31,7 @@ errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -574,8 +575,22 @@ DEFAULT_WEIGHTS = {
     "diverged_penalty": 1e6,
 }
 
-#: Integrator step budget of each candidate run on the Rust path (see ``tune``).
+#: Step budget of each candidate run when the baseline run fails (see ``tune``).
 DEFAULT_MAX_STEPS = 100_000
+#: ``max_steps="auto"``: each candidate gets this many times the step attempts of the
+#: baseline run (at least ``MIN_AUTO_STEPS``).
+AUTO_BUDGET_FACTOR = 5
+MIN_AUTO_STEPS = 2_000
+
+
+def _auto_budget(scenario, simulate) -> int:
+    """``max_steps="auto"`` of :func:`tune`: AUTO_BUDGET_FACTOR × the baseline run's step
+    attempts (light record), within [MIN_AUTO_STEPS, the scenario's max_steps]."""
+    r = simulate(scenario, record="light")
+    if not r.ok:
+        return min(DEFAULT_MAX_STEPS, scenario.max_steps)
+    attempts = r.stats["steps"] + r.stats["rejected"]
+    return int(min(scenario.max_steps, max(MIN_AUTO_STEPS, AUTO_BUDGET_FACTOR * attempts)))
 
 
 @dataclass(frozen=True)
@@ -587,6 +602,7 @@ class TuneResult:
     cost; ``nfev``: candidate runs; ``nfail``: candidate runs that did not finish ok
     (penalised); ``history``: per iteration (``best_f``, ``spread``, ``centre``,
     ``best_x``, ... as :class:`OptimizeHistory`; ``nfail`` counts failed runs);
+    ``max_steps``: the step budget every candidate ran with (None: the scenario's own);
     ``scenario``: the input scenario with ``gains`` set, ready for
     :func:`flexarm.simulate` (unchanged when a ``controller`` was tuned); ``weights``:
     the cost weights used; ``optimizer``, ``success`` and ``message`` as in
@@ -611,6 +627,7 @@ class TuneResult:
     success: bool = True
     message: str = ""
     controller: Any = None
+    max_steps: Optional[int] = None
 
     def __repr__(self) -> str:
         gains = ", ".join(f"{k}={v:.6g}" for k, v in self.gains.items())
@@ -726,7 +743,7 @@ def tune(
     threads: Optional[int] = None,
     progress: Optional[bool] = None,
     evaluator: Optional[Callable[[list], list]] = None,
-    max_steps: Optional[int] = DEFAULT_MAX_STEPS,
+    max_steps: Any = "auto",
     optimizer: str = "bbbc",
     controller: Any = None,
 ) -> TuneResult:
@@ -755,12 +772,17 @@ def tune(
         (e.g. :func:`flexarm.simulate_many` or a Dask-backed map) evaluates each
         population instead; the costs are computed by :func:`cost`, so both paths give
         identical results for the same seed as long as the runs are the same.
-    max_steps : integrator step budget of every run (default 100 000 step attempts,
-        ~7× what adaptive-case1 needs): chattering high-gain candidates then stop early
-        as "max_steps_exceeded" and are penalised instead of taking millions of steps.
-        None keeps the scenario's own ``max_steps``. The budget is written into every
-        candidate scenario, so all paths see the same runs; the returned ``scenario``
-        keeps the input's budget.
+    max_steps : integrator step budget of every run. "auto" (default): five times the
+        step attempts (accepted + rejected) of the baseline run with the scenario's own
+        gains, at least 2 000 and at most the scenario's ``max_steps`` (adaptive-case1:
+        ≈ 21 000; 100 000 if the baseline run fails). Candidates that chatter (millions
+        of tiny steps) then stop early as "max_steps_exceeded" and are penalised; the
+        budget scales with the scenario, where a fixed one can stop a long scenario's
+        good candidates or let a short one's chatterers run long. On adaptive cases 1
+        and 2 no candidate reaches it (tuned gains identical to a 100 000 budget). An integer
+        sets the budget; None keeps the scenario's own ``max_steps``. The budget is
+        written into every candidate scenario, so all paths see the same runs; the
+        returned ``scenario`` keeps the input's budget.
     optimizer : "bbbc" (default, the paper's Big Bang - Big Crunch), "cma" (CMA-ES,
         ``pip install 'flexarm[cma]'``) or "de" (SciPy's differential evolution,
         ``pip install 'flexarm[de]'``), through :func:`minimize`. "cma" and "de" run
@@ -799,6 +821,10 @@ def tune(
     from .controllers import gains as declared_gains, to_spec
 
     original = _as_scenario(scenario)
+    if isinstance(max_steps, str):
+        if max_steps != "auto":
+            raise ParameterError(f"invalid parameter `max_steps` = {max_steps!r}: \"auto\", a positive integer or None")
+        max_steps = _auto_budget(original, simulate)
     # Every path runs every candidate with the same step budget.
     scen = original if max_steps is None else original.replace(max_steps=int(max_steps))
     factory = controller if callable(controller) and not hasattr(controller, "output") and not isinstance(controller, dict) \
@@ -922,6 +948,7 @@ def tune(
     finally:
         if bar is not None:
             bar.close()
+    result = dataclasses.replace(result, max_steps=None if max_steps is None else int(max_steps))
     _warn_cost(result)
     return result
 

@@ -36,8 +36,8 @@
 //! **Step budget.** [`tune`] runs every candidate with `base.integrator` as given. Badly
 //! tuned high-gain candidates can chatter on the observer saturation and need millions
 //! of tiny steps; give `base.integrator.max_steps` a budget (the Python front end uses
-//! 100 000 step attempts, ~7× what adaptive case 1 needs) so they end early as
-//! `MaxStepsExceeded` and are penalised like diverged runs.
+//! five times the baseline run's step attempts, ≈ 21 000 on adaptive case 1) so they
+//! end early as `MaxStepsExceeded` and are penalised like diverged runs.
 //!
 //! **Failed runs.** A run that did not reach the end of its grid (`status` not `Ok`)
 //! or whose retained signals contain a non-finite value costs
