@@ -176,7 +176,7 @@ def simulate_scenarios(
 def controller_gains(scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None) -> list[dict[str, Any]]: ...
 def signal_names(scenario: dict[str, Any]) -> list[str]: ...
 def bbbc_minimize(
-    fun: Callable[[_Array], float],
+    fun: Callable[[_Array], Any],
     lower: Sequence[float],
     upper: Sequence[float],
     population: int = 50,
@@ -191,23 +191,7 @@ def bbbc_minimize(
     penalty: float = 1e30,
     shift_epsilon: float = 0.1,
     x0: Optional[Sequence[float]] = None,
-) -> dict[str, Any]: ...
-def bbbc_minimize_batch(
-    batch_fun: Callable[[_Array], ArrayLike],
-    lower: Sequence[float],
-    upper: Sequence[float],
-    population: int = 50,
-    alpha: float = 1.0,
-    max_iterations: int = 200,
-    max_evaluations: Optional[int] = None,
-    crunch: str = "centre",
-    elitism: bool = True,
-    tol: Optional[float] = None,
-    seed: int = 0,
-    callback: Optional[Callable[[dict[str, Any]], Any]] = None,
-    penalty: float = 1e30,
-    shift_epsilon: float = 0.1,
-    x0: Optional[Sequence[float]] = None,
+    vectorized: bool = False,
 ) -> dict[str, Any]: ...
 def tune_scenario(
     scenario: dict[str, Any],

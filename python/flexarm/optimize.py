@@ -381,7 +381,7 @@ def _minimize_bbbc(fun, args, batch, lower, upper, x0, population, iterations, m
             call = _Call(fun, args)
             raw = _core.bbbc_minimize(call, lower, upper, **kw)
         else:
-            raw = _core.bbbc_minimize_batch(batch, lower, upper, **kw)
+            raw = _core.bbbc_minimize(batch, lower, upper, vectorized=True, **kw)
     except KeyboardInterrupt as e:
         p = getattr(e, "partial", None)
         e.partial = _from_core(p) if isinstance(p, dict) and p["iterations"] > 0 else None

@@ -2,7 +2,7 @@
 //!
 //! `bbbc_minimize` calls an arbitrary Python callable once per candidate, serially:
 //! the GIL is released while the core runs and taken again for each evaluation.
-//! `bbbc_minimize_batch` calls it once per iteration with the whole population (a 2-d
+//! With `vectorized=True` it calls it once per iteration with the whole population (a 2-d
 //! float64 array, one candidate per row) and expects one cost per row back, so the
 //! caller can evaluate a population on any executor (a process pool, Dask).
 //! Decisions:
@@ -239,14 +239,19 @@ fn options(
     })
 }
 
-/// Minimise `fun(x: ndarray) -> float` over the box `[lower, upper]` with BB-BC.
+/// Minimise `fun` over the box `[lower, upper]` with BB-BC. `vectorized=False`:
+/// `fun(x: ndarray (d,)) -> float` per candidate. `vectorized=True`: `fun(X: ndarray
+/// (n, d)) -> costs (n,)` once per iteration with the whole population (the last one
+/// may be truncated by `max_evaluations`); costs are taken with
+/// `numpy.asarray(.., float64).ravel()` and a length other than n raises `ShapeError`.
 ///
 /// Returns a dict with `best_x` (ndarray), `best_f`, `evaluations`, `failed`,
 /// `iterations`, `stop_reason` and `history` (see [`history_dict`]).
 #[pyfunction]
 #[pyo3(signature = (
     fun, lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None
+    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None,
+    vectorized=false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn bbbc_minimize<'py>(
@@ -266,42 +271,10 @@ fn bbbc_minimize<'py>(
     penalty: f64,
     shift_epsilon: f64,
     x0: Option<Vec<f64>>,
+    vectorized: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
-    let r = run(py, &fun, false, &lower, &upper, &opts, callback.as_ref())?;
-    result_dict(py, &r)
-}
-
-/// As [`bbbc_minimize`], but `batch_fun(X: ndarray (n, d)) -> costs (n,)` is called
-/// once per iteration with the whole population (the last one may be truncated by
-/// `max_evaluations`). Costs are taken with `numpy.asarray(.., float64).ravel()`;
-/// a length other than n raises `ShapeError`.
-#[pyfunction]
-#[pyo3(signature = (
-    batch_fun, lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None
-))]
-#[allow(clippy::too_many_arguments)]
-fn bbbc_minimize_batch<'py>(
-    py: Python<'py>,
-    batch_fun: Py<PyAny>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    population: usize,
-    alpha: f64,
-    max_iterations: usize,
-    max_evaluations: Option<usize>,
-    crunch: &str,
-    elitism: bool,
-    tol: Option<f64>,
-    seed: u64,
-    callback: Option<Py<PyAny>>,
-    penalty: f64,
-    shift_epsilon: f64,
-    x0: Option<Vec<f64>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
-    let r = run(py, &batch_fun, true, &lower, &upper, &opts, callback.as_ref())?;
+    let r = run(py, &fun, vectorized, &lower, &upper, &opts, callback.as_ref())?;
     result_dict(py, &r)
 }
 
@@ -387,6 +360,5 @@ impl PyBbbcState {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyBbbcState>()?;
     m.add_function(wrap_pyfunction!(bbbc_minimize, m)?)?;
-    m.add_function(wrap_pyfunction!(bbbc_minimize_batch, m)?)?;
     Ok(())
 }
