@@ -147,20 +147,102 @@ fn pairs_at(r: &ClosedLoopResult, t: f64) -> String {
     }
 }
 
-/// Identifiability: a (σ, 10σ) SIM model (g = 50, F poles −2…−5, K_s = 40, γ = 20,
-/// W = I), with and without a 10σ harmonic in ρ.
+/// Time after `t_from` from which pair `pair` (0 lower, 1 upper) of joint `joint` stays
+/// within 5 % of h·σ(t) (interpolated entry time, like `adaptation_time`).
+fn t5_pair(r: &ClosedLoopResult, joint: usize, pair: usize, h: f64, t_from: f64) -> Option<f64> {
+    let first = r.t.iter().position(|&t| t >= t_from)?;
+    let dev = |i: usize| {
+        let k = first + i;
+        (r.adapted_frequency[4 * k + 2 * joint + pair] / (h * r.sigma[k]) - 1.0).abs()
+    };
+    let te = flexarm_core::metrics::entry_time(&r.t[first..], dev, 0.05);
+    te.is_finite().then(|| (te - t_from).max(0.0))
+}
+
+/// Slowest averaged rate (1/s) of a (σ, 10σ) design at σ = 2 for ρ with harmonic a.
+fn slowest_rate(c: &SimController, a: f64) -> f64 {
+    let r = 2f64.sqrt() * PI / 20.0;
+    c.internal_model.averaged_rates(&[(2.0, r), (20.0, a * r)])[0]
+}
+
+/// |P_F(j20)| / |P_F(j2)|: how much less the 10σ part of u reaches ζ than the σ part.
+fn pf_ratio(c: &SimController) -> f64 {
+    let pf = |w: f64| c.internal_model.params().poles().iter().map(|p| (nalgebra::Complex::new(0.0, w) - p).norm()).product::<f64>();
+    pf(20.0) / pf(2.0)
+}
+
+/// Identifiability: (σ, 10σ) SIM models with and without a 10σ harmonic in ρ: the
+/// earlier design (g = 50, F poles −2…−5, K_s = 40, γ = 20, W = I) and
+/// `SimController::design_harmonic`.
 fn identifiability() {
     let mut p = SimParams::new(&[1.0, 10.0], &[[-2.0, 0.0], [-3.0, 0.0], [-4.0, 0.0], [-5.0, 0.0]]).unwrap();
     p.k_s = 40.0;
     p.gamma = 20.0;
-    let c = SimController::new(HighGainObserver { g: 50.0, ..Default::default() }, SimInternalModel::new(p).unwrap()).unwrap();
-    println!("\n## Identifiability: (σ, 10σ) SIM model, σ 1 → 2 at 7 s, 60 s\n");
-    println!("| disturbance | status | pairs at 7 s, joint 1 / 2 | pairs at 30 s | pairs at 60 s | max\\|e\\| [50, 60] | linear check |\n|---|---|---|---|---|---|---|");
-    for a in [0.0, 0.5] {
-        let k = Case { harmonic: a, ..case([1.0, 2.0], 60.0) };
-        let (r, _) = run(&k, sim(c));
-        println!("| w + {a}·r·T_10(w/r) | {} | {} | {} | {} | {:.2e} | {} |", r.status.as_str(), pairs_at(&r, 7.0), pairs_at(&r, 30.0), pairs_at(&r, 60.0), max_err(&r, 50.0, 60.0), stab(&r));
+    let old = SimController::new(HighGainObserver { g: 50.0, ..Default::default() }, SimInternalModel::new(p).unwrap()).unwrap();
+    let new = SimController::design_harmonic();
+    let at_g = |g: f64| SimController { observer: HighGainObserver { g, ..new.observer }, ..new };
+    let w_i = {
+        let mut q = *new.internal_model.params();
+        q.weights = [1.0; 8];
+        SimController { internal_model: SimInternalModel::new(q).unwrap(), ..new }
+    };
+    let old_f = {
+        let mut q = *old.internal_model.params();
+        q.mu = 1e-12;
+        q.weights[..4].copy_from_slice(&[1.0, 3.4e-3, 6.2e-2, 1.4e-4]);
+        q.gamma = 4.0 * q.k_s;
+        SimController { internal_model: SimInternalModel::new(q).unwrap(), ..old }
+    };
+    println!("\n## Identifiability: (σ, 10σ) SIM models, σ 1 → 2 at 7 s\n");
+    println!("Linear analysis at σ = 2, ρ with a 10σ harmonic of relative amplitude a = 0.5 (`SimInternalModel::averaged_rates`; γ/K_s bounds the sum of the four rates):\n");
+    println!("| design | \\|P_F(j20)/P_F(j2)\\| | γ/K_s | slowest averaged rate (1/s) | linear check along σ 1 → 2 |\n|---|---|---|---|---|");
+    for (name, c) in [
+        ("earlier: g = 50, F −2…−5, K_s = 40, γ = 20, W = I", old),
+        ("earlier F, best diagonal W, γ = 4 K_s, μ = 1e-12", old_f),
+        ("`design_harmonic`: g = 100, F −5, −8, −10, −12, K_s = 80, k = 2, γ = 320, W = diag(1, 0.1, 0.025, 5e-5)", new),
+        ("`design_harmonic` with W = I", w_i),
+        ("`design_harmonic` behind g = 50", at_g(50.0)),
+        ("`design_harmonic` behind g = 70", at_g(70.0)),
+    ] {
+        let p = c.internal_model.params();
+        let s = c.linear_stability(&[1.0, 2.0]);
+        let chk = format!("{} (max Re {:.3} at σ = {:.3})", if s.stable() { "stable" } else { "UNSTABLE" }, s.max_real_part, s.worst_sigma);
+        println!("| {name} | {:.0} | {:.1} | {:.3e} | {chk} |", pf_ratio(&c), p.gamma / p.k_s, slowest_rate(&c, 0.5));
     }
+    println!("\nRuns on the full arm (t5: time after the 7 s switch from which the pair stays within 5 % of σ = 2 resp. 10σ = 20):\n");
+    println!("| design, disturbance | status | t5 lower pair, joint 1 / 2 (s) | t5 upper pair, joint 1 / 2 (s) | pairs at 10 s, joint 1 / 2 | pairs at t_f | max\\|e\\| last 5 s (rad) | wall (s) |\n|---|---|---|---|---|---|---|---|");
+    let runs: Vec<(String, SimController, f64, f64)> = vec![
+        ("earlier, a = 0.5, t_f = 60".into(), old, 0.5, 60.0),
+        ("earlier, a = 0 (single sinusoid), t_f = 60".into(), old, 0.0, 60.0),
+        ("`design_harmonic`, a = 0.5, t_f = 30".into(), new, 0.5, 30.0),
+        ("`design_harmonic`, a = 0.25, t_f = 30".into(), new, 0.25, 30.0),
+        ("`design_harmonic`, a = 1, t_f = 30".into(), new, 1.0, 30.0),
+        ("`design_harmonic`, a = 0 (single sinusoid), t_f = 30".into(), new, 0.0, 30.0),
+    ];
+    for (name, c, a, t_f) in runs {
+        let k = Case { harmonic: a, ..case([1.0, 2.0], t_f) };
+        let (r, w) = run(&k, sim(c));
+        let t5 = |j, pr, h| fmt_t(t5_pair(&r, j, pr, h, 7.0));
+        println!(
+            "| {name} | {} | {} / {} | {} / {} | {} | {} | {:.2e} | {w:.2} |",
+            r.status.as_str(),
+            t5(0, 0, 1.0),
+            t5(1, 0, 1.0),
+            t5(0, 1, 10.0),
+            t5(1, 1, 10.0),
+            pairs_at(&r, 10.0),
+            pairs_at(&r, t_f),
+            max_err(&r, t_f - 5.0, t_f)
+        );
+    }
+    let k = Case { harmonic: 0.5, ..case([1.0, 2.0], 30.0) };
+    let (r0, _) = run(&k, no_im(&new));
+    let (r1, _) = run(&k, sim(new));
+    println!(
+        "\n`design_harmonic`, a = 0.5: max|e| over [25, 30] s = {:.2e} rad; the same loop without internal model {:.2e} rad",
+        max_err(&r1, 25.0, 30.0),
+        max_err(&r0, 25.0, 30.0)
+    );
 }
 
 fn main() {

@@ -24,15 +24,17 @@ use flexarm_core::integrate::{integrate, IntegratorOptions, OdeSystem, Status};
 use flexarm_core::model::ArmModel;
 use flexarm_core::params::ArmParams;
 use flexarm_core::simulate::ValidityEnvelope;
-use nalgebra::{Complex, Matrix2, Vector2};
+use nalgebra::{Complex, Matrix2, Matrix4, Vector2, Vector4};
 
 const A0: f64 = PI / 20.0;
 
 /// The exactly linearised loop of both joints: x = [e1, e2, ė1, ė2, controller, w1, w2],
 /// (1 + ka) ë = u + w, the controller's own state equations, ẇ = S(σ)w. Events: index 0
-/// switches adaptation on, index 1 switches σ to `sigma_after`.
+/// switches adaptation on, index 1 switches σ to `sigma_after`. `exo` gives ρ(w) (its
+/// harmonic; its σ schedule is not used).
 struct LinearLoop {
     ctrl: SimController,
+    exo: Exosystem,
     sigma: f64,
     sigma_after: f64,
     adapting: bool,
@@ -51,12 +53,13 @@ impl OdeSystem for LinearLoop {
     fn rhs(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) {
         let nc = self.nc();
         let (xc, w) = (&x[4..4 + nc], [x[4 + nc], x[5 + nc]]);
+        let rho = self.exo.disturbance(w);
         let u = self.ctrl.known_part(xc, [0.0; 2]);
         let ka = self.ctrl.accel_coeff();
         dx[0] = x[2];
         dx[1] = x[3];
-        dx[2] = (u[0] + w[0]) / (1.0 + ka);
-        dx[3] = (u[1] + w[1]) / (1.0 + ka);
+        dx[2] = (u[0] + rho[0]) / (1.0 + ka);
+        dx[3] = (u[1] + rho[1]) / (1.0 + ka);
         self.ctrl.rhs(xc, [x[0], x[1]], self.adapting, &mut dx[4..4 + nc]);
         dx[4 + nc] = self.sigma * w[1];
         dx[5 + nc] = -self.sigma * w[0];
@@ -72,11 +75,12 @@ impl OdeSystem for LinearLoop {
     }
 }
 
-/// Runs the linear loop from rest (e = 0, observer at 0, w(0) = (A0, −A0)); records
-/// the controller states at `t_out`.
-fn run_linear(ctrl: SimController, sigma: [f64; 2], t_switch: f64, t_out: &[f64]) -> Vec<Vec<f64>> {
+/// Runs the linear loop from rest (e = 0, observer at 0, w(0) = (A0, −A0)) with a 10σ
+/// harmonic of relative amplitude `harmonic` in ρ; records the controller states at `t_out`.
+fn run_linear(ctrl: SimController, sigma: [f64; 2], t_switch: f64, harmonic: f64, t_out: &[f64]) -> Vec<Vec<f64>> {
     let t_adapt = ctrl.internal_model.params().t_adapt;
-    let mut sys = LinearLoop { ctrl, sigma: sigma[0], sigma_after: sigma[1], adapting: false };
+    let exo = Exosystem::default().with_harmonic(10, harmonic).unwrap();
+    let mut sys = LinearLoop { ctrl, exo, sigma: sigma[0], sigma_after: sigma[1], adapting: false };
     let nc = sys.nc();
     let mut x0 = vec![0.0; 4 + nc + 2];
     x0[4 + nc] = A0;
@@ -149,7 +153,7 @@ fn four_dimensional_model_converges_to_the_analytic_fixed_point() {
     assert!((f_star[0] - 2.0).abs() < 1e-9, "{f_star:?}");
     assert!((f_star[1] - 5.407).abs() < 1e-3, "{f_star:?}");
     assert!(c.linear_stability(&[2.0]).stable());
-    let rec = run_linear(c, [2.0, 2.0], 1e9, &[0.0, 200.0]);
+    let rec = run_linear(c, [2.0, 2.0], 1e9, 0.0, &[0.0, 200.0]);
     let dist0: f64 = c.internal_model.psi0().iter().zip(&star).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
     for j in 0..2 {
         let p = psi(&c, &rec[1], j);
@@ -191,7 +195,7 @@ fn adaptation_rate_matches_the_linear_averaging_estimate() {
     let rate = p.gamma / p.k_s * q / (2.0 * (p.mu + q));
     let star = c.internal_model.psi_for(sigma);
     let (t1, t2) = (12.0, 12.0 + 13.0 * PI / sigma);
-    let rec = run_linear(c, [sigma, sigma], 1e9, &[0.0, t1, t2]);
+    let rec = run_linear(c, [sigma, sigma], 1e9, 0.0, &[0.0, t1, t2]);
     for j in 0..2 {
         let dist = |x: &[f64]| psi(&c, x, j).iter().zip(&star).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
         let measured = (dist(&rec[1]) / dist(&rec[2])).ln() / (t2 - t1);
@@ -228,7 +232,7 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);
     assert!(r.stability.unwrap().stable());
-    let lin = run_linear(c, [1.0, 2.0], 7.0, &t_out);
+    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.0, &t_out);
     let mut worst = 0.0f64;
     for (i, xc) in lin.iter().enumerate() {
         let mut f = [0.0; 2];
@@ -242,5 +246,85 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
         let f = r.adapted_frequency[4 * 120 + 2 * j];
         assert!((f - 2.0).abs() < 0.01, "joint {j}: f(12 s) = {f}");
         assert!(r.adaptation_time(j, 7.0, 0.05).is_some_and(|t| t < 3.0), "joint {j}");
+    }
+}
+
+/// Two frequencies in ρ (σ and a 10σ harmonic, a = 0.5) and the (σ, 10σ) identifiability
+/// design with γ/4 (rates ≤ 0.46 s⁻¹ ≪ σ, so that averaging holds), σ 1 → 2 at 7 s, on
+/// the exactly linearised loop:
+///
+/// * the fixed point is the Ψ* with P_{F+GΨ*}(jσ) = P_{F+GΨ*}(j10σ) = 0 (four real linear
+///   equations, solved here): both pairs are identifiable and Ψ̂ ends there;
+/// * the rate of the slowest direction is the smallest eigenvalue of
+///   (γ/K_s) W^{1/2}⟨ζ_ss ζ_ssᵀ/(μ + ζ_ssᵀWζ_ss)⟩W^{1/2} (near the fixed point the loop passes
+///   Ψ̃ζ to s as Ψ̃ζ/K_s at both frequencies), with ζ_ss the filter of u_ss = −ρ by
+///   (sI − F)⁻¹G and the average over one period 2π/σ by quadrature here; measured from
+///   the decay of |Ψ̂ − Ψ*| late in the run.
+#[test]
+fn four_dimensional_model_identifies_both_frequencies_of_a_two_harmonic_input() {
+    let (sigma, a) = (2.0, 0.5);
+    let mut c = SimController::design_harmonic();
+    let mut p = *c.internal_model.params();
+    p.gamma /= 4.0;
+    c.internal_model = SimInternalModel::new(p).unwrap();
+    let im = &c.internal_model;
+    let f = im.f_row();
+    // Ψ*: Σ_k (f_k + Ψ_k)(jω)^k = (jω)^4 for ω = σ, 10σ (real and imaginary parts)
+    let mut m = Matrix4::zeros();
+    let mut rhs = Vector4::zeros();
+    for (i, om) in [sigma, 10.0 * sigma].into_iter().enumerate() {
+        let lam = Complex::new(0.0, om);
+        for k in 0..4 {
+            m[(2 * i, k)] = lam.powi(k as i32).re;
+            m[(2 * i + 1, k)] = lam.powi(k as i32).im;
+        }
+        let r = lam.powi(4) - (0..4).map(|k| f[k] * lam.powi(k as i32)).sum::<Complex<f64>>();
+        rhs[2 * i] = r.re;
+        rhs[2 * i + 1] = r.im;
+    }
+    let star = m.lu().solve(&rhs).unwrap();
+    // the slowest averaged rate on the steady-state orbit
+    let r0 = 2f64.sqrt() * A0;
+    let pf = |om: f64| char_poly(f, Complex::new(0.0, om));
+    let n_q = 4000;
+    let sw: Vec<f64> = (0..4).map(|k| p.weights[k].sqrt()).collect();
+    let mut q = Matrix4::<f64>::zeros();
+    for i in 0..n_q {
+        let th = 2.0 * PI * i as f64 / n_q as f64;
+        // u_ss = −ρ = −r0 (cos θ + a cos 10θ); ζ_ss,k = Re Σ U (jω)^k e^{jωt}/P_F(jω)
+        let z: Vec<f64> = (0..4)
+            .map(|k| {
+                [(sigma, 1.0, 1.0), (10.0 * sigma, a, 10.0)]
+                    .iter()
+                    .map(|&(om, amp, h)| {
+                        let lam = Complex::new(0.0, om);
+                        (-r0 * amp * lam.powi(k) * Complex::from_polar(1.0, h * th) / pf(om)).re
+                    })
+                    .sum()
+            })
+            .collect();
+        let nz = p.mu + (0..4).map(|k| p.weights[k] * z[k] * z[k]).sum::<f64>();
+        for r in 0..4 {
+            for s in 0..4 {
+                q[(r, s)] += sw[r] * z[r] * z[s] * sw[s] / nz / n_q as f64;
+            }
+        }
+    }
+    let rate = (q * (p.gamma / p.k_s)).symmetric_eigen().eigenvalues.min();
+    // Rate measured over 10 periods 2π/σ, from when |Ψ̂ − Ψ*| is ~1e-3 of its start to
+    // ~3e-6; the fixed point at 130 s (~1e-9 of the start, above the integration floor).
+    let (t1, t2) = (50.0, 50.0 + 20.0 * PI / sigma);
+    let rec = run_linear(c, [1.0, sigma], 7.0, a, &[0.0, t1, t2, 130.0]);
+    assert!(c.linear_stability(&[1.0, sigma]).stable());
+    for j in 0..2 {
+        let dist = |x: &[f64]| psi(&c, x, j).iter().zip(star.iter()).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let mut fr = [0.0; 2];
+        let dpsi: Vec<f64> = psi(&c, &rec[3], j).iter().zip(im.psi0()).map(|(a, b)| a - b).collect();
+        im.adapted_frequencies_into(&dpsi, &mut fr);
+        assert!((fr[0] / sigma - 1.0).abs() < 1e-8 && (fr[1] / (10.0 * sigma) - 1.0).abs() < 1e-8, "joint {j}: {fr:?}");
+        let rel = dist(&rec[3]) / star.norm();
+        assert!(rel < 1e-9, "joint {j}: |Ψ̂ − Ψ*|/|Ψ*| = {rel:e}");
+        let measured = (dist(&rec[1]) / dist(&rec[2])).ln() / (t2 - t1);
+        assert!((measured / rate - 1.0).abs() < 0.05, "joint {j}: measured {measured:.4} vs predicted {rate:.4} s⁻¹");
     }
 }

@@ -385,6 +385,41 @@ impl SimInternalModel {
         phi_row(sigma, self.params.harmonics()).iter().zip(self.f_row()).map(|(p, f)| p - f).collect()
     }
 
+    /// Linear averaging estimate of the adaptation rates (1/s, ascending, d of them) near
+    /// the fixed point, for the steady-state input u_ss = Σ_k U_k cos(ω_k t + φ_k) given
+    /// as `inputs` = [(ω_k, |U_k|)] (distinct ω_k > 0; with exact feedback linearisation
+    /// u_ss = −ρ(w)).
+    ///
+    /// At a Ψ̂ whose F + GΨ̂ has the roots ±jω_k the loop passes an input perturbation
+    /// Ψ̃ζ to s through T(jω_k) = 1/K_s exactly, so with ζ ≈ ζ_ss the averaged gradient is
+    /// dΨ̃ᵀ/dt = −(γ/K_s) W R Ψ̃ᵀ / N, with the orbit average
+    /// R = ⟨ζ_ss ζ_ssᵀ⟩ = ½ Σ_k |U_k|²/|P_F(jω_k)|² Re(v̄_k v_kᵀ), v_k = (1, jω_k, …, (jω_k)^{d−1}),
+    /// and N = μ + tr(W R) (normalised; the ratio of averages) or μ (plain). The rates are
+    /// the eigenvalues of (γ/(K_s N)) W^{1/2} R W^{1/2}: a direction that the input does not
+    /// excite (fewer frequencies than d/2, or a ζ component |P_F| attenuates) has rate ≈ 0
+    /// and is not identifiable in practice.
+    pub fn averaged_rates(&self, inputs: &[(f64, f64)]) -> Vec<f64> {
+        let (p, d) = (&self.params, self.dim());
+        let mut r = DMatrix::<f64>::zeros(d, d);
+        for &(omega, amp) in inputs {
+            let lam = Complex::new(0.0, omega);
+            let v: Vec<Complex<f64>> = (0..d).map(|k| lam.powi(k as i32)).collect();
+            let pf = v.iter().zip(self.f_row()).fold(lam.powi(d as i32), |acc, (vk, a)| acc - vk * *a);
+            let c = 0.5 * amp * amp / pf.norm_sqr();
+            for i in 0..d {
+                for j in 0..d {
+                    r[(i, j)] += c * (v[i].conj() * v[j]).re;
+                }
+            }
+        }
+        let sw: Vec<f64> = p.weights[..d].iter().map(|w| w.sqrt()).collect();
+        let m = DMatrix::from_fn(d, d, |i, j| sw[i] * r[(i, j)] * sw[j]);
+        let n = p.mu + if p.normalised { m.trace() } else { 0.0 };
+        let mut ev: Vec<f64> = (m * (p.gamma / (p.k_s * n))).symmetric_eigen().eigenvalues.iter().copied().collect();
+        ev.sort_by(|a, b| a.total_cmp(b));
+        ev
+    }
+
     /// Per-state absolute-tolerance scales `[ζ…, ΔΨ̂…]`.
     pub fn tolerance_scale(&self, out: &mut [f64]) {
         let d = self.dim();
@@ -545,6 +580,25 @@ impl SimController {
         Self::default_with(10.0, p)
     }
 
+    /// The identifiability design (σ 1 → 2, disturbance with a 10σ harmonic of relative
+    /// amplitude 0.5): a (σ, 10σ) model, harmonics [1, 10], σ0 = 1, g = 100, F poles
+    /// −5, −8, −10, −12, K_s = 80, k = 2, γ = 320, W = diag(1, 0.1, 0.025, 5e-5),
+    /// μ = 1e-12. Why: the ζ content at 10σ is the input's divided by |P_F(j10σ)|, so F
+    /// poles near 10σ keep |P_F(j20)/P_F(j2)| at 42 (−2…−5: 700), and W balances the
+    /// averaged gradient so its slowest rate ([`SimInternalModel::averaged_rates`]) is
+    /// 0.48 s⁻¹ of the 4 γ/K_s = 4 (W = I, −2…−5: 2e-5 s⁻¹); a loop that holds a 20 rad/s
+    /// internal model needs crossover above 20 rad/s, so g = 100 (at g = 50 the linear
+    /// check is unstable).
+    pub fn design_harmonic() -> Self {
+        let mut p = SimParams::new(&[1.0, 10.0], &[[-5.0, 0.0], [-8.0, 0.0], [-10.0, 0.0], [-12.0, 0.0]]).expect("valid");
+        p.k = 2.0;
+        p.k_s = 80.0;
+        p.gamma = 320.0;
+        p.mu = 1e-12;
+        p.weights[..4].copy_from_slice(&[1.0, 0.1, 0.025, 5e-5]);
+        Self::default_with(100.0, p)
+    }
+
     fn default_with(g: f64, p: SimParams) -> Self {
         let observer = HighGainObserver { g, ..Default::default() };
         Self::new(observer, SimInternalModel::new(p).expect("valid design")).expect("valid design")
@@ -612,6 +666,27 @@ mod tests {
         n.rhs(&x, th, true, &mut dx);
         let q = 0.01 + 0.01 + 3.0 * 0.04;
         assert!((dx[2] + 2.0 * 0.3 * 0.1 / q).abs() < 1e-14);
+    }
+
+    /// One frequency with W = diag(σ², 1): ζ_ssᵀWζ_ss is constant on the orbit, R W has
+    /// the double eigenvalue a²σ²/2 (a = |U|/|P_F(jσ)|), so both rates are
+    /// (γ/K_s) a²σ²/(2(μ + a²σ²)); a second frequency that the input lacks leaves two
+    /// rates at 0.
+    #[test]
+    fn averaged_rates_match_the_single_sinusoid_closed_form() {
+        let (sigma, amp) = (2.0, 0.3);
+        let mut p = SimParams { gamma: 7.0, mu: 1e-4, ..SimParams::default() };
+        p.weights[0] = sigma * sigma;
+        let im = SimInternalModel::new(p).unwrap();
+        let a2 = amp * amp / ((9.0 + sigma * sigma) * (16.0 + sigma * sigma)); // |P_F(jσ)|², poles −3, −4
+        let q = a2 * sigma * sigma;
+        let want = p.gamma / p.k_s * q / (2.0 * (p.mu + q));
+        for r in im.averaged_rates(&[(sigma, amp)]) {
+            assert!((r / want - 1.0).abs() < 1e-12, "{r} vs {want}");
+        }
+        let two = SimInternalModel::new(SimParams::new(&[1.0, 10.0], &[[-1.0, 0.0], [-2.0, 0.0], [-3.0, 0.0], [-4.0, 0.0]]).unwrap()).unwrap();
+        let r = two.averaged_rates(&[(sigma, amp)]);
+        assert!(r[0].abs() < 1e-12 * r[3] && r[1].abs() < 1e-12 * r[3] && r[2] > 0.0, "{r:?}");
     }
 
     #[test]
