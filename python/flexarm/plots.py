@@ -95,8 +95,9 @@ def event_times(result) -> list:
     if s.disturbance.kind == "exosystem":
         for tt, sv in zip(s.disturbance.sigma_times, s.disturbance.sigma_values[1:]):
             ev.append((float(tt), "sigma", f"σ → {sv:g}"))
-    if s.controller.kind == "adaptive":
-        ev.append((float(s.controller.internal_model.t_adapt), "adapt", "adaptation on"))
+    if s.controller.kind in ("adaptive", "sim"):
+        im = s.controller.sim if s.controller.kind == "sim" else s.controller.internal_model
+        ev.append((float(im.t_adapt), "adapt", "adaptation on"))
     return sorted(e for e in ev if t0 <= e[0] <= t1)
 
 
@@ -289,11 +290,18 @@ def flexible_coordinates(result, title: Optional[str] = None, model=None, ax=Non
 
 def adapted_frequency(result, title: Optional[str] = None, ax=None):
     """Frequencies of the internal model F + GΨ̂(t) (lower pair vs σ(t), upper pair vs
-    10σ(t), the structure Φ(σ) of Table II) for both joints. Two panels."""
+    10σ(t), the structure Φ(σ) of Table II) for both joints. Two panels; a one-frequency
+    SIM model has no upper pair (its panel says so)."""
     fig, axes, own = _axes(ax, 7.0, 5.0, nrows=2, sharex=True)
     af = result.adapted_frequency
+    ctrl = result.scenario.controller
+    one = ctrl.kind == "sim" and len(ctrl.sim.harmonics) == 1  # a single pair: nothing above it
     for k, (lab, mult) in enumerate((("low", 1.0), ("high", 10.0))):
         ax = axes[k, 0]
+        if one and k == 1:
+            ax.text(0.5, 0.5, "one-frequency internal model: no upper pair", transform=ax.transAxes, ha="center")
+            ax.set_ylabel(f"{lab} frequency [rad/s]")
+            continue
         if af is not None:
             ax.plot(result.t, af[:, k], lw=1.3, label=f"joint 1 ({lab})")
             ax.plot(result.t, af[:, 2 + k], lw=1.3, ls="--", label=f"joint 2 ({lab})")

@@ -49,9 +49,9 @@ PAPER_NEGLECTED = (344.0, 245.0)
 #: Budgets of the two modes. ``tune_bounds`` is the BB-BC box for (Kc1, Kc2).
 BUDGETS = {
     "full": dict(population=20, iterations=15, sweep_n=20, basin_n=13, anim_every=100, study_t=60.0,
-                 tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                 harmonic_t=30.0, tune_bounds=((1.0, 150.0), (0.1, 40.0))),
     "quick": dict(population=4, iterations=2, sweep_n=6, basin_n=5, anim_every=None, anim_frames=6,
-                  study_t=20.0, tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                  study_t=20.0, harmonic_t=15.0, tune_bounds=((1.0, 150.0), (0.1, 40.0))),
 }
 
 #: The paper's figures: file → (caption, kind, run, joint).
@@ -71,7 +71,7 @@ FIGURES = {
 
 EXTRA_FILES = [
     "flex_nonadaptive.png", "flex_case1.png", "adapted_frequency_case1.png", "adapted_frequency_variant.png",
-    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png",
+    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png", "identifiability_sim_harmonic.png",
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png",
     "spillover.png", "torque_reading.png", "comparison_optimised.png", "animation_case1.gif",
     "animation_frame.png", "REPORT.md", "report.html",
@@ -161,17 +161,23 @@ def _tv(r, t_from=0.5):
     return np.abs(np.diff(r.tau[m], axis=0)).sum(axis=0) / (r.t[m][-1] - r.t[m][0])
 
 
-def _adapt_delay(r, event_value):
-    """Delay after the σ switch until the lower adapted frequency stays within 5 % of σ
-    (per joint; nan = never within the record)."""
+def _t_adapt(s):
+    """Adaptation start of the scenario's structure (``controller.sim`` for the SIM one)."""
+    return s.controller.sim.t_adapt if s.controller.kind == "sim" else s.controller.internal_model.t_adapt
+
+
+def _adapt_delay(r, event_value, pair=0):
+    """Delay after the σ switch until adapted-frequency pair ``pair`` (0: the lower,
+    compared with σ; 1: the upper, compared with 10σ) stays within 5 % (per joint; nan =
+    never within the record)."""
     s = r.scenario
     if r.adapted_frequency is None or r.t.size < 3:
         return np.array([np.nan, np.nan])
-    sched = (s.disturbance.sigma_times, s.disturbance.sigma_values)
-    at = an.adaptation_time(r.t, r.adapted_frequency[:, [0, 2]], sched, tol=0.05,
-                            t_adapt=s.controller.internal_model.t_adapt)
+    mult = 10.0 if pair else 1.0
+    sched = (s.disturbance.sigma_times, [mult * v for v in s.disturbance.sigma_values])
+    at = an.adaptation_time(r.t, r.adapted_frequency[:, [pair, 2 + pair]], sched, tol=0.05, t_adapt=_t_adapt(s))
     for k, sv in enumerate(at.sigma):
-        if np.isclose(sv, event_value) and at.events[k] >= s.controller.internal_model.t_adapt:
+        if np.isclose(sv, mult * event_value) and at.events[k] >= _t_adapt(s):
             return at.delays[k]
     return np.array([np.nan, np.nan])
 
@@ -273,6 +279,36 @@ def _claim9(bm) -> dict:
                         f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
                         + (f"; CMA-ES better on {cm[2]}" if cm else ""),
                 envelope="benchmark functions (no arm run)")
+
+
+def _identifiability_text(rh, r0) -> str:
+    """Both pairs of the (σ, 10σ) run (and, with ``r0``, where the upper pair ends without
+    the harmonic)."""
+    lo, hi = _adapt_delay(rh, 2.0, 0), _adapt_delay(rh, 2.0, 1)
+    f = rh.adapted_frequency[-1] if rh.adapted_frequency is not None and rh.t.size else [np.nan] * 4
+    both = bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
+    text = (f"a (σ, 10σ) SIM model (sim-harmonic, {rh.t[-1]:g} s, status {rh.status}) identifies "
+            f"{'both pairs' if both else 'NOT both pairs'}: within 5 % of σ = 2 after {_fmt(lo)} s and of 10σ = 20 "
+            f"after {_fmt(hi)} s (joint 1 / 2, from the switch); pairs at t_end ({_fmt(f[:2], 5)}) / "
+            f"({_fmt(f[2:], 5)}) rad/s; final max|e| {_fmt(_final_err(rh))} rad")
+    if r0 is not None and r0.adapted_frequency is not None and r0.t.size:
+        text += (f". Without the harmonic (a single sinusoid) only the excited pair is identifiable: the upper pair ends "
+                 f"at {_fmt(r0.adapted_frequency[-1, [1, 3]], 4)} rad/s, not 20")
+    return text + " (benchmarks/results/adaptive_sim.md gives the averaging analysis behind the design)."
+
+
+def _identifiability_figure(rh, r0):
+    """Both adapted pairs vs σ and 10σ for the run with the harmonic and without it."""
+    from matplotlib.figure import Figure
+    from . import plots
+
+    fig = Figure(figsize=(11.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
+    plots.adapted_frequency(rh, title=f"{rh.scenario.name}: 10σ harmonic, a = "
+                            f"{rh.scenario.disturbance.harmonic_amplitude:g}", ax=axes[:, 0])
+    plots.adapted_frequency(r0, title="the same model, single sinusoid (a = 0)", ax=axes[:, 1])
+    fig.suptitle("Identifiability of a (σ, 10σ) SIM internal model")
+    return fig
 
 
 # --------------------------------------------------------------------------------------
@@ -489,6 +525,11 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         "sim-g10": S.sim_g10(),
         "sim-large-exo": S.sim_case1().with_values({"name": "sim-case1, w0 = (π/3, −π/3)",
                                                     "disturbance.w0": (math.pi / 3, -math.pi / 3)}),
+        # identifiability: a (σ, 10σ) model with and without the 10σ harmonic in ρ
+        "sim-harmonic": S.sim_harmonic().with_values({"t_end": budget["harmonic_t"]}),
+        "sim-harmonic-a0": S.sim_harmonic().with_values({"name": "sim-harmonic without the harmonic (a = 0)",
+                                                         "t_end": budget["harmonic_t"],
+                                                         "disturbance.harmonic_amplitude": 0.0}),
     }
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
@@ -541,6 +582,8 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         .savefig(out / "adapted_frequency_sim_case1.png", dpi=110)
     plots.adapted_frequency(res["sim-case2"], title="Adapted frequency vs σ – SIM structure, case 2 (g = 100)") \
         .savefig(out / "adapted_frequency_sim_case2.png", dpi=110)
+    _identifiability_figure(res["sim-harmonic"], res["sim-harmonic-a0"]) \
+        .savefig(out / "identifiability_sim_harmonic.png", dpi=110)
     plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}) \
         .savefig(out / "bbbc_convergence.png", dpi=110)
 
@@ -745,7 +788,8 @@ def _claims(c) -> list:
                             f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'} (verdict for the paper's law); "
                             f"SIM structure: {sim1['reading']}",
                     envelope=envnote("case1", "case2", "variant-D", "sim-case1")))
-    out[-1]["measured"] += f"; SIM structure (sim-case1): {sim1['measured']}"
+    out[-1]["measured"] += (f"; SIM structure (sim-case1): {sim1['measured']}; identifiability (sim-harmonic, (σ, 10σ) "
+                            f"model, 10σ harmonic in ρ): {_identifiability_text(res['sim-harmonic'], None)}")
 
     # 5 case 2
     fe2 = _final_err(r2)
@@ -1020,6 +1064,9 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
         f"{_fmt(_final_err(rs2))} / {_fmt(_final_err(rsg))} rad.")
     R.img("adapted_frequency_sim_case1.png", "Adapted frequency vs σ(t), SIM structure, case 1")
     R.img("adapted_frequency_sim_case2.png", "Adapted frequency vs σ(t), SIM structure, case 2")
+    R.p(_identifiability_text(res["sim-harmonic"], res["sim-harmonic-a0"]))
+    R.img("identifiability_sim_harmonic.png", "Identifiability: both adapted frequency pairs of a (σ, 10σ) SIM model "
+          "vs σ(t) and 10σ(t), with (left) and without (right) the 10σ harmonic in the disturbance")
     R.h(3, "Comparison the paper makes: non-optimised vs optimised")
     R.img("comparison_optimised.png", "Control on Θ2: the non-adaptive 800/60 loop vs the BB-BC-tuned adaptive loops")
     R.h(3, "Payload robustness sweep")

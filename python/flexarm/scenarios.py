@@ -56,6 +56,7 @@ __all__ = [
     "sim_case1",
     "sim_case2",
     "sim_g10",
+    "sim_harmonic",
     "SCENARIOS",
     "get",
 ]
@@ -573,6 +574,22 @@ def sim_g10() -> Scenario:
                                                      sim=Sim(f_poles=[(-0.5, 1.0)], gamma=30.0)))
 
 
+def sim_harmonic() -> Scenario:
+    """Issue 10, identifiability: σ 1 → 2 at 7 s and a 10σ harmonic of relative amplitude
+    0.5 in ρ, 30 s; a (σ, 10σ) SIM model (``SimController::design_harmonic``): observer
+    g = 100, harmonics [1, 10], F poles −5, −8, −10, −12, K_s = 80, k = 2, γ = 320,
+    W = diag(1, 0.1, 0.025, 5e-5), μ = 1e-12. Both pairs converge, to σ and 10σ
+    (benchmarks/results/adaptive_sim.md).
+    """
+    s = sim_case1()
+    return s.replace(name="sim-harmonic", t_end=30.0,
+                     controller=s.controller.replace(
+                         observer=Observer(g=100.0),
+                         sim=Sim(harmonics=[1.0, 10.0], f_poles=[(-5.0, 0.0), (-8.0, 0.0), (-10.0, 0.0), (-12.0, 0.0)],
+                                 k=2.0, k_s=80.0, gamma=320.0, mu=1e-12, weights=[1.0, 0.1, 0.025, 5e-5])),
+                     disturbance=s.disturbance.replace(harmonic_order=10, harmonic_amplitude=0.5))
+
+
 SCENARIOS = {
     "nonadaptive": nonadaptive,
     "nonadaptive-smooth": nonadaptive_smooth,
@@ -582,6 +599,7 @@ SCENARIOS = {
     "sim-case1": sim_case1,
     "sim-case2": sim_case2,
     "sim-g10": sim_g10,
+    "sim-harmonic": sim_harmonic,
 }
 
 

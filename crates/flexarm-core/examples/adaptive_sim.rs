@@ -1,5 +1,6 @@
 //! Benchmark of the adaptive internal models (issue 10): the SIM designs of case 1,
-//! case 2 and the g = 10 variant, the paper's literal law, and robustness variants.
+//! case 2 and the g = 10 variant, the paper's literal law, robustness variants and the
+//! identifiability of (σ, 10σ) models (averaged rates, both pairs with a 10σ harmonic).
 //! Prints the markdown tables of `benchmarks/results/adaptive_sim.md`.
 //!
 //!     cargo run --release -p flexarm-core --example adaptive_sim
