@@ -209,3 +209,29 @@ def test_flat_cost_warns(case):
     with pytest.warns(FlatCostWarning, match="equals the baseline cost"):
         r = tune(still, ("pd_kp",), ((1.0, 50.0),), **KW)
     assert r.cost == r.baseline_cost == 0.0
+
+
+def test_tune_sim_f_poles_with_the_adaptation_time_in_the_cost():
+    """The SIM F-pole gains ``f_re{i}``/``f_im{i}`` are ``controller.sim.f_poles[i]``: the
+    declared values are the scenario's poles; the Rust path (the core's ``with_gains``)
+    and the evaluator path (the scenario fields set in Python) are two implementations
+    of that mapping and give the same tuning bit for bit; the tuned scenario carries the
+    tuned poles and re-runs to the reported cost; and from a start with a slow pole
+    (−0.5, adaptation time 9.9 s summed over the joints) the tuned design adapts faster."""
+    from flexarm.controllers import gains
+
+    base = flexarm.scenarios.sim_case1().replace(t_end=12.0).with_values(
+        {"controller.sim.f_poles": [(-0.5, 0.0), (-20.0, 0.0)]})
+    declared = {g["name"]: g["value"] for g in gains(base)}
+    assert [declared[n] for n in ("f_re0", "f_im0", "f_re1", "f_im1")] == [-0.5, 0.0, -20.0, 0.0]
+    w = {"adaptation": 1.0}
+    kw = dict(population=4, iterations=2, seed=0, weights=w, progress=False)
+    box = ((-8.0, -0.2), (-30.0, -1.0))
+    tr = tune(base, ("f_re0", "f_re1"), box, **kw)
+    via_fields = tune(base, ("f_re0", "f_re1"), box, evaluator=flexarm.simulate_many, **kw)
+    assert via_fields.gains == tr.gains and via_fields.cost == tr.cost
+    assert tr.scenario.controller.sim.f_poles == [(tr.gains["f_re0"], 0.0), (tr.gains["f_re1"], 0.0)]
+    tuned, start = (cost_terms(flexarm.simulate(s), w) for s in (tr.scenario, base))
+    assert tuned["total"] == pytest.approx(tr.cost, rel=1e-12)
+    assert start["total"] == pytest.approx(tr.baseline_cost, rel=1e-12)
+    assert tuned["adaptation_time"] < start["adaptation_time"]

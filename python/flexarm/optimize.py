@@ -32,6 +32,7 @@ errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
@@ -707,9 +708,26 @@ def _gain_path(kind, name):
     return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
 
 
+#: A SIM F-pole gain: ``f_re{i}`` / ``f_im{i}``, real / imaginary part of pole group i.
+_F_POLE_GAIN = re.compile(r"f_(re|im)(\d+)")
+
+
 def _set_gains(scenario, names, x):
+    """``scenario`` with the declared gains ``names`` set to ``x``; a SIM F-pole gain
+    (``f_re{i}``, ``f_im{i}``) sets that part of ``controller.sim.f_poles[i]``."""
     kind = scenario.controller.kind
-    return scenario.with_values({_gain_path(kind, n): float(v) for n, v in zip(names, x)})
+    values, poles = {}, None
+    for n, v in zip(names, x):
+        m = _F_POLE_GAIN.fullmatch(n) if kind == "sim" else None
+        if m is None:
+            values[_gain_path(kind, n)] = float(v)
+            continue
+        if poles is None:
+            poles = [list(p) for p in scenario.controller.sim.f_poles]
+        poles[int(m.group(2))][m.group(1) == "im"] = float(v)
+    if poles is not None:
+        values["controller.sim.f_poles"] = [tuple(p) for p in poles]
+    return scenario.with_values(values)
 
 
 def tune(
@@ -739,7 +757,10 @@ def tune(
     params : names of gains the controller declares (:func:`flexarm.controllers.gains`),
         case-insensitive: adaptive ``kc1`` [1/s²], ``kc2`` [1/s], ``ka``; nonadaptive
         ``kp`` [1/s²], ``kd`` [1/s], ``ka``; pd ``pd_kp`` [N m/rad], ``pd_kd``
-        [N m s/rad]; sim ``k_s``, ``k``, ``ka``, ``gamma``, ``mu`` (``controller.sim.*``);
+        [N m s/rad]; sim ``k_s``, ``k``, ``ka``, ``gamma``, ``mu`` (``controller.sim.*``)
+        and per F pole group i ``f_re{i}`` [1/s] (< 0: keep its upper bound below 0, F
+        Hurwitz) and ``f_im{i}`` [rad/s] (0: a real pole, > 0: the pair re ± j im) of
+        ``controller.sim.f_poles[i]``;
         a state-space controller ``gain`` and ``D[<output>,<input>]``.
     bounds : (low, high) per name (as :func:`minimize`), inside each gain's declared range.
     population, iterations, alpha, seed, crunch : optimiser options (see
