@@ -287,7 +287,8 @@ def _identifiability_text(rh, r0) -> str:
     lo, hi = _adapt_delay(rh, 2.0, 0), _adapt_delay(rh, 2.0, 1)
     f = rh.adapted_frequency[-1] if rh.adapted_frequency is not None and rh.t.size else [np.nan] * 4
     both = bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
-    text = (f"a (σ, 10σ) SIM model (sim-harmonic, {rh.t[-1]:g} s, status {rh.status}) identifies "
+    short = " – shortened by --quick" if rh.t[-1] < S.sim_harmonic().t_end else ""
+    text = (f"a (σ, 10σ) SIM model (sim-harmonic, {rh.t[-1]:g} s{short}, status {rh.status}) identifies "
             f"{'both pairs' if both else 'NOT both pairs'}: within 5 % of σ = 2 after {_fmt(lo)} s and of 10σ = 20 "
             f"after {_fmt(hi)} s (joint 1 / 2, from the switch); pairs at t_end ({_fmt(f[:2], 5)}) / "
             f"({_fmt(f[2:], 5)}) rad/s; final max|e| {_fmt(_final_err(rh))} rad")

@@ -203,15 +203,12 @@ fn adaptation_rate_matches_the_linear_averaging_estimate() {
     }
 }
 
-/// Case-1 SIM design on the full arm (exact controller model, C_f = 0, quintic, w as
-/// joint acceleration) equals the exactly linearised loop: same adapted frequency at
-/// every sample to integration accuracy, and it converges to σ = 2 after the switch.
-#[test]
-fn full_arm_equals_the_linearised_loop_and_converges() {
-    let c = SimController::design_case1();
+/// `c` on the full arm (exact controller model, C_f = 0, quintic, w as joint
+/// acceleration, σ 1 → 2 at 7 s, a 10σ harmonic of relative amplitude `harmonic`).
+fn full_arm(c: SimController, harmonic: f64, t_out: &[f64]) -> ClosedLoopResult {
     let params = ArmParams { coulomb_friction: 0.0, ..Default::default() };
     let plant = Arc::new(ArmModel::new(params, "paper".parse().unwrap()).unwrap());
-    let t_out: Vec<f64> = (0..=120).map(|i| i as f64 * 0.1).collect();
+    let exo = Exosystem::new([A0, -A0], PiecewiseConstant::new(vec![7.0], vec![1.0, 2.0]).unwrap()).unwrap();
     let cfg = ClosedLoopConfig {
         plant: plant.clone(),
         payload: PiecewiseConstant::constant(plant.params().payload_mass).unwrap(),
@@ -219,9 +216,9 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
         controller: Arc::new(SimAdaptive { ctrl: c, observer_init: ObserverInit::Zero }),
         friction_compensation: true,
         reference: Reference::quintic([0.0; 2], [FRAC_PI_2, -FRAC_PI_2], 1.5).unwrap(),
-        exosystem: Some(Exosystem::new([A0, -A0], PiecewiseConstant::new(vec![7.0], vec![1.0, 2.0]).unwrap()).unwrap()),
+        exosystem: Some(exo.with_harmonic(10, harmonic).unwrap()),
         disturbance_entry: DisturbanceEntry::Acceleration,
-        t_out: t_out.clone(),
+        t_out: t_out.to_vec(),
         q0: None,
         qd0: None,
         integrator: IntegratorOptions { rtol: 1e-10, atol: 1e-12, ..Default::default() },
@@ -232,20 +229,60 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
     let r = simulate_closed_loop(&cfg).unwrap();
     assert_eq!(r.status, Status::Ok);
     assert!(r.stability.unwrap().stable());
-    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.0, &t_out);
+    r
+}
+
+/// Largest |Δf| over samples and pairs between the full arm and the linearised loop.
+fn worst_pair_difference(c: &SimController, r: &ClosedLoopResult, lin: &[Vec<f64>]) -> f64 {
+    let m = c.internal_model.dim() / 2;
     let mut worst = 0.0f64;
     for (i, xc) in lin.iter().enumerate() {
-        let mut f = [0.0; 2];
+        let mut f = vec![0.0; 2 * m];
         c.adapted_frequencies_into(xc, &mut f);
-        for (j, fj) in f.iter().enumerate() {
-            worst = worst.max((fj - r.adapted_frequency[4 * i + 2 * j]).abs());
+        for j in 0..2 {
+            // the result records (lowest, highest) per joint
+            worst = worst.max((f[j * m] - r.adapted_frequency[4 * i + 2 * j]).abs());
+            worst = worst.max((f[j * m + m - 1] - r.adapted_frequency[4 * i + 2 * j + 1]).abs());
         }
     }
+    worst
+}
+
+/// Case-1 SIM design on the full arm (exact controller model, C_f = 0, quintic, w as
+/// joint acceleration) equals the exactly linearised loop: same adapted frequency at
+/// every sample to integration accuracy, and it converges to σ = 2 after the switch.
+#[test]
+fn full_arm_equals_the_linearised_loop_and_converges() {
+    let c = SimController::design_case1();
+    let t_out: Vec<f64> = (0..=120).map(|i| i as f64 * 0.1).collect();
+    let r = full_arm(c, 0.0, &t_out);
+    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.0, &t_out);
+    let worst = worst_pair_difference(&c, &r, &lin);
     assert!(worst < 1e-6, "full arm vs linear loop: max |Δf| = {worst:e}");
     for j in 0..2 {
         let f = r.adapted_frequency[4 * 120 + 2 * j];
         assert!((f - 2.0).abs() < 0.01, "joint {j}: f(12 s) = {f}");
         assert!(r.adaptation_time(j, 7.0, 0.05).is_some_and(|t| t < 3.0), "joint {j}");
+    }
+}
+
+/// The identifiability design on the full arm with the 10σ harmonic (a = 0.5) equals its
+/// exactly linearised loop (both pairs, every sample), and meets the issue's
+/// identifiability requirement: both pairs within 5 % of σ = 2 and 10σ = 20 from 4 s
+/// after the switch on (11 s) to the end (15 s).
+#[test]
+fn harmonic_design_identifies_both_pairs_on_the_full_arm() {
+    let c = SimController::design_harmonic();
+    let t_out: Vec<f64> = (0..=150).map(|i| i as f64 * 0.1).collect();
+    let r = full_arm(c, 0.5, &t_out);
+    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.5, &t_out);
+    let worst = worst_pair_difference(&c, &r, &lin);
+    assert!(worst < 1e-5, "full arm vs linear loop: max |Δf| = {worst:e}");
+    for i in 110..=150 {
+        for j in 0..2 {
+            let (lo, hi) = (r.adapted_frequency[4 * i + 2 * j], r.adapted_frequency[4 * i + 2 * j + 1]);
+            assert!((lo / 2.0 - 1.0).abs() < 0.05 && (hi / 20.0 - 1.0).abs() < 0.05, "joint {j}, t = {}: ({lo}, {hi})", r.t[i]);
+        }
     }
 }
 
