@@ -257,7 +257,7 @@ def test_adaptive_case2_and_large_exo():
 
 def test_registry_and_get():
     assert set(sc.SCENARIOS) == {"nonadaptive", "nonadaptive-smooth", "adaptive-case1",
-                                 "adaptive-case2", "large-exo", "sim-case1", "sim-case2", "sim-g10"}
+                                 "adaptive-case2", "large-exo", "sim-case1", "sim-case2", "sim-g10", "sim-harmonic"}
     for name, factory in sc.SCENARIOS.items():
         s = sc.get(name)
         assert s.name == name and s == factory()

@@ -583,12 +583,13 @@ impl SimController {
     /// The identifiability design (σ 1 → 2, disturbance with a 10σ harmonic of relative
     /// amplitude 0.5): a (σ, 10σ) model, harmonics [1, 10], σ0 = 1, g = 100, F poles
     /// −5, −8, −10, −12, K_s = 80, k = 2, γ = 320, W = diag(1, 0.1, 0.025, 5e-5),
-    /// μ = 1e-12. Why: the ζ content at 10σ is the input's divided by |P_F(j10σ)|, so F
-    /// poles near 10σ keep |P_F(j20)/P_F(j2)| at 42 (−2…−5: 700), and W balances the
-    /// averaged gradient so its slowest rate ([`SimInternalModel::averaged_rates`]) is
-    /// 0.48 s⁻¹ of the 4 γ/K_s = 4 (W = I, −2…−5: 2e-5 s⁻¹); a loop that holds a 20 rad/s
-    /// internal model needs crossover above 20 rad/s, so g = 100 (at g = 50 the linear
-    /// check is unstable).
+    /// μ = 1e-12 (ζ ~ 1e-5). Why ([`SimInternalModel::averaged_rates`]): the 10σ part of ζ
+    /// is the input's divided by |P_F(j10σ)|, so F poles near 10σ keep
+    /// |P_F(j20)/P_F(j2)| at 42 (poles −2…−5: 696), and W balances the averaged gradient:
+    /// slowest rate 0.48 s⁻¹ of the four, which add up to γ/K_s = 4 (the same F with
+    /// W = I: 2.5e-4 s⁻¹; poles −2…−5, W = I, γ/K_s = 0.5: 2e-5 s⁻¹). Holding a 20 rad/s
+    /// internal model needs crossover above 20 rad/s, hence g = 100: behind g = 50 or 70
+    /// the linear check is unstable. Measured in `benchmarks/results/adaptive_sim.md`.
     pub fn design_harmonic() -> Self {
         let mut p = SimParams::new(&[1.0, 10.0], &[[-5.0, 0.0], [-8.0, 0.0], [-10.0, 0.0], [-12.0, 0.0]]).expect("valid");
         p.k = 2.0;
