@@ -232,8 +232,13 @@ fn full_arm(c: SimController, harmonic: f64, t_out: &[f64]) -> ClosedLoopResult 
     r
 }
 
-/// Largest |Δf| over samples and pairs between the full arm and the linearised loop.
-fn worst_pair_difference(c: &SimController, r: &ClosedLoopResult, lin: &[Vec<f64>]) -> f64 {
+/// `c` on the full arm and on the exactly linearised loop, every 0.1 s up to `t_end`,
+/// with a 10σ harmonic `harmonic`: asserts that every recorded pair (lowest and highest
+/// per joint) agrees to `tol` rad/s at every sample; returns the full-arm result.
+fn full_arm_equals_linear(c: SimController, harmonic: f64, t_end: f64, tol: f64) -> ClosedLoopResult {
+    let t_out: Vec<f64> = (0..=(t_end * 10.0).round() as usize).map(|i| i as f64 * 0.1).collect();
+    let r = full_arm(c, harmonic, &t_out);
+    let lin = run_linear(c, [1.0, 2.0], 7.0, harmonic, &t_out);
     let m = c.internal_model.dim() / 2;
     let mut worst = 0.0f64;
     for (i, xc) in lin.iter().enumerate() {
@@ -245,7 +250,8 @@ fn worst_pair_difference(c: &SimController, r: &ClosedLoopResult, lin: &[Vec<f64
             worst = worst.max((f[j * m + m - 1] - r.adapted_frequency[4 * i + 2 * j + 1]).abs());
         }
     }
-    worst
+    assert!(worst < tol, "full arm vs linear loop: max |Δf| = {worst:e}");
+    r
 }
 
 /// Case-1 SIM design on the full arm (exact controller model, C_f = 0, quintic, w as
@@ -253,12 +259,7 @@ fn worst_pair_difference(c: &SimController, r: &ClosedLoopResult, lin: &[Vec<f64
 /// every sample to integration accuracy, and it converges to σ = 2 after the switch.
 #[test]
 fn full_arm_equals_the_linearised_loop_and_converges() {
-    let c = SimController::design_case1();
-    let t_out: Vec<f64> = (0..=120).map(|i| i as f64 * 0.1).collect();
-    let r = full_arm(c, 0.0, &t_out);
-    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.0, &t_out);
-    let worst = worst_pair_difference(&c, &r, &lin);
-    assert!(worst < 1e-6, "full arm vs linear loop: max |Δf| = {worst:e}");
+    let r = full_arm_equals_linear(SimController::design_case1(), 0.0, 12.0, 1e-6);
     for j in 0..2 {
         let f = r.adapted_frequency[4 * 120 + 2 * j];
         assert!((f - 2.0).abs() < 0.01, "joint {j}: f(12 s) = {f}");
@@ -272,12 +273,7 @@ fn full_arm_equals_the_linearised_loop_and_converges() {
 /// after the switch on (11 s) to the end (15 s).
 #[test]
 fn harmonic_design_identifies_both_pairs_on_the_full_arm() {
-    let c = SimController::design_harmonic();
-    let t_out: Vec<f64> = (0..=150).map(|i| i as f64 * 0.1).collect();
-    let r = full_arm(c, 0.5, &t_out);
-    let lin = run_linear(c, [1.0, 2.0], 7.0, 0.5, &t_out);
-    let worst = worst_pair_difference(&c, &r, &lin);
-    assert!(worst < 1e-5, "full arm vs linear loop: max |Δf| = {worst:e}");
+    let r = full_arm_equals_linear(SimController::design_harmonic(), 0.5, 15.0, 1e-5);
     for i in 110..=150 {
         for j in 0..2 {
             let (lo, hi) = (r.adapted_frequency[4 * i + 2 * j], r.adapted_frequency[4 * i + 2 * j + 1]);
