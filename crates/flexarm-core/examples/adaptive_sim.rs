@@ -220,8 +220,17 @@ fn identifiability() {
         ("`design_harmonic`, a = 1, t_f = 30".into(), new, 1.0, 30.0),
         ("`design_harmonic`, a = 0 (single sinusoid), t_f = 30".into(), new, 0.0, 30.0),
     ];
-    for (name, c, a, t_f) in runs {
-        let k = Case { harmonic: a, ..case([1.0, 2.0], t_f) };
+    let hub = ArmParams { hub_inertia: 1.5 * nominal().hub_inertia, ..nominal() };
+    let runs: Vec<(String, SimController, Case)> = runs
+        .into_iter()
+        .map(|(name, c, a, t_f)| (name, c, Case { harmonic: a, ..case([1.0, 2.0], t_f) }))
+        .chain([
+            ("`design_harmonic`, a = 0.5, w(0) = (π/3, −π/3), t_f = 30".into(), new, Case { harmonic: 0.5, w0: PI / 3.0, ..case([1.0, 2.0], 30.0) }),
+            ("`design_harmonic`, a = 0.5, plant hub inertia 1.5× the controller's, t_f = 30".into(), new, Case { harmonic: 0.5, plant: hub, ..case([1.0, 2.0], 30.0) }),
+        ])
+        .collect();
+    for (name, c, k) in runs {
+        let t_f = k.t_end;
         let (r, w) = run(&k, sim(c));
         let t5 = |j, pr, h| fmt_t(t5_pair(&r, j, pr, h, 7.0));
         println!(
