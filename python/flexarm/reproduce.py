@@ -284,17 +284,18 @@ def _claim9(bm) -> dict:
 def _identifiability_text(rh, r0) -> str:
     """Both pairs of the (σ, 10σ) run (and, with ``r0``, where the upper pair ends without
     the harmonic)."""
-    lo, hi = _adapt_delay(rh, 2.0, 0), _adapt_delay(rh, 2.0, 1)
+    sig = rh.scenario.disturbance.sigma_values[-1]
+    lo, hi = _adapt_delay(rh, sig, 0), _adapt_delay(rh, sig, 1)
     f = rh.adapted_frequency[-1] if rh.adapted_frequency is not None and rh.t.size else [np.nan] * 4
     both = bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
     short = " – shortened by --quick" if rh.t[-1] < S.sim_harmonic().t_end else ""
     text = (f"a (σ, 10σ) SIM model (sim-harmonic, {rh.t[-1]:g} s{short}, status {rh.status}) identifies "
-            f"{'both pairs' if both else 'NOT both pairs'}: within 5 % of σ = 2 after {_fmt(lo)} s and of 10σ = 20 "
-            f"after {_fmt(hi)} s (joint 1 / 2, from the switch); pairs at t_end ({_fmt(f[:2], 5)}) / "
+            f"{'both pairs' if both else 'NOT both pairs'}: within 5 % of σ = {sig:g} after {_fmt(lo)} s and of "
+            f"10σ = {10 * sig:g} after {_fmt(hi)} s (joint 1 / 2, from the switch); pairs at t_end ({_fmt(f[:2], 5)}) / "
             f"({_fmt(f[2:], 5)}) rad/s; final max|e| {_fmt(_final_err(rh))} rad")
     if r0 is not None and r0.adapted_frequency is not None and r0.t.size:
         text += (f". Without the harmonic (a single sinusoid) only the excited pair is identifiable: the upper pair ends "
-                 f"at {_fmt(r0.adapted_frequency[-1, [1, 3]], 4)} rad/s, not 20")
+                 f"at {_fmt(r0.adapted_frequency[-1, [1, 3]], 4)} rad/s, not {10 * sig:g}")
     return text + " (benchmarks/results/adaptive_sim.md gives the averaging analysis behind the design)."
 
 
