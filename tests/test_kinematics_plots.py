@@ -98,6 +98,21 @@ def test_every_plot_function_draws_into_given_axes(two_runs):
             call(Figure().subplots(n + 1, 1))
 
 
+def test_adapted_frequency_plots_the_pairs_the_model_has():
+    """A (σ, 10σ) SIM model has two pairs: the panels carry the recorded lower and upper
+    pair against σ(t) and 10σ(t); a one-frequency SIM model has no upper pair, so its
+    upper panel draws no curve (the recorded "highest" is the same pair)."""
+    two = flexarm.simulate(sc.sim_harmonic().replace(t_end=1.0))
+    fig = plots.adapted_frequency(two)
+    lo, hi = fig.axes[:2]
+    np.testing.assert_array_equal(lo.lines[0].get_ydata(), two.adapted_frequency[:, 0])
+    np.testing.assert_array_equal(hi.lines[1].get_ydata(), two.adapted_frequency[:, 3])
+    np.testing.assert_array_equal(hi.lines[2].get_ydata(), 10 * two.sigma)
+    one = flexarm.simulate(sc.sim_case1().replace(t_end=1.0))
+    np.testing.assert_array_equal(one.adapted_frequency[:, 0], one.adapted_frequency[:, 1])
+    assert not plots.adapted_frequency(one).axes[1].lines
+
+
 def test_side_by_side_puts_each_run_in_its_own_column_with_shared_rows(two_runs):
     fig = plots.side_by_side(two_runs, 2, ("theta", "error"))
     axes = np.array(fig.axes).reshape(2, 2)

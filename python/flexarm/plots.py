@@ -301,6 +301,7 @@ def adapted_frequency(result, title: Optional[str] = None, ax=None):
         if one and k == 1:
             ax.text(0.5, 0.5, "one-frequency internal model: no upper pair", transform=ax.transAxes, ha="center")
             ax.set_ylabel(f"{lab} frequency [rad/s]")
+            ax.set_yticks([])
             continue
         if af is not None:
             ax.plot(result.t, af[:, k], lw=1.3, label=f"joint 1 ({lab})")
