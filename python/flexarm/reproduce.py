@@ -578,12 +578,6 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
                                                          "t_end": budget["harmonic_t"],
                                                          "disturbance.harmonic_amplitude": 0.0}),
     }
-    t0 = time.perf_counter()
-    res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
-    log.info(f"{len(res)} runs in {time.perf_counter() - t0:.1f} s")
-    for r in res.values():
-        log.info(f"{r.scenario.name:<48} {r.status:<20} final max|e| {_fmt(_final_err(r))} rad, "
-                 f"{'inside' if r.within_envelope else 'OUTSIDE'} envelope")
 
     # sweeps
     masses = np.round(np.linspace(0.1, 2.0, budget["sweep_n"]), 4)
@@ -591,14 +585,26 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     sweep_scen = [_payload_scen(b, m) for b in sweep_bases.values() for m in masses]
     nb = budget["basin_n"]
     A_grid = np.linspace(-math.pi, math.pi, nb)
-    basin_base = res["large-exo"].scenario
+    basin_base = runs_spec["large-exo"]
     basin_scen = [basin_base.with_values({"name": f"basin {a:.3f},{b:.3f}", "disturbance.w0": (float(a), float(b)),
                                           "dt_out": 0.01}) for a in A_grid for b in A_grid]
     amps = np.asarray(budget["amplitudes"], float)
     exact_plant = {"reduction": "exact", **(budget["exact"] or {})}
     plants = [(ex if ex != "exact" else exact_plant, small) for ex, small in AMPLITUDE_PAIRS.values()]
+    amp_scen = [_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps]
+    # One batch for every independent run: the threads stay busy until the last one.
+    batch = list(runs_spec.values()) + amp_scen + sweep_scen + basin_scen
     t0 = time.perf_counter()
-    amp_res = simulate_many([_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps], threads=threads)
+    out_all = simulate_many(batch, threads=threads)
+    log.info(f"{len(batch)} runs ({len(runs_spec)} closed-loop runs, {len(amp_scen)} of the step-amplitude study, "
+             f"{len(sweep_scen)} of the payload sweep, {len(basin_scen)} of the basin map) in "
+             f"{time.perf_counter() - t0:.1f} s")
+    n1, n2, n3 = len(runs_spec), len(runs_spec) + len(amp_scen), len(runs_spec) + len(amp_scen) + len(sweep_scen)
+    res = dict(zip(runs_spec, out_all[:n1]))
+    amp_res, sweep_res, basin_res = out_all[n1:n2], out_all[n2:n3], out_all[n3:]
+    for r in res.values():
+        log.info(f"{r.scenario.name:<48} {r.status:<20} final max|e| {_fmt(_final_err(r))} rad, "
+                 f"{'inside' if r.within_envelope else 'OUTSIDE'} envelope")
     amp = dict(a=amps, tip={}, theta={}, slope={}, status={}, runs={})
     for i, lab in enumerate(AMPLITUDE_PAIRS):
         ex, small = amp_res[2 * i * amps.size:(2 * i + 1) * amps.size], amp_res[(2 * i + 1) * amps.size:(2 * i + 2) * amps.size]
@@ -606,14 +612,6 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         amp["slope"][lab] = np.array([np.max(r.validity["peak_slope"]) for r in ex])
         amp["status"][lab] = [e.status if e.status == b.status else f"{e.status}/{b.status}" for e, b in zip(ex, small)]
         amp["runs"][lab] = (ex[0].reduction, small[0].reduction)
-    log.info(f"step-amplitude study (PD, exact vs small-deflection plants): {len(amp_res)} runs in "
-             f"{time.perf_counter() - t0:.1f} s")
-    t0 = time.perf_counter()
-    sweep_res = simulate_many(sweep_scen, threads=threads)
-    log.info(f"payload sweep: {len(sweep_res)} runs in {time.perf_counter() - t0:.1f} s")
-    t0 = time.perf_counter()
-    basin_res = simulate_many(basin_scen, threads=threads)
-    log.info(f"basin map: {len(basin_res)} runs ({nb}×{nb}) in {time.perf_counter() - t0:.1f} s")
 
     # ---------------------------------------------------------------- 4 paper figures
     log.stage("Figs. 3-13")
