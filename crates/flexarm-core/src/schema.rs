@@ -43,10 +43,11 @@
 
 use std::sync::Arc;
 
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::basis::Reduction;
-use crate::blocks::{Adaptive, JointPd, NonAdaptive, SimAdaptive, ZeroTorque};
+use crate::blocks::{Adaptive, JointPd, NonAdaptive, OutputKind, SimAdaptive, ZeroTorque};
 use crate::closed_loop::{ClosedLoopConfig, DisturbanceEntry, ObserverInit, Record};
 use crate::control::{
     self, AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModelParams, NonAdaptiveGains,
@@ -59,7 +60,7 @@ use crate::params::{ArmParams, Damping};
 use crate::simulate::ValidityEnvelope;
 
 /// The controller kinds a scenario may name in `controller.kind`.
-pub const CONTROLLER_KINDS: [&str; 5] = ["nonadaptive", "adaptive", "sim", "pd", "none"];
+pub const CONTROLLER_KINDS: [&str; 6] = ["nonadaptive", "adaptive", "sim", "pd", "statespace", "none"];
 
 /// The kinds with vibration feedback (`controller.vibration_gains`): subtracted from ν
 /// by the acceleration laws, from τ by the PD.
@@ -414,10 +415,84 @@ impl Sim {
     }
 }
 
+/// A linear controller at Rust speed ([`crate::blocks::StateSpace`]): ẋ = A x + B u,
+/// y = `gain` (C x + D u), or x[k+1] = A x[k] + B u[k] held between samples when
+/// `dt` > 0 (0 = continuous time). `inputs`: signal names of the controller model
+/// (groups such as `e`, `q_flex_dot` expand to their channels, m in all); `output`
+/// "tau" (rows of C, D = τ1, τ2) or "nu" (ν1, ν2 through the inner loop). Matrices are
+/// lists of rows: A n × n, B n × m, C 2 × n, D 2 × m (`[]` for one without entries, e.g.
+/// A, B, C of a static gain); `x0` (`[]` = zeros) and `states` (names, `[]` = x1, x2,
+/// …) of length n. The default is the empty controller (zero output).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StateSpace {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    #[serde(rename = "D")]
+    pub d: Vec<Vec<f64>>,
+    pub dt: f64,
+    pub inputs: Vec<String>,
+    pub output: String,
+    pub x0: Vec<f64>,
+    pub states: Vec<String>,
+    pub gain: f64,
+}
+
+impl Default for StateSpace {
+    fn default() -> Self {
+        StateSpace {
+            a: vec![],
+            b: vec![],
+            c: vec![],
+            d: vec![],
+            dt: 0.0,
+            inputs: vec![],
+            output: OutputKind::Torque.as_str().into(),
+            x0: vec![],
+            states: vec![],
+            gain: 1.0,
+        }
+    }
+}
+
+/// A list of rows as a matrix; ragged rows are an error naming `field[i]`.
+fn matrix(field: &str, rows: &[Vec<f64>]) -> Result<DMatrix<f64>> {
+    let cols = rows.first().map_or(0, Vec::len);
+    if let Some(i) = rows.iter().position(|r| r.len() != cols) {
+        return Err(FlexError::shape(format!("{field}[{i}]"), format!("{} entries", rows[i].len()), format!("{cols} entries, as row 0 (a list of equal rows)")));
+    }
+    Ok(DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
+}
+
+impl StateSpace {
+    /// The core controller on the controller model `model`; errors name
+    /// `controller.statespace.<field>`.
+    fn build(&self, model: &ArmModel) -> Result<crate::blocks::StateSpace> {
+        const P: &str = "controller.statespace.";
+        let m = |name: &str, rows: &[Vec<f64>]| matrix(&format!("{P}{name}"), rows);
+        let dt = match self.dt {
+            0.0 => None,
+            t if t.is_finite() && t > 0.0 => Some(t),
+            t => return Err(FlexError::param("controller.statespace.dt", t, "must be 0 (continuous time) or finite and > 0 (the sample period [s])")),
+        };
+        let output = OutputKind::parse("controller.statespace.output", &self.output)?;
+        let x0 = (!self.x0.is_empty()).then(|| self.x0.clone());
+        let states = (!self.states.is_empty()).then(|| self.states.clone());
+        let mut ss = crate::blocks::StateSpace::new(P, m("A", &self.a)?, m("B", &self.b)?, m("C", &self.c)?, m("D", &self.d)?, &self.inputs, output, dt, x0, states, model)?;
+        crate::error::check_finite("controller.statespace.gain", self.gain)?;
+        ss.gain = self.gain;
+        Ok(ss)
+    }
+}
+
 /// Controller choice and gains (SPEC 2, 3), flat: `kind` (see [`CONTROLLER_KINDS`])
 /// and every kind's gains. "nonadaptive" (SPEC 3.1) uses `kp`, `kd`, `ka`; "adaptive"
 /// (SPEC 3.3) `kc1`, `kc2`, `ka`, `observer`, `internal_model`; "pd" (SPEC 3.5)
-/// `pd_kp`, `pd_kd`; "none" nothing. `vibration_gains`: K_f, 2 × n_flex row-major
+/// `pd_kp`, `pd_kd`; "statespace" the section `statespace`; "none" nothing. `vibration_gains`: K_f, 2 × n_flex row-major
 /// (joint 1's row first) over the controller model's flexible rates, empty = off,
 /// only for [`VIBRATION_KINDS`]. `friction_compensation`: f̂(θ̇) in the inner loop.
 /// `sample_period`: run the controller sampled with zero-order hold at this period [s]
@@ -441,6 +516,7 @@ pub struct Controller {
     pub observer: Observer,
     pub internal_model: InternalModel,
     pub sim: Sim,
+    pub statespace: StateSpace,
 }
 
 impl Default for Controller {
@@ -463,19 +539,20 @@ impl Default for Controller {
             observer: Observer::default(),
             internal_model: InternalModel::default(),
             sim: Sim::default(),
+            statespace: StateSpace::default(),
         }
     }
 }
 
 impl Controller {
-    /// The controller for a controller model with `n_flex` flexible coordinates, with
-    /// its vibration feedback; errors name `controller.<field>`.
-    pub fn build(&self, n_flex: usize) -> Result<Arc<dyn crate::blocks::Controller>> {
+    /// The controller on the controller model `model`, with its vibration feedback;
+    /// errors name `controller.<field>`.
+    pub fn build(&self, model: &ArmModel) -> Result<Arc<dyn crate::blocks::Controller>> {
         let rel = at("controller.", &[]);
         if !CONTROLLER_KINDS.contains(&self.kind.as_str()) {
             return Err(FlexError::param("controller.kind", format!("{:?}", self.kind), one_of(&CONTROLLER_KINDS)));
         }
-        let vibration = self.vibration(n_flex)?;
+        let vibration = self.vibration(model.ndof() - 2)?;
         Ok(match self.kind.as_str() {
             "pd" => Arc::new(JointPd {
                 gains: PdGains::new(self.pd_kp, self.pd_kd).map_err(at("controller.", &[("kp", "pd_kp"), ("kd", "pd_kd")]))?,
@@ -494,6 +571,7 @@ impl Controller {
                 let ctrl = SimController::new(observer, self.sim.build(self.ka)?).map_err(at("controller.", &[]))?;
                 Arc::new(SimAdaptive { ctrl, observer_init })
             }
+            "statespace" => Arc::new(self.statespace.build(model)?),
             _ => Arc::new(ZeroTorque), // "none" (the kind was checked above)
         })
     }
@@ -655,7 +733,7 @@ impl Scenario {
                 }
             }
         };
-        let controller = self.controller.build(controller_model.ndof() - 2)?;
+        let controller = self.controller.build(&controller_model)?;
         // Initial state first: a quintic reference starts from q0's joint angles.
         let q0 = crate::simulate::initial_state(&plant, "q0", self.q0.as_deref())?;
         crate::simulate::initial_state(&plant, "qd0", self.qd0.as_deref())?;
@@ -820,11 +898,72 @@ mod tests {
             (with(|s| s.method = "euler".into()), "method"),
             (with(|s| s.max_steps = 0), "max_steps"),
             (with(|s| s.state_bound = -1.0), "state_bound"),
+            (statespace(|c| c.b = vec![vec![1.0, 2.0, 3.0]]), "controller.statespace.B"),
+            (statespace(|c| c.a = vec![vec![1.0, 0.0]]), "controller.statespace.A"),
+            (statespace(|c| c.d = vec![vec![1.0, 2.0], vec![3.0]]), "controller.statespace.D[1]"),
+            (statespace(|c| c.d[0][1] = f64::NAN), "controller.statespace.D[0][1]"),
+            (statespace(|c| c.output = "force".into()), "controller.statespace.output"),
+            (statespace(|c| c.dt = -1e-3), "controller.statespace.dt"),
+            (statespace(|c| c.inputs = vec!["e1".into(), "omega".into()]), "controller.statespace.inputs[1]"),
+            (statespace(|c| c.gain = f64::INFINITY), "controller.statespace.gain"),
+            (statespace(|c| c.x0 = vec![0.0, 0.0]), "controller.statespace.x0"),
+            (statespace(|c| c.states = vec!["a".into(), "b".into()]), "controller.statespace.states"),
+            (with(|s| (s.controller.kind, s.controller.vibration_gains) = ("statespace".into(), vec![0.0; 6])), "controller.vibration_gains"),
         ];
         for (s, want) in cases {
             let e = err(&s);
             assert_eq!(field(&e), want, "{e}");
         }
+    }
+
+    /// A one-state controller on the inputs `e` (two signals): A 1 × 1, B 1 × 2,
+    /// C 2 × 1, D 2 × 2, edited by `f`.
+    fn statespace(f: impl FnOnce(&mut StateSpace)) -> Scenario {
+        with(|s| {
+            s.controller.kind = "statespace".into();
+            let c = &mut s.controller.statespace;
+            (c.a, c.b, c.c, c.d) = (vec![vec![-1.0]], vec![vec![1.0, 0.0]], vec![vec![1.0], vec![0.0]], vec![vec![-2.0, 0.0], vec![0.0, -2.0]]);
+            c.inputs = vec!["e".into()];
+            f(c)
+        })
+    }
+
+    #[test]
+    fn statespace_section_builds_and_explains_its_shapes() {
+        let cfg = statespace(|c| c.gain = 3.0).build().unwrap();
+        assert_eq!(cfg.controller.name(), "statespace");
+        assert_eq!(cfg.controller.n_states(), 1);
+        assert_eq!(cfg.controller.gains()[0].value, 3.0);
+        assert_eq!(cfg.controller.discrete_period(), None);
+        assert_eq!(statespace(|c| c.dt = 1e-3).build().unwrap().controller.discrete_period(), Some(1e-3));
+        let msg = err(&statespace(|c| c.b = vec![vec![1.0, 2.0, 3.0]])).to_string();
+        assert!(msg.contains("shape (1, 3)") && msg.contains("expected (1, 2)") && msg.contains("2 input signals"), "{msg}");
+        let msg = err(&statespace(|c| c.c = vec![vec![1.0]])).to_string();
+        assert!(msg.contains("shape (1, 1)") && msg.contains("expected (2, 1)") && msg.contains("2 outputs"), "{msg}");
+        // the default section is the empty controller: zero torque, no states
+        let d = with(|s| s.controller.kind = "statespace".into()).build().unwrap().controller;
+        assert_eq!((d.n_states(), d.inputs().len(), d.output_kind()), (0, 0, OutputKind::Torque));
+    }
+
+    /// τ = D (e, ė) with D = −[Kp' I, Kd' I] is the built-in joint PD: the same run.
+    #[test]
+    fn static_gain_statespace_scenario_is_the_pd_scenario() {
+        let pd = with(|s| {
+            s.controller.kind = "pd".into();
+            s.plant.coulomb_friction = 0.0;
+            s.reference.kind = "quintic".into();
+            (s.t_end, s.dt_out) = (1.0, 0.01);
+        });
+        let (kp, kd) = (pd.controller.pd_kp, pd.controller.pd_kd);
+        let mut ss = pd.clone();
+        ss.controller.kind = "statespace".into();
+        ss.controller.statespace.inputs = vec!["e".into(), "e_dot".into()];
+        ss.controller.statespace.d = vec![vec![-kp, 0.0, -kd, 0.0], vec![0.0, -kp, 0.0, -kd]];
+        let a = simulate_closed_loop(&pd.build().unwrap()).unwrap();
+        let b = simulate_closed_loop(&ss.build().unwrap()).unwrap();
+        assert_eq!((a.status, b.status), (crate::integrate::Status::Ok, crate::integrate::Status::Ok));
+        let diff = a.q.iter().zip(&b.q).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(diff < 1e-12, "{diff}");
     }
 
     #[test]

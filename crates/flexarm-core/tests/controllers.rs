@@ -54,7 +54,7 @@ fn static_state_space_gain_is_the_joint_pd() {
     let model = ArmModel::new(ArmParams { coulomb_friction: 0.0, ..Default::default() }, "paper".parse().unwrap()).unwrap();
     let d = DMatrix::from_row_slice(2, 4, &[-kp, 0.0, -kd, 0.0, 0.0, -kp, 0.0, -kd]);
     let names: Vec<String> = ["e", "e_dot"].iter().map(|s| s.to_string()).collect();
-    let ss = StateSpace::new(DMatrix::zeros(0, 0), DMatrix::zeros(0, 4), DMatrix::zeros(2, 0), d, &names, OutputKind::Torque, None, None, None, &model).unwrap();
+    let ss = StateSpace::new("controller.", DMatrix::zeros(0, 0), DMatrix::zeros(0, 4), DMatrix::zeros(2, 0), d, &names, OutputKind::Torque, None, None, None, &model).unwrap();
     let a = simulate_closed_loop(&config(Arc::new(pd), 2.0)).unwrap();
     let b = simulate_closed_loop(&config(Arc::new(ss), 2.0)).unwrap();
     assert_eq!((a.status, b.status), (Status::Ok, Status::Ok));
@@ -76,7 +76,7 @@ fn state_space_with_acceleration_input_is_the_nonadaptive_law() {
         0.0, r, 0.0, -kp, 0.0, -kd, 0.0, -ka,
     ]);
     let names: Vec<String> = ["theta_ref_ddot", "e", "e_dot", "theta_ddot"].iter().map(|s| s.to_string()).collect();
-    let ss = StateSpace::new(DMatrix::zeros(0, 0), DMatrix::zeros(0, 8), DMatrix::zeros(2, 0), d, &names, OutputKind::Acceleration, None, None, None, &model).unwrap();
+    let ss = StateSpace::new("controller.", DMatrix::zeros(0, 0), DMatrix::zeros(0, 8), DMatrix::zeros(2, 0), d, &names, OutputKind::Acceleration, None, None, None, &model).unwrap();
     let mut ca = config(Arc::new(na), 1.0);
     ca.q0 = Some(vec![0.05, -0.05, 0.0, 0.0, 0.0]);
     let a = simulate_closed_loop(&ca).unwrap();
@@ -192,11 +192,11 @@ fn sample_period_and_inputs_are_validated() {
     let cfg = ClosedLoopConfig { sample_period: Some(0.0), ..config(Arc::new(JointPd::default()), 0.1) };
     assert!(simulate_closed_loop(&cfg).unwrap_err().to_string().contains("controller.sample_period"));
     let model = ArmModel::new(ArmParams::default(), "paper".parse().unwrap()).unwrap();
-    let e = StateSpace::new(DMatrix::zeros(0, 0), DMatrix::zeros(0, 1), DMatrix::zeros(2, 0), DMatrix::zeros(2, 1), &["q9".into()], OutputKind::Torque, None, None, None, &model)
+    let e = StateSpace::new("controller.", DMatrix::zeros(0, 0), DMatrix::zeros(0, 1), DMatrix::zeros(2, 0), DMatrix::zeros(2, 1), &["q9".into()], OutputKind::Torque, None, None, None, &model)
         .unwrap_err()
         .to_string();
     assert!(e.contains("controller.inputs[0]") && e.contains("v_e"), "{e}");
-    let disc = StateSpace::new(DMatrix::zeros(0, 0), DMatrix::zeros(0, 1), DMatrix::zeros(2, 0), DMatrix::zeros(2, 1), &["e1".into()], OutputKind::Torque, Some(1e-3), None, None, &model).unwrap();
+    let disc = StateSpace::new("controller.", DMatrix::zeros(0, 0), DMatrix::zeros(0, 1), DMatrix::zeros(2, 0), DMatrix::zeros(2, 1), &["e1".into()], OutputKind::Torque, Some(1e-3), None, None, &model).unwrap();
     let cfg = ClosedLoopConfig { sample_period: Some(2e-3), ..config(Arc::new(disc), 0.1) };
     assert!(simulate_closed_loop(&cfg).unwrap_err().to_string().contains("own period"));
 }

@@ -44,10 +44,12 @@ pub struct StateSpace {
 impl StateSpace {
     /// Validated constructor: `input_names` are signal (or group) names of the
     /// controller model `model`; A n×n, B n×m, C 2×n, D 2×m with m the expanded
-    /// number of inputs; `x0` of length n (None = zeros); `dt` finite > 0 or None.
-    /// Errors name `controller.A` … `controller.dt`.
+    /// number of inputs (an empty matrix stands for any shape with no entries); `x0`
+    /// of length n (None = zeros); `dt` finite > 0 or None. Errors name
+    /// `{prefix}A` … `{prefix}dt` (the schema's `controller.statespace.`).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
+        prefix: &str,
         a: DMatrix<f64>,
         b: DMatrix<f64>,
         c: DMatrix<f64>,
@@ -59,36 +61,44 @@ impl StateSpace {
         state_names: Option<Vec<String>>,
         model: &ArmModel,
     ) -> Result<Self> {
-        let inputs = Signal::parse_list("controller.inputs", input_names, model)?;
+        let inputs = Signal::parse_list(&format!("{prefix}inputs"), input_names, model)?;
         let input_names = inputs.iter().map(|s| s.name(model)).collect();
         let n = a.nrows();
         let m = inputs.len();
-        // A static controller (n = 0) may give B and C as empty arrays.
-        let empty = |mat: DMatrix<f64>, r: usize, c: usize| if n == 0 && mat.is_empty() { DMatrix::zeros(r, c) } else { mat };
-        let (b, c) = (empty(b, 0, m), empty(c, 2, 0));
-        let shape = |field: &str, mat: &DMatrix<f64>, r: usize, c: usize| -> Result<()> {
+        let dims = [
+            format!("{n} states (the rows of {prefix}A)"),
+            format!("{m} input signals ({prefix}inputs, groups expanded)"),
+            "2 outputs".to_string(),
+        ];
+        // (field, matrix, rows, cols, what the rows and columns count)
+        let checks = [("A", a, n, n, &dims[0], &dims[0]), ("B", b, n, m, &dims[0], &dims[1]), ("C", c, 2, n, &dims[2], &dims[0]), ("D", d, 2, m, &dims[2], &dims[1])];
+        let mut mats = Vec::with_capacity(4);
+        for (name, mat, r, c, rows, cols) in checks {
+            let field = format!("{prefix}{name}");
+            let mat = if mat.is_empty() && r * c == 0 { DMatrix::zeros(r, c) } else { mat };
             if mat.nrows() != r || mat.ncols() != c {
-                return Err(FlexError::shape(field, format!("{} x {}", mat.nrows(), mat.ncols()), format!("{r} x {c}")));
+                let why = if r == c && name == "A" { format!("square ({r}, {r})") } else { format!("({r}, {c}): {rows} × {cols}") };
+                return Err(FlexError::shape(field, format!("({}, {})", mat.nrows(), mat.ncols()), why));
             }
             if let Some(i) = mat.iter().position(|v| !v.is_finite()) {
-                return Err(FlexError::param(format!("{field}[{}, {}]", i % r.max(1), i / r.max(1)), mat[i], "must be finite"));
+                return Err(FlexError::param(format!("{field}[{}][{}]", i % r, i / r), mat[i], "must be finite"));
             }
-            Ok(())
-        };
-        shape("controller.A", &a, n, n)?;
-        shape("controller.B", &b, n, m)?;
-        shape("controller.C", &c, 2, n)?;
-        shape("controller.D", &d, 2, m)?;
+            mats.push(mat);
+        }
+        let [a, b, c, d]: [DMatrix<f64>; 4] = mats.try_into().expect("four matrices");
         if let Some(t) = dt {
-            crate::error::check_positive("controller.dt", t)?;
+            crate::error::check_positive(&format!("{prefix}dt"), t)?;
         }
         let x0 = x0.unwrap_or_else(|| vec![0.0; n]);
         if x0.len() != n {
-            return Err(FlexError::shape("controller.x0", x0.len(), n));
+            return Err(FlexError::shape(format!("{prefix}x0"), x0.len(), format!("{n} ({n} states) or [] for zeros")));
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(FlexError::param(format!("{prefix}x0[{i}]"), x0[i], "must be finite"));
         }
         let state_names = state_names.unwrap_or_else(|| (1..=n).map(|i| format!("x{i}")).collect());
         if state_names.len() != n {
-            return Err(FlexError::shape("controller.states", state_names.len(), n));
+            return Err(FlexError::shape(format!("{prefix}states"), state_names.len(), format!("{n} names ({n} states) or [] for x1, x2, …")));
         }
         Ok(StateSpace { a, b, c, d, inputs, input_names, output, dt, gain: 1.0, x0, state_names })
     }
@@ -209,7 +219,7 @@ mod tests {
         let b = DMatrix::from_row_slice(1, 2, &[1.0, 3.0]);
         let c = DMatrix::from_row_slice(2, 1, &[1.0, -1.0]);
         let d = DMatrix::from_row_slice(2, 2, &[5.0, 0.5, 0.0, -1.0]);
-        let ss = StateSpace::new(a.clone(), b.clone(), c.clone(), d.clone(), &names, OutputKind::Torque, None, None, None, &model).unwrap();
+        let ss = StateSpace::new("controller.", a.clone(), b.clone(), c.clone(), d.clone(), &names, OutputKind::Torque, None, None, None, &model).unwrap();
         let mut m = Measurement::new(3);
         m.theta = [0.3, 0.0];
         m.reference = RefSample { pos: [0.1, 0.0], vel: [0.0; 2], acc: [0.0; 2] };
@@ -231,7 +241,7 @@ mod tests {
         let t = ss.with_gains(&[("D[tau2,e1]", 7.0), ("gain", 2.0)]).unwrap();
         let cmd2 = t.output(&m, &x).unwrap();
         assert!((cmd2.y0[1] - 2.0 * (-2.0 + 7.0 * 0.2)).abs() < 1e-14);
-        let bad = StateSpace::new(a, b, c, DMatrix::zeros(2, 3), &["e1".into(), "e2".into()], OutputKind::Torque, None, None, None, &model);
+        let bad = StateSpace::new("controller.", a, b, c, DMatrix::zeros(2, 3), &["e1".into(), "e2".into()], OutputKind::Torque, None, None, None, &model);
         assert!(bad.unwrap_err().to_string().contains("controller.D"));
     }
 }
