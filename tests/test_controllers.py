@@ -212,7 +212,7 @@ def test_nan_output_is_a_status_not_a_hang():
 def test_bad_controller_specs_name_the_field():
     with pytest.raises(flexarm.ParameterError, match="controller.outputs"):
         flexarm.simulate(_pd_scenario(0.1), controller=control.ss([], [], [], [[1.0]], inputs=["e1"], outputs=["force"]))
-    with pytest.raises(flexarm.ParameterError, match=r"controller.inputs\[0\]"):
+    with pytest.raises(flexarm.ParameterError, match=r"controller.statespace.inputs\[0\]"):
         flexarm.simulate(_pd_scenario(0.1), controller=control.ss([], [], [], [[1.0]], inputs=["omega"], outputs=["tau1"]))
 
     class Accel(PythonPD):
@@ -220,7 +220,7 @@ def test_bad_controller_specs_name_the_field():
 
     with pytest.raises(flexarm.ParameterError, match="θ̈"):
         flexarm.simulate(_pd_scenario(0.1), controller=Accel())
-    with pytest.raises(TypeError, match="simulate_many"):
+    with pytest.raises(TypeError, match=r"not a linear controller.*batches.*flexarm\.simulate"):
         flexarm.simulate_many([_pd_scenario(0.1)], controller=PythonPD(dt=1e-4))
     with pytest.raises(TypeError, match="controller"):
         flexarm.simulate(_pd_scenario(0.1), controller=42)

@@ -86,8 +86,9 @@ def test_schema_field_names():
     assert names(sc.InternalModel) == ["k", "K", "gamma", "sat_level", "t_adapt", "sigma0", "f_poles"]
     assert names(sc.Controller) == [
         "kind", "kp", "kd", "ka", "kc1", "kc2", "pd_kp", "pd_kd", "vibration_gains",
-        "friction_compensation", "sample_period", "model", "observer", "internal_model", "sim",
+        "friction_compensation", "sample_period", "model", "observer", "internal_model", "sim", "statespace",
     ]
+    assert names(sc.StateSpace) == ["A", "B", "C", "D", "dt", "inputs", "output", "x0", "states", "gain"]
     assert names(sc.Sim) == [
         "harmonics", "f_poles", "k", "k_s", "sat_level", "gamma", "normalised", "mu", "weights",
         "t_adapt", "sigma0", "tol_scale_zeta", "tol_scale_psi",

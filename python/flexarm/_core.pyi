@@ -170,10 +170,9 @@ def simulate_scenario(
 def simulate_scenarios(
     scenarios: Sequence[dict[str, Any]],
     threads: Optional[int] = None,
-    controllers: Optional[Sequence[Optional[dict[str, Any]]]] = None,
     record: Any = None,
 ) -> list[dict[str, Any]]: ...
-def controller_gains(scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None) -> list[dict[str, Any]]: ...
+def controller_gains(scenario: dict[str, Any]) -> list[dict[str, Any]]: ...
 def signal_names(scenario: dict[str, Any]) -> list[str]: ...
 def bbbc_minimize(
     fun: Callable[[_Array], float],
@@ -223,7 +222,6 @@ def tune_scenario(
     threads: Optional[int] = None,
     callback: Optional[Callable[[dict[str, Any]], Any]] = None,
     max_steps: Optional[int] = None,
-    controller: Optional[dict[str, Any]] = None,
 ) -> dict[str, Any]: ...
 def tune_cost(
     t: _Array,

@@ -298,20 +298,22 @@ def _interrupted(e: KeyboardInterrupt, scenarios: list) -> None:
 def simulate(scenario, controller=None, record=None) -> Result:
     """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
     "adaptive-case1"), with ``controller`` instead of the scenario's own if given (a
-    python-control StateSpace/TransferFunction/nlsys or a :class:`flexarm.controllers.Protocol`
-    object, see :mod:`flexarm.controllers`). ``record``: None (every array of
+    python-control StateSpace/TransferFunction/nlsys, a
+    :func:`flexarm.controllers.statespace` section or a :class:`flexarm.controllers.Protocol`
+    object, see :mod:`flexarm.controllers`; a linear one becomes the scenario's own,
+    so ``Result.scenario`` carries it). ``record``: None (every array of
     :data:`ARRAYS`), ``"light"`` (t, q, qd, theta_ref, tau only; the others None, the
     validity monitor off) or a list of signal names (see :mod:`flexarm.controllers`)
-    recorded in addition into ``Result.signals``. Divergence and controller failures
+    recorded in addition into ``Result.signals`` (with ``"light"`` in the list, on top
+    of the light set: ``["light", "tip"]``). Divergence and controller failures
     are statuses of the result, not exceptions; invalid values raise
     :class:`flexarm.ParameterError` naming the field.
 
     Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
     its ``partial`` attribute is the :class:`Result` so far (status "interrupted")."""
-    from .controllers import to_spec
+    from .controllers import _split
 
-    s = _as_scenario(scenario)
-    spec = None if controller is None else to_spec(controller)
+    s, spec = _split(scenario, controller)
     try:
         return _result(s, _core.simulate_scenario(s.to_dict(), spec, record))
     except KeyboardInterrupt as e:
@@ -323,9 +325,10 @@ def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller
     """Runs scenarios in parallel in Rust (``threads`` rayon threads, 1 … 1024, None =
     all cores) with the GIL released. Returns one :class:`Result` per scenario, in input
     order; a scenario that cannot run gives a Result with status "invalid" or "error"
-    and ``message`` (the others still run). ``controller``: None, one Rust-side
+    and ``message`` (the others still run). ``controller``: None, one linear
     controller (a state-space one, see :mod:`flexarm.controllers`) for every scenario,
-    or a list of them (None entries keep the scenario's own). ``record`` as in
+    or a list of them (None entries keep the scenario's own); a Python controller
+    raises TypeError (it runs with the GIL, one run at a time: use :func:`simulate`). ``record`` as in
     :func:`simulate` (``"light"`` for sweeps that only need the tuning signals).
 
     Ctrl-C raises ``KeyboardInterrupt`` with ``partial`` = the list of results (status
@@ -335,14 +338,19 @@ def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller
 
 def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None) -> list:
     """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i)."""
-    from .controllers import to_spec
+    from .controllers import scenario_with
 
     if not ss:
         return []
-    cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
-    specs = [None if c is None else to_spec(c) for c in cs]
+    if controller is not None:
+        cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
+        if len(cs) != len(ss):
+            from .errors import ShapeError
+
+            raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
+        ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
     try:
-        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, controllers=specs, record=record)
+        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, record=record)
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise

@@ -6,14 +6,18 @@ model (``scenario.controller.model``; its basis names the flexible signals). ``c
 one of:
 
 * a python-control ``StateSpace`` or ``TransferFunction`` (continuous, or discrete
-  with its ``dt``): runs in Rust as the core's state-space controller, so it also
-  works in :func:`flexarm.simulate_many`, sweeps and :func:`flexarm.optimize.tune`.
-  Its input names are flexarm signal names (below); its output names are ``tau1``,
-  ``tau2`` (joint torques [N m]) or ``nu1``, ``nu2`` (joint accelerations [rad/s²]
-  through the feedback-linearising inner loop on the controller's model); an output
-  it lacks is zero. :func:`statespace` builds the same from (A, B, C, D) arrays.
-  Tunable gains: ``gain`` (a scalar output gain, default 1) and every feedthrough
-  entry ``D[<output>,<input>]``.
+  with its ``dt``), or the :class:`flexarm.scenarios.StateSpace` section that
+  :func:`statespace` builds from (A, B, C, D) arrays: a **linear** controller. It
+  becomes the scenario's own controller (``controller.kind = "statespace"``, the
+  section ``controller.statespace``: plain data, also in TOML files, sweeps and on
+  Dask workers; :func:`scenario_with`) and runs in Rust, so it also works in
+  :func:`flexarm.simulate_many`, :func:`flexarm.sweep.run` and
+  :func:`flexarm.optimize.tune`; the Result's ``scenario`` carries it. Its input
+  names are flexarm signal names (below); its output names are ``tau1``, ``tau2``
+  (joint torques [N m]) or ``nu1``, ``nu2`` (joint accelerations [rad/s²] through
+  the feedback-linearising inner loop on the controller's model); an output it
+  lacks is zero. Tunable gains: ``gain`` (a scalar output gain, default 1) and every
+  feedthrough entry ``D[<output>,<input>]``.
 * a python-control ``control.nlsys(updfcn, outfcn, inputs=[...], outputs=[...],
   states=..., dt=...)``: ``dt > 0`` is a **sampled** controller with zero-order hold,
   x[k+1] = updfcn(t, x, u, params), y[k] = outfcn(t, x, u, params), called once per
@@ -55,8 +59,9 @@ import numpy as np
 
 from . import _core
 from .errors import ParameterError
+from .scenarios import StateSpace
 
-__all__ = ["Protocol", "statespace", "to_spec", "signal_names", "gains"]
+__all__ = ["Protocol", "statespace", "as_statespace", "scenario_with", "to_spec", "signal_names", "gains"]
 
 _OUTPUTS = {"tau": ("tau1", "tau2"), "nu": ("nu1", "nu2")}
 
@@ -110,10 +115,11 @@ def _dt(dt, who: str) -> Optional[float]:
 
 
 def statespace(A, B, C, D, *, inputs: Sequence[str], outputs: Sequence[str] = ("tau1", "tau2"),
-               dt: Optional[float] = None, x0=None, states=None, name: str = "statespace") -> dict:
-    """A state-space controller spec ẋ = Ax + Bu, y = Cx + Du (``dt`` None/0) or
-    x[k+1] = Ax[k] + Bu[k], y[k] = Cx[k] + Du[k] (``dt`` > 0), run in Rust. ``outputs``
-    names the rows of C and D (``tau1``/``tau2`` or ``nu1``/``nu2``; a missing one is 0)."""
+               dt: Optional[float] = None, x0=None, states=None) -> StateSpace:
+    """The scenario section of a linear controller ẋ = Ax + Bu, y = Cx + Du (``dt``
+    None/0) or x[k+1] = Ax[k] + Bu[k], y[k] = Cx[k] + Du[k] (``dt`` > 0), run in Rust.
+    ``outputs`` names the rows of C and D (``tau1``/``tau2`` or ``nu1``/``nu2``; a
+    missing one is 0). Shapes are checked by the core when the scenario is built."""
     kind, rows = _output_kind(outputs, "controller")
     A = np.atleast_2d(np.asarray(A, dtype=float))
     n = 0 if A.size == 0 else A.shape[0]
@@ -123,25 +129,78 @@ def statespace(A, B, C, D, *, inputs: Sequence[str], outputs: Sequence[str] = ("
     D_in = np.asarray(D, dtype=float).reshape(len(rows), m)
     C2, D2 = np.zeros((2, n)), np.zeros((2, m))
     C2[rows], D2[rows] = C_in, D_in
-    return {
-        "kind": "statespace", "name": name, "A": A.reshape(n, n).tolist(), "B": B.tolist(),
-        "C": C2.tolist(), "D": D2.tolist(), "inputs": [str(i) for i in inputs], "output": kind,
-        "dt": _dt(dt, "controller"), "x0": None if x0 is None else np.asarray(x0, float).ravel().tolist(),
-        "states": None if states is None else [str(s) for s in states],
-    }
+    return StateSpace(A=A.reshape(n, n).tolist(), B=B.tolist(), C=C2.tolist(), D=D2.tolist(),
+                      dt=_dt(dt, "controller") or 0.0, inputs=[str(i) for i in inputs], output=kind,
+                      x0=[] if x0 is None else np.asarray(x0, float).ravel().tolist(),
+                      states=[] if states is None else [str(s) for s in states])
 
 
-def _from_control(sys) -> Optional[dict]:
+def _control():
     try:
         import control
     except ImportError:  # pragma: no cover - python-control is optional
         return None
-    if isinstance(sys, control.TransferFunction):
-        sys = control.ss(sys)
-    if isinstance(sys, control.StateSpace):
-        return statespace(sys.A, sys.B, sys.C, sys.D, inputs=sys.input_labels, outputs=sys.output_labels,
-                          dt=_dt(sys.dt, "controller"), states=sys.state_labels, name=sys.name)
-    if isinstance(sys, control.NonlinearIOSystem):
+    return control
+
+
+def as_statespace(controller: Any) -> Optional[StateSpace]:
+    """The :class:`flexarm.scenarios.StateSpace` section of a linear controller (a
+    section itself, or a python-control ``StateSpace``/``TransferFunction``); None for
+    any other controller."""
+    if isinstance(controller, StateSpace):
+        return controller
+    control = _control()
+    if control is None:
+        return None
+    if isinstance(controller, control.TransferFunction):
+        controller = control.ss(controller)
+    if isinstance(controller, control.StateSpace):
+        c = controller
+        return statespace(c.A, c.B, c.C, c.D, inputs=c.input_labels, outputs=c.output_labels,
+                          dt=_dt(c.dt, "controller"), states=c.state_labels)
+    return None
+
+
+def scenario_with(scenario, controller: Any):
+    """``scenario`` running the linear ``controller`` (see :func:`as_statespace`) as its
+    own: ``controller.kind = "statespace"``, the section in ``controller.statespace``,
+    no vibration gains; its model, sample period and friction compensation are kept.
+    A Python controller is code, not scenario data: TypeError."""
+    from .closed_loop import _as_scenario
+
+    s = _as_scenario(scenario)
+    section = as_statespace(controller)
+    if section is None:
+        raise TypeError(f"controller: a {type(controller).__name__} is not a linear controller (python-control "
+                        "StateSpace/TransferFunction or flexarm.controllers.statespace), so it cannot be scenario data "
+                        "for batches, sweeps or Dask workers; a Python controller runs in this process, one run at a "
+                        "time, with flexarm.simulate")
+    return s.replace(controller=s.controller.replace(kind="statespace", statespace=section, vibration_gains=[]))
+
+
+def _split(scenario, controller: Any):
+    """(scenario, Python spec or None) to run ``controller`` on ``scenario``: a linear
+    controller goes into the scenario, a Python one becomes its spec dict."""
+    from .closed_loop import _as_scenario
+
+    if controller is None:
+        return _as_scenario(scenario), None
+    if as_statespace(controller) is not None:
+        return scenario_with(scenario, controller), None
+    return _as_scenario(scenario), to_spec(controller)
+
+
+def to_spec(controller: Any) -> dict:
+    """The core's spec dict of a Python controller (a ``control.nlsys``, a
+    :class:`Protocol` object or a spec dict); linear controllers are scenario data
+    (:func:`scenario_with`), not specs."""
+    if isinstance(controller, dict):
+        return controller
+    if isinstance(controller, StateSpace):
+        raise TypeError("controller: a state-space controller is scenario data, not a spec: use scenario_with")
+    control = _control()
+    if control is not None and isinstance(controller, control.NonlinearIOSystem):
+        sys = controller
         kind, rows = _output_kind(sys.output_labels, "controller")
         if rows != [0, 1]:
             raise ParameterError(f"invalid parameter `controller.outputs` = {sys.output_labels!r}: a nonlinear "
@@ -152,16 +211,6 @@ def _from_control(sys) -> Optional[dict]:
             "inputs": list(sys.input_labels), "output": kind, "nstates": int(sys.nstates),
             "x0": None, "states": list(sys.state_labels), "dt": _dt(sys.dt, "controller"),
         }
-    return None
-
-
-def to_spec(controller: Any) -> dict:
-    """The core's spec dict of a controller (see the module doc for what is accepted)."""
-    if isinstance(controller, dict):
-        return controller
-    spec = _from_control(controller)
-    if spec is not None:
-        return spec
     if hasattr(controller, "output") and hasattr(controller, "inputs"):
         kind, rows = _output_kind(getattr(controller, "outputs", _OUTPUTS["tau"]), "controller")
         if rows != [0, 1]:
@@ -178,7 +227,8 @@ def to_spec(controller: Any) -> dict:
             "states": getattr(controller, "states", None), "dt": _dt(getattr(controller, "dt", 0.0), "controller"),
         }
     raise TypeError(
-        "controller: expected a python-control StateSpace/TransferFunction/nlsys, an object with `inputs`, "
+        "controller: expected a python-control StateSpace/TransferFunction/nlsys, a "
+        "flexarm.scenarios.StateSpace (flexarm.controllers.statespace), an object with `inputs`, "
         f"`outputs` and `output(t, x, u)` (flexarm.controllers.Protocol) or a spec dict, got {type(controller).__name__}"
     )
 
@@ -191,9 +241,8 @@ def signal_names(scenario) -> list:
 
 
 def gains(scenario, controller: Any = None) -> list:
-    """The tunable gains of ``controller`` (default: the scenario's): a list of dicts
-    ``name``, ``value``, ``unit``, ``lower``, ``upper``, ``lower_open``."""
-    from .closed_loop import _as_scenario
-
-    spec = None if controller is None else to_spec(controller)
-    return list(_core.controller_gains(_as_scenario(scenario).to_dict(), spec))
+    """The tunable gains of ``controller`` (default: the scenario's; a Python controller
+    declares none): a list of dicts ``name``, ``value``, ``unit``, ``lower``, ``upper``,
+    ``lower_open``."""
+    s, spec = _split(scenario, controller)
+    return [] if spec is not None else list(_core.controller_gains(s.to_dict()))

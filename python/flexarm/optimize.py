@@ -588,10 +588,11 @@ class TuneResult:
     (penalised); ``history``: per iteration (``best_f``, ``spread``, ``centre``,
     ``best_x``, ... as :class:`OptimizeHistory`; ``nfail`` counts failed runs);
     ``scenario``: the input scenario with ``gains`` set, ready for
-    :func:`flexarm.simulate` (unchanged when a ``controller`` was tuned); ``weights``:
-    the cost weights used; ``optimizer``, ``success`` and ``message`` as in
-    :class:`OptimizeResult`; ``controller``: the tuned controller (a spec dict for a
-    Rust-side one, the factory's output for a factory), or None.
+    :func:`flexarm.simulate` (for a linear ``controller``: the scenario running it with
+    the tuned gains; unchanged for a factory); ``weights``: the cost weights used;
+    ``optimizer``, ``success`` and ``message`` as in :class:`OptimizeResult`;
+    ``controller``: the tuned controller (its :class:`flexarm.scenarios.StateSpace`
+    section for a linear one, the factory's output for a factory), or None.
     """
 
     gains: dict
@@ -696,20 +697,27 @@ def _check_bounds(declared: list, names, lower, upper) -> None:
                 raise ParameterError(f"invalid parameter `{n}` = {v}: must be finite and in {br}{g['lower']}, {g['upper']}]")
 
 
-def _spec_with(spec: dict, gains: dict) -> dict:
-    """A Rust-side controller spec with declared gains set (applied by the core's
-    ``with_gains`` when the controller is built)."""
-    return dict(spec, gains={**spec.get("gains", {}), **{k: float(v) for k, v in gains.items()}})
-
-
 def _gain_path(kind, name):
     """The scenario field of gain ``name``: ``controller.sim.*`` for the SIM structure's own."""
     return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
 
 
-def _set_gains(scenario, names, x):
+def _set_gains(scenario, names, x, declared=()):
+    """``scenario`` with the gains ``names`` set to ``x``. A state-space controller's
+    ``gain`` and ``D[<output>,<input>]`` go into ``controller.statespace``; ``declared``
+    is its declared gain names in the core's order (gain, then D row by row)."""
     kind = scenario.controller.kind
-    return scenario.with_values({_gain_path(kind, n): float(v) for n, v in zip(names, x)})
+    values = {n: float(v) for n, v in zip(names, x)}
+    if kind == "statespace":
+        ss = scenario.controller.statespace
+        D, m = [list(row) for row in ss.D], (len(declared) - 1) // 2
+        for n, v in values.items():
+            if n != "gain":
+                k = list(declared).index(n) - 1
+                D[k // m][k % m] = v
+        section = ss.replace(gain=values.get("gain", ss.gain), D=D)
+        return scenario.replace(controller=scenario.controller.replace(statespace=section))
+    return scenario.with_values({_gain_path(kind, n): v for n, v in values.items()})
 
 
 def tune(
@@ -767,10 +775,11 @@ def tune(
         each population through ``evaluator`` (None: :func:`flexarm.simulate_many` on
         ``threads``, Rust, GIL released) and score it with :func:`cost`, the same
         functional as the Rust path.
-    controller : None tunes the scenario's own controller. A Rust-side controller (a
+    controller : None tunes the scenario's own controller. A linear controller (a
         python-control ``StateSpace``/``TransferFunction`` or a
-        :func:`flexarm.controllers.statespace` spec) is tuned over its declared gains
-        (``evaluator`` tunes scenario gains only). A callable ``factory(gains: dict) ->
+        :func:`flexarm.controllers.statespace` section) becomes the scenario's own
+        (:func:`flexarm.controllers.scenario_with`) and is tuned over its declared
+        gains on every path (``evaluator`` included). A callable ``factory(gains: dict) ->
         controller`` (any controller :func:`flexarm.simulate` accepts, e.g. a Python one)
         is evaluated from Python, one :func:`flexarm.simulate` per candidate; ``params``
         then are the factory's own names, ``bounds`` its box, and the baseline is the
@@ -796,22 +805,25 @@ def tune(
     in the message), bounds outside a gain's valid range, invalid options or weights.
     """
     from .closed_loop import _as_scenario, simulate, simulate_many
-    from .controllers import gains as declared_gains, to_spec
+    from .controllers import as_statespace, gains as declared_gains, scenario_with
 
     original = _as_scenario(scenario)
-    # Every path runs every candidate with the same step budget.
-    scen = original if max_steps is None else original.replace(max_steps=int(max_steps))
     factory = controller if callable(controller) and not hasattr(controller, "output") and not isinstance(controller, dict) \
         and not _is_control_system(controller) else None
-    spec = None if controller is None or factory is not None else to_spec(controller)
-    if spec is not None and spec.get("kind") == "python":
+    linear = None if controller is None or factory is not None else as_statespace(controller)
+    if controller is not None and factory is None and linear is None:
         raise TypeError("controller: a Python controller has no declared gains; pass a factory gains -> controller")
+    if linear is not None:
+        original = scenario_with(original, linear)
+    # Every path runs every candidate with the same step budget.
+    scen = original if max_steps is None else original.replace(max_steps=int(max_steps))
     lower, upper = _split_bounds(bounds)
     if factory is not None:
         names = (params,) if isinstance(params, str) else tuple(str(p) for p in params)
     else:
-        declared = declared_gains(scen, spec)
-        names = _check_params(declared, params, spec["name"] if spec else scen.controller.kind)
+        declared = declared_gains(scen)
+        order = tuple(g["name"] for g in declared)
+        names = _check_params(declared, params, scen.controller.kind)
     if len(lower) != len(names):
         from .errors import ShapeError
 
@@ -821,6 +833,9 @@ def tune(
     if optimizer not in METHODS:
         raise ParameterError(f"invalid parameter `optimizer` = {optimizer!r}: one of {', '.join(map(repr, METHODS))}")
     w = _weights(weights)
+    # The cost reads t, q, θ_r and τ (plus σ and the adapted frequencies when the
+    # adaptation time is weighted): the light record unless that term is on.
+    record = None if w["adaptation"] else "light"
     if factory is not None:
         baseline_gains = {n: 0.5 * (lo + hi) for n, lo, hi in zip(names, lower, upper)}
     else:
@@ -831,19 +846,13 @@ def tune(
     # How a population of gain vectors is run: None = on the Rust path (BB-BC only).
     if factory is not None:
         def run_all(X):
-            return [simulate(scen, controller=factory(dict(zip(names, map(float, x))))) for x in X]
+            return [simulate(scen, controller=factory(dict(zip(names, map(float, x)))), record=record) for x in X]
     elif evaluator is not None:
-        if spec is not None:
-            raise TypeError("evaluator: tunes scenario gains only; tune a Rust-side controller on the Rust path")
-
         def run_all(X):
-            return evaluator([_set_gains(scen, names, x) for x in X])
+            return evaluator([_set_gains(scen, names, x, order) for x in X])
     elif optimizer != "bbbc":
         def run_all(X):
-            if spec is None:
-                return simulate_many([_set_gains(scen, names, x) for x in X], threads=threads)
-            return simulate_many([scen] * len(X), threads=threads,
-                                 controller=[_spec_with(spec, dict(zip(names, x))) for x in X])
+            return simulate_many([_set_gains(scen, names, x, order) for x in X], threads=threads, record=record)
     else:
         run_all = None
 
@@ -851,9 +860,8 @@ def tune(
         """(scenario, controller) of the tuned result."""
         if factory is not None:
             return original, factory(gains)
-        if spec is not None:
-            return original, _spec_with(spec, gains)
-        return _set_gains(original, names, [gains[n] for n in names]), None
+        s = _set_gains(original, names, [gains[n] for n in names], order)
+        return s, (s.controller.statespace if linear is not None else None)
 
     nfail_hist: list = []
     failed = [0]
@@ -879,7 +887,6 @@ def tune(
                     scen.to_dict(), list(names), lower, upper,
                     population=population, iterations=iterations, alpha=alpha, seed=int(seed),
                     crunch=crunch, weights=w, threads=threads, callback=on_iteration, max_steps=max_steps,
-                    controller=spec,
                 )
             except KeyboardInterrupt as e:
                 p = getattr(e, "partial", None)

@@ -45,6 +45,7 @@ __all__ = [
     "Observer",
     "InternalModel",
     "Sim",
+    "StateSpace",
     "Controller",
     "Disturbance",
     "Scenario",
@@ -352,6 +353,32 @@ class Sim(_Node):
 
 
 @dataclass
+class StateSpace(_Node):
+    """A linear controller run in Rust (``controller.kind = "statespace"``; core
+    ``schema::StateSpace``): ẋ = A x + B u, y = ``gain`` (C x + D u), or, with ``dt`` > 0
+    [s], x[k+1] = A x[k] + B u[k] held between samples (``dt`` 0 = continuous time).
+    ``inputs``: signal names of the controller model (groups such as ``e`` expand to
+    their channels, m in all; see :mod:`flexarm.controllers`); ``output`` "tau" (the
+    rows of C, D are τ1, τ2 [N m]) or "nu" (ν1, ν2 [rad/s²] through the inner loop).
+    Matrices are lists of rows: A n × n, B n × m, C 2 × n, D 2 × m (``[]`` for one
+    without entries); ``x0`` (``[]`` = zeros) and ``states`` (``[]`` = x1, x2, …) of
+    length n. :func:`flexarm.controllers.statespace` builds one from arrays or
+    python-control systems; the default is the empty controller (zero torque).
+    """
+
+    A: list[list[float]] = _d("controller.statespace.A")
+    B: list[list[float]] = _d("controller.statespace.B")
+    C: list[list[float]] = _d("controller.statespace.C")
+    D: list[list[float]] = _d("controller.statespace.D")
+    dt: float = _d("controller.statespace.dt")
+    inputs: list[str] = _d("controller.statespace.inputs")
+    output: str = _d("controller.statespace.output")
+    x0: list[float] = _d("controller.statespace.x0")
+    states: list[str] = _d("controller.statespace.states")
+    gain: float = _d("controller.statespace.gain")
+
+
+@dataclass
 class Controller(_Node):
     """Controller choice and gains (SPEC 2, 3).
 
@@ -360,10 +387,11 @@ class Controller(_Node):
     ``kc1`` [1/s²], ``kc2`` [1/s] tuned by BB-BC, plus ``ka``, ``observer``,
     ``internal_model``), "sim" (the Serrani–Isidori–Marconi structure: ``sim``, ``ka``,
     ``observer``), "pd" (SPEC 3.5 baseline τ = −pd_kp e − pd_kd ė: ``pd_kp``
-    [N m/rad], ``pd_kd`` [N m s/rad]) or "none". ν is a joint acceleration [rad/s²].
+    [N m/rad], ``pd_kd`` [N m s/rad]), "statespace" (a linear controller, the
+    :class:`StateSpace` section ``statespace``) or "none". ν is a joint acceleration [rad/s²].
     ``vibration_gains``: K_f as 2 × n_flex row-major over the controller model's
-    flexible rates, empty = off; only the acceleration laws ("nonadaptive",
-    "adaptive") use it, any other kind refuses it.
+    flexible rates, empty = off; only "nonadaptive", "adaptive" (subtracted from ν)
+    and "pd" (from τ) use it, any other kind refuses it.
     ``friction_compensation``: include f̂(θ̇) in eq. (3). ``model``: the controller's
     own model (SPEC 2); ``None`` = the plant's structure with nominal parameters
     (resolved by the core), a :class:`Plant` otherwise. ``sample_period``: run the
@@ -386,6 +414,7 @@ class Controller(_Node):
     observer: Observer = field(default_factory=Observer)
     internal_model: InternalModel = field(default_factory=InternalModel)
     sim: Sim = field(default_factory=Sim)
+    statespace: StateSpace = field(default_factory=StateSpace)
 
 
 @dataclass

@@ -123,15 +123,14 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
 /// the result dict of `simulate_scenario`, or for a scenario that could not run an
 /// error entry (`status` "invalid" or "error", `error_type`, `message`, `index`); the
 /// other scenarios still run. A run that fails numerically returns its status.
-/// `controllers`: None, or one optional Rust-side controller spec (state space) per
-/// scenario (a Python controller raises TypeError); `record` as `simulate_scenario`.
+/// Each scenario's own controller runs (a linear one as its `controller.statespace`
+/// section); `record` as `simulate_scenario`.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, controllers=None, record=None))]
+#[pyo3(signature = (scenarios, threads=None, record=None))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<Bound<'py, PyAny>>,
-    controllers: Option<Vec<Option<Bound<'py, PyDict>>>>,
     record: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
@@ -145,18 +144,10 @@ fn simulate_scenarios<'py>(
     };
     let rec = record_from(record.as_ref())?;
     let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    let specs = controllers.unwrap_or_else(|| vec![None; items.len()]);
-    if specs.len() != items.len() {
-        return Err(to_py(FlexError::shape("controllers", specs.len(), items.len())));
-    }
-    if specs.iter().flatten().any(|c| c.get_item("kind").ok().flatten().and_then(|k| k.extract::<String>().ok()).as_deref() == Some("python")) {
-        return Err(pyo3::exceptions::PyTypeError::new_err("simulate_many runs Rust-side controllers only; run a Python controller with flexarm.simulate"));
-    }
     let parsed: Vec<PyResult<ClosedLoopConfig>> = items
         .iter()
-        .zip(&specs)
-        .map(|(s, c)| {
-            let (mut cfg, _) = with_controller(config_from_dict(s)?, c.as_ref())?;
+        .map(|s| {
+            let mut cfg = config_from_dict(s)?;
             cfg.record = rec.clone();
             Ok(cfg)
         })

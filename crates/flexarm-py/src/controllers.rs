@@ -1,9 +1,8 @@
-//! Controllers given from Python (see `flexarm.controllers`, which normalises user
-//! objects into the spec dicts read here): conversion and error mapping only.
+//! Controllers written in Python (see `flexarm.controllers`, which normalises user
+//! objects into the spec dicts read here): conversion and error mapping only. (A
+//! linear controller is not a spec: it is the scenario's `controller.statespace`
+//! section, read with the rest of the schema.)
 //!
-//! * `{"kind": "statespace", "A", "B", "C", "D", "inputs", "output", "dt", "x0",
-//!   "states", "name", "gains"}` → the core's `StateSpace` (Rust speed; batches,
-//!   tuning); `gains` (optional, name → value) sets its declared gains.
 //! * `{"kind": "python", "output_fn", "update_fn", "params", "inputs", "output",
 //!   "accel_gain", "nstates", "x0", "states", "dt", "name"}` → [`PyController`], which calls
 //!   `output_fn(t, x, u[, params])` and `update_fn(t, x, u[, params])` with the GIL.
@@ -16,11 +15,10 @@
 
 use std::sync::{Arc, Mutex};
 
-use flexarm_core::blocks::{Command, Controller, Measurement, OutputKind, Signal, StateSpace};
+use flexarm_core::blocks::{Command, Controller, Measurement, OutputKind, Signal};
 use flexarm_core::closed_loop::{ClosedLoopConfig, Record};
 use flexarm_core::model::ArmModel;
 use flexarm_core::{FlexError, Result};
-use nalgebra::DMatrix;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -160,15 +158,6 @@ fn typed<'py, T: for<'a> FromPyObject<'a, 'py>>(d: &Bound<'py, PyDict>, key: &st
     }
 }
 
-fn matrix(d: &Bound<'_, PyDict>, key: &str) -> PyResult<DMatrix<f64>> {
-    let rows: Vec<Vec<f64>> = typed(d, key)?.unwrap_or_default();
-    let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
-    if rows.iter().any(|row| row.len() != c) {
-        return Err(to_py(FlexError::shape(format!("controller.{key}"), "ragged rows", "a 2-d array")));
-    }
-    Ok(DMatrix::from_fn(r, c, |i, j| rows[i][j]))
-}
-
 /// dt: None/0 → continuous, finite > 0 → sampled.
 fn period(d: &Bound<'_, PyDict>) -> PyResult<Option<f64>> {
     match typed::<f64>(d, "dt")? {
@@ -178,32 +167,13 @@ fn period(d: &Bound<'_, PyDict>) -> PyResult<Option<f64>> {
     }
 }
 
-/// A built controller and, if it is one, the Python controller behind it.
-type Built = (Arc<dyn Controller>, Option<Arc<PyController>>);
-
-/// A controller from its spec dict, on the controller model `model`, with the
-/// spec's `gains` (name → value, the controller's declared gains) applied. The second
-/// value is the Python controller, if it is one (to collect its fatal error).
-pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Built> {
-    let (c, py) = build(d, model)?;
-    let gains: Vec<(String, f64)> = typed::<std::collections::BTreeMap<String, f64>>(d, "gains")?.unwrap_or_default().into_iter().collect();
-    if gains.is_empty() {
-        return Ok((c, py));
-    }
-    let values: Vec<(&str, f64)> = gains.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-    Ok((c.with_gains(&values).py_err()?, py))
-}
-
-fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Built> {
+/// The Python controller of a spec dict, on the controller model `model`.
+fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Arc<PyController>> {
     let inputs: Vec<String> = typed(d, "inputs")?.unwrap_or_default();
     let output = OutputKind::parse("controller.output", &typed::<String>(d, "output")?.unwrap_or_else(|| "tau".into())).py_err()?;
     let states: Option<Vec<String>> = typed(d, "states")?;
     let x0: Option<Vec<f64>> = typed(d, "x0")?;
     match typed::<String>(d, "kind")?.as_deref() {
-        Some("statespace") => {
-            let ss = StateSpace::new(matrix(d, "A")?, matrix(d, "B")?, matrix(d, "C")?, matrix(d, "D")?, &inputs, output, period(d)?, x0, states, model).py_err()?;
-            Ok((Arc::new(ss), None))
-        }
         Some("python") => {
             let output_fn: Py<PyAny> = item(d, "output_fn")?.ok_or_else(|| PyTypeError::new_err("`controller.output_fn` is required"))?.unbind();
             let nstates: usize = typed(d, "nstates")?.unwrap_or(0);
@@ -233,42 +203,45 @@ fn build(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Built> {
             if nstates > 0 && c.update_fn.is_none() {
                 return Err(PyTypeError::new_err("`controller.update_fn` is required for a controller with states"));
             }
-            let c = Arc::new(c);
-            Ok((c.clone(), Some(c)))
+            Ok(Arc::new(c))
         }
-        other => Err(to_py(FlexError::param("controller.kind", format!("{other:?}"), "\"statespace\" or \"python\" (a Python controller spec)"))),
+        other => Err(to_py(FlexError::param(
+            "controller.kind",
+            format!("{other:?}"),
+            "\"python\" (a Python controller spec; a linear controller is the scenario's controller.statespace section)",
+        ))),
     }
 }
 
-/// `cfg` with the controller of `spec` (if given) on its controller model.
+/// `cfg` with the Python controller of `spec` (if given) on its controller model.
 pub(crate) fn with_controller(mut cfg: ClosedLoopConfig, spec: Option<&Bound<'_, PyDict>>) -> PyResult<(ClosedLoopConfig, Option<Arc<PyController>>)> {
     let Some(spec) = spec else { return Ok((cfg, None)) };
-    let (c, py) = controller_from(spec, &cfg.controller_model)?;
-    cfg.controller = c;
-    Ok((cfg, py))
+    let c = controller_from(spec, &cfg.controller_model)?;
+    cfg.controller = c.clone();
+    Ok((cfg, Some(c)))
 }
 
-/// What to record: None → today's full set; "light" → t, q, q̇, θ_r, τ; a list of
-/// signal names → the full set plus those signals (`Result.signals`).
+/// What to record: None or "full" → today's full set; "light" → t, q, q̇, θ_r, τ; a
+/// list of signal names → the full set plus those signals (`Result.signals`), or the
+/// light set plus them when the list holds "light" (e.g. `["light", "tip"]`).
 pub(crate) fn record_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Record> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(Record::default()) };
-    if let Ok(s) = obj.extract::<String>() {
-        return match s.as_str() {
-            "light" => Ok(Record::light()),
-            "full" => Ok(Record::default()),
-            other => Err(to_py(FlexError::param("record", format!("{other:?}"), "\"full\", \"light\" or a list of signal names"))),
-        };
-    }
-    let signals: Vec<String> = obj.extract().map_err(|_| PyTypeError::new_err("`record` must be \"full\", \"light\" or a list of signal names"))?;
-    Ok(Record { full: true, signals })
+    let names: Vec<String> = match obj.extract::<String>() {
+        Ok(s) if s == "light" || s == "full" => vec![s],
+        Ok(other) => {
+            return Err(to_py(FlexError::param("record", format!("{other:?}"), "\"full\", \"light\" or a list of signal names (with \"light\" for the light set)")))
+        }
+        Err(_) => obj.extract().map_err(|_| PyTypeError::new_err("`record` must be \"full\", \"light\" or a list of signal names"))?,
+    };
+    let full = !names.iter().any(|n| n == "light");
+    Ok(Record { full, signals: names.into_iter().filter(|n| n != "light" && n != "full").collect() })
 }
 
-/// The declared gains of a scenario's controller (or of `controller`): a list of dicts
-/// `name`, `value`, `unit`, `lower`, `upper`, `lower_open`.
+/// The declared gains of a scenario's controller: a list of dicts `name`, `value`,
+/// `unit`, `lower`, `upper`, `lower_open`.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller=None))]
-fn controller_gains<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>, controller: Option<Bound<'py, PyDict>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let (cfg, _) = with_controller(crate::closed_loop::config_from_dict(scenario.as_any())?, controller.as_ref())?;
+fn controller_gains<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let cfg = crate::closed_loop::config_from_dict(scenario.as_any())?;
     cfg.controller
         .gains()
         .into_iter()

@@ -22,7 +22,6 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::closed_loop::config_from_dict;
-use crate::controllers::with_controller;
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
 use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
@@ -72,12 +71,11 @@ fn weights_dict<'py>(py: Python<'py>, w: &CostWeights) -> PyResult<Bound<'py, Py
 /// `failed` (runs that did not finish ok), `iterations`, `stop_reason`, `weights`
 /// (as used) and `history` (as `bbbc_minimize`; `failed` = cumulative failed runs).
 /// `max_steps` overrides the scenario's integrator step budget for every run
-/// (baseline included); `threads` = rayon threads (None = all cores); `controller`: a
-/// Rust-side controller spec (`flexarm.controllers`) tuned instead of the scenario's own.
+/// (baseline included); `threads` = rayon threads (None = all cores).
 #[pyfunction]
 #[pyo3(signature = (
     scenario, params, lower, upper, population=20, iterations=15, alpha=1.0, seed=0,
-    crunch="centre", weights=None, threads=None, callback=None, max_steps=None, controller=None
+    crunch="centre", weights=None, threads=None, callback=None, max_steps=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn tune_scenario<'py>(
@@ -95,12 +93,8 @@ fn tune_scenario<'py>(
     threads: Option<usize>,
     callback: Option<Py<PyAny>>,
     max_steps: Option<usize>,
-    controller: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
-    if py_ctrl.is_some() {
-        return Err(pyo3::exceptions::PyTypeError::new_err("tune_scenario tunes Rust-side controllers; tune a Python controller through a factory (flexarm.optimize.tune(controller=...))"));
-    }
+    let mut cfg = config_from_dict(scenario)?;
     if let Some(m) = max_steps {
         cfg.integrator.max_steps = m;
     }
