@@ -107,8 +107,12 @@ def test_static_state_space_equals_the_builtin_pd(builtin_pd):
     ss = control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,
                     inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"])
     r = flexarm.simulate(_pd_scenario(), controller=ss)
-    assert r.ok and r.controller == "statespace"
+    assert r.ok and r.controller == "statespace" and r.scenario.controller.kind == "statespace"
     assert np.abs(r.theta - builtin_pd.theta).max() < 1e-12
+    # the same as a scenario written by hand: kind "statespace" with its section
+    by_hand = _pd_scenario().with_values({"controller.kind": "statespace", "controller.statespace.inputs": ["e", "e_dot"],
+                                          "controller.statespace.D": D})
+    np.testing.assert_array_equal(flexarm.simulate(by_hand).q, r.q)
     # batches run it in Rust too, one controller for all or one per scenario
     many = flexarm.simulate_many([_pd_scenario(), _pd_scenario()], controller=[ss, None])
     np.testing.assert_array_equal(many[0].q, r.q)
@@ -133,14 +137,13 @@ def test_transfer_function_keeps_its_signal_names():
     np.testing.assert_allclose(r.tau[:, 0], y, rtol=1e-12, atol=1e-12)
 
 
-def test_lqr_decay_rate_matches_the_designed_eigenvalue():
-    """LQR on flexarm.linearize(paper) at θ*, run on the nonlinear plant from 1 mrad:
-    the modal coordinate z = wᵀδx of the slowest closed-loop eigenvalue λ (w its left
-    eigenvector) decays as e^{Re λ t}; the fitted rate matches Re λ within 1 %."""
-    target = (0.6, -0.4)
+def _lqr(target=(0.6, -0.4), offset=1e-3):
+    """LQR on flexarm.linearize(paper) at θ* = ``target`` (a static state feedback on
+    e and the flexible coordinates and rates), and the scenario starting ``offset`` rad
+    from θ*. Returns (scenario, controller, A, B, K)."""
     s = sc.Scenario(name="lqr").replace(
         payload=sc.PayloadSchedule.constant(), t_end=3.0, rtol=1e-10, atol=1e-12,
-        q0=[target[0] + 1e-3, target[1] - 1e-3, 0.0, 0.0, 0.0],
+        q0=[target[0] + offset, target[1] - offset, 0.0, 0.0, 0.0],
     ).with_values({"plant.coulomb_friction": 0.0, "reference.kind": "step", "reference.target": list(target)})
     A, B, _, _ = flexarm.linearize(s)
     n = A.shape[0] // 2
@@ -149,17 +152,107 @@ def test_lqr_decay_rate_matches_the_designed_eigenvalue():
     states, _, _ = signal_names(_plant_model(s))
     coords = ["e1", "e2"] + states[2:n]
     inputs = coords + [c + "_dot" for c in coords]
-    lqr = flexarm.controllers.statespace(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((2, 0)), -K,
-                                         inputs=inputs, outputs=("tau1", "tau2"))
-    r = flexarm.simulate(s, controller=lqr)
-    assert r.ok, r.status
-    lam, vl = np.linalg.eig((A - B @ K).T)  # left eigenvectors of A − BK
+    lqr = control.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((2, 0)), -K, inputs=inputs,
+                     outputs=["tau1", "tau2"])
+    return s, lqr, A, B, K
+
+
+def _decay(r, A, B, K):
+    """(fitted rate, designed Re λ): the modal coordinate z = wᵀδx of the slowest
+    closed-loop eigenvalue λ of A − BK (w its left eigenvector) decays as e^{Re λ t};
+    the rate is fitted on 0.5 … 2.5 s of the nonlinear run."""
+    n = A.shape[0] // 2
+    target = np.asarray(r.scenario.reference.target)
+    lam, vl = np.linalg.eig((A - B @ K).T)
     i = np.argmax(lam.real)
     x = np.hstack([r.q - np.r_[target, np.zeros(n - 2)], r.qd])
     z = np.abs(x @ vl[:, i])
     keep = (r.t > 0.5) & (r.t < 2.5)
-    rate = np.polyfit(r.t[keep], np.log(z[keep]), 1)[0]
-    assert abs(rate / lam[i].real - 1.0) < 0.01, (rate, lam[i])
+    return np.polyfit(r.t[keep], np.log(z[keep]), 1)[0], lam[i].real
+
+
+def test_lqr_decay_rate_matches_the_designed_eigenvalue():
+    """LQR on flexarm.linearize(paper) at θ*, run on the nonlinear plant from 1 mrad
+    (as a controllers.statespace section): the fitted decay rate of the slowest mode
+    matches the designed Re λ within 1 %."""
+    s, sys, A, B, K = _lqr()
+    lqr = flexarm.controllers.statespace(sys.A, sys.B, sys.C, sys.D, inputs=sys.input_labels,
+                                         outputs=("tau1", "tau2"))
+    r = flexarm.simulate(s, controller=lqr)
+    assert r.ok, r.status
+    assert r.scenario.controller.kind == "statespace" and r.scenario.controller.statespace == lqr
+    rate, designed = _decay(r, A, B, K)
+    assert abs(rate / designed - 1.0) < 0.01, (rate, designed)
+
+
+def test_sweep_of_a_state_space_lqr_is_the_individual_runs():
+    """A sweep over the initial offset with the LQR as its controller (scenario data,
+    light record plus the tip signals) gives, row for row, the metrics of individual
+    flexarm.simulate runs (full record) exactly; at these small amplitudes each run's
+    decay matches the designed eigenvalue within 1 % (a callable metric: full record)."""
+    s, lqr, A, B, K = _lqr()
+    offsets = [1e-3, 5e-4]
+    sset = flexarm.sweep.grid(s, {"q0": [[s.q0[0] - 1e-3 + d, s.q0[1] + 1e-3 - d, 0.0, 0.0, 0.0] for d in offsets]})
+    names = ["itae", "control_energy", "final_error", "residual_vibration", "max_tip_deflection"]
+    res = flexarm.sweep.run(sset, metrics=names, controller=lqr, progress=False)
+    metrics = flexarm.sweep._resolve_metrics(names)
+    assert flexarm.sweep._record_for(metrics, "metrics") == ["light", "tip"]
+
+    def decay(r):
+        return {"rate": _decay(r, A, B, K)[0]}
+
+    rates = flexarm.sweep.run(sset, metrics=[decay], controller=lqr, progress=False)
+    designed = _decay(flexarm.simulate(s, controller=lqr), A, B, K)[1]
+    for i, scen in enumerate(sset):
+        r = flexarm.simulate(scen, controller=lqr)
+        assert r.ok and res.rows[i]["status"] == "ok"
+        want, _ = flexarm.sweep._metric_row(r, metrics)
+        assert {k: res.rows[i][k] for k in want} == want
+        assert rates.rows[i]["rate"] == decay(r)["rate"]
+        assert abs(rates.rows[i]["rate"] / designed - 1.0) < 0.01, (rates.rows[i]["rate"], designed)
+    # a Python controller is code, not scenario data: refused, saying why
+    with pytest.raises(TypeError, match="not a linear controller.*scenario data"):
+        flexarm.sweep.run(sset, controller=PythonPD(), progress=False)
+
+
+def test_statespace_scenario_round_trips_through_toml_and_dicts(tmp_path):
+    """The controller is scenario data: TOML and to_dict/from_dict keep it exactly, and
+    the loaded scenario runs the same trajectory bit for bit."""
+    s, lqr, _, _, _ = _lqr()
+    tf = control.tf([-(KP * 1e-3 + KD), -KP], [1e-3, 1.0], inputs=["e1"], outputs=["tau1"])
+    for c in (lqr, tf):
+        sc_ = flexarm.controllers.scenario_with(s.replace(t_end=0.2), c)
+        sc_ = sc_.with_values({"controller.statespace.gain": 0.75, "controller.statespace.x0":
+                               [0.1] * len(sc_.controller.statespace.A)})
+        path = tmp_path / "ss.toml"
+        sc_.to_toml(path)
+        back = sc.Scenario.from_toml(path)
+        assert back == sc_ and back.controller.statespace == sc_.controller.statespace
+        assert sc.Scenario.from_dict(sc_.to_dict()) == sc_
+        np.testing.assert_array_equal(flexarm.simulate(back).q, flexarm.simulate(sc_).q)
+
+
+def test_statespace_bad_shapes_name_the_field():
+    s = _pd_scenario(0.1)
+    base = flexarm.controllers.scenario_with(
+        s, flexarm.controllers.statespace([[-1.0]], [[1.0, 0.0]], [[1.0], [0.0]], np.eye(2), inputs=["e1", "e2"]))
+    cases = [
+        ({"controller.statespace.B": [[1.0, 2.0, 3.0]]}, r"controller\.statespace\.B.*\(1, 3\).*2 input signals"),
+        ({"controller.statespace.inputs": ["e"], "controller.statespace.D": [[1.0]] * 2},
+         r"controller\.statespace\.D.*\(2, 1\).*\(2, 2\)"),
+        ({"controller.statespace.C": [[1.0]]}, r"controller\.statespace\.C.*2 outputs"),
+        ({"controller.statespace.A": [[1.0, 2.0]]}, r"controller\.statespace\.A.*square"),
+        ({"controller.statespace.D": [[1.0, 0.0], [1.0]]}, r"controller\.statespace\.D\[1\]"),
+        ({"controller.statespace.output": "force"}, r"controller\.statespace\.output"),
+        ({"controller.statespace.dt": -1.0}, r"controller\.statespace\.dt"),
+        ({"controller.statespace.x0": [0.0, 0.0]}, r"controller\.statespace\.x0"),
+    ]
+    for edits, pattern in cases:
+        with pytest.raises(ValueError, match=pattern):
+            flexarm.simulate(base.with_values(edits))
+    # the batch gives the scenario its own "invalid" row naming the field
+    bad = flexarm.simulate_many([base.with_values(cases[0][0]), base])
+    assert bad[0].status == "invalid" and "controller.statespace.B" in bad[0].message and bad[1].ok
 
 
 # ------------------------------------------------------------------ failures
@@ -271,6 +364,13 @@ def test_tune_reads_declared_gains_of_a_state_space_controller_and_of_a_factory(
     assert rust.cost <= rust.baseline_cost and rust.nfail == 0
     again = flexarm.simulate(s, controller=rust.controller)
     assert flexarm.optimize.cost(again, rust.weights) == rust.cost
+    # the tuned scenario runs the tuned controller (its D entries written back in place)
+    assert rust.scenario.controller.statespace == rust.controller
+    assert flexarm.optimize.cost(flexarm.simulate(rust.scenario), rust.weights) == rust.cost
+    # the same candidates evaluated from Python (scenario data through simulate_many)
+    ev = flexarm.optimize.tune(s, ["D[tau1,e1]", "D[tau2,e2]"], [(-60.0, -5.0), (-60.0, -5.0)],
+                               controller=pd(KP, KD), evaluator=flexarm.simulate_many, **opts)
+    assert (ev.gains, ev.cost) == (rust.gains, rust.cost)
     def factory(g):
         D = np.hstack([np.diag([g["d11"], g["d22"]]), -KD * np.eye(2)])
         return control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,

@@ -75,6 +75,16 @@ def test_default_none_keeps_the_arm_at_its_equilibrium():
     assert np.abs(r.q).max() == 0.0 and np.abs(r.energy).max() == 0.0
 
 
+def test_default_statespace_is_the_empty_controller():
+    """The default state-space section has no states, inputs or outputs: zero torque,
+    the same run as "none" bit for bit (the arm stays at its equilibrium)."""
+    r = flexarm.simulate(sc.Scenario(controller=sc.Controller(kind="statespace")))
+    none = flexarm.simulate(sc.Scenario(controller=sc.Controller(kind="none")))
+    assert r.status == "ok" and r.controller == "statespace"
+    np.testing.assert_array_equal(r.q, none.q)
+    assert np.abs(r.q).max() == 0.0 and np.abs(r.tau).max() == 0.0
+
+
 @pytest.mark.parametrize("factory", [sc.nonadaptive, sc.nonadaptive_smooth])
 def test_nonadaptive_factories_follow_the_exact_dynamics_until_the_payload_changes(factory):
     """Before the first payload switch (1 s) the plant carries the model's 0.2 kg, so the

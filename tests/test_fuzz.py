@@ -278,7 +278,7 @@ SCENARIO_PATHS = sorted(p for p in _leaves(SCENARIO_BASE) if p not in ("max_step
 @given(edits=st.dictionaries(st.one_of(st.sampled_from(SCENARIO_PATHS), st.sampled_from(["controller.nope", "plantt",
                                                                                          "plant.payload_mass.x"])),
                              st.one_of(wild, st.floats(min_value=1e-3, max_value=2.0),
-                                       st.sampled_from(["adaptive", "pd", "none", "quintic", "radau5", "exosystem",
+                                       st.sampled_from(["adaptive", "pd", "statespace", "none", "quintic", "radau5", "exosystem",
                                                         "torque", "modal(2,2)", "zero"])), max_size=3))
 def test_fuzz_scenario_simulate(edits):
     def call():

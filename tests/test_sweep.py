@@ -315,3 +315,50 @@ def test_killed_worker_mid_sweep_still_yields_every_row(tmp_path):
     assert list(t.index) == list(range(400)) and list(t["status"]) == ["ok"] * 400
     assert_bit_identical(t, emb.table)
     assert len(list(out_dir.glob("batch_*.npz"))) == res.n_batches
+
+
+def _pd_statespace(s):
+    """The built-in PD τ = −Kp' e − Kd' ė of ``s`` as a static state-space controller."""
+    kp, kd = s.controller.pd_kp, s.controller.pd_kd
+    D = np.hstack([-kp * np.eye(2), -kd * np.eye(2)])
+    return fa.controllers.statespace(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D, inputs=["e", "e_dot"])
+
+
+def pd_set():
+    base = short(**{"controller.kind": "pd", "plant.coulomb_friction": 0.0})
+    return sweep.grid(base, {"plant.payload_mass": [0.1, 0.5, 1.0, 2.0]})
+
+
+def test_sweep_records_the_light_set_plus_what_the_metrics_read():
+    resolve = sweep._resolve_metrics
+    assert sweep._record_for(resolve(None), "metrics") == ["light", "tip"]  # residual_vibration
+    assert sweep._record_for(resolve(["itae", "overshoot"]), "metrics") == "light"
+    assert sweep._record_for(resolve(["itae", "within_envelope"]), "metrics") is None
+    assert sweep._record_for(resolve([lambda r: 1.0]), "metrics") is None
+    assert sweep._record_for(resolve(["itae"]), "trajectories") is None
+    with pytest.raises(ValueError, match=r"record.*lacks tip"):
+        sweep.run(pd_set()[:1], metrics=["residual_vibration"], record="light", progress=False)
+    # the default metrics from the light record are those of full runs
+    ss = pd_set()[:2]
+    light = sweep.run(ss, progress=False)
+    full = sweep.run(ss, record="full", progress=False)
+    keys = [k for k in light.rows[0] if k not in VOLATILE]
+    np.testing.assert_equal([[r[k] for k in keys] for r in light.rows], [[r[k] for k in keys] for r in full.rows])
+
+
+@needs_dask
+def test_dask_sweep_with_a_state_space_controller(cluster):
+    """A state-space controller ships to the workers as scenario data: the Dask rows
+    equal the embedded rows bit for bit, and (a static PD gain) the built-in PD's."""
+    _, client = cluster
+    ss = pd_set()
+    c = _pd_statespace(ss[0])
+    names = ["itae", "final_error_1", "final_error_2", "control_energy", "residual_vibration"]
+    on_dask = sweep.run(ss, metrics=names, controller=c, client=client, batch_size=2, progress=False)
+    embedded = sweep.run(ss, metrics=names, controller=c, progress=False)
+    builtin = sweep.run(ss, metrics=names, progress=False)
+    strip = lambda res: [{k: v for k, v in r.items() if k not in VOLATILE} for r in res.rows]  # noqa: E731
+    assert all(r["status"] == "ok" for r in on_dask.rows)
+    np.testing.assert_equal(strip(on_dask), strip(embedded))
+    # D u adds only exact zeros to the PD's −Kp' e − Kd' ė: the same run, bit for bit
+    np.testing.assert_equal(strip(on_dask), strip(builtin))

@@ -121,18 +121,25 @@ def statespace(A, B, C, D, *, inputs: Sequence[str], outputs: Sequence[str] = ("
     ``outputs`` names the rows of C and D (``tau1``/``tau2`` or ``nu1``/``nu2``; a
     missing one is 0). Shapes are checked by the core when the scenario is built."""
     kind, rows = _output_kind(outputs, "controller")
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    n = 0 if A.size == 0 else A.shape[0]
-    m = len(inputs)
-    B = np.asarray(B, dtype=float).reshape(n, m)
-    C_in = np.asarray(C, dtype=float).reshape(len(rows), n)
-    D_in = np.asarray(D, dtype=float).reshape(len(rows), m)
-    C2, D2 = np.zeros((2, n)), np.zeros((2, m))
-    C2[rows], D2[rows] = C_in, D_in
-    return StateSpace(A=A.reshape(n, n).tolist(), B=B.tolist(), C=C2.tolist(), D=D2.tolist(),
+    return StateSpace(A=_matrix(A), B=_matrix(B), C=_matrix(C, rows), D=_matrix(D, rows),
                       dt=_dt(dt, "controller") or 0.0, inputs=[str(i) for i in inputs], output=kind,
                       x0=[] if x0 is None else np.asarray(x0, float).ravel().tolist(),
                       states=[] if states is None else [str(s) for s in states])
+
+
+def _matrix(M, rows=None) -> list:
+    """A matrix as a list of rows (``[]`` without entries); with ``rows`` (the output
+    row of each given row) placed in the two output rows, a missing one 0. Shapes are
+    the core's to check (it names the field)."""
+    M = np.asarray(M, dtype=float)
+    if M.size == 0:
+        return []
+    M = np.atleast_2d(M)
+    if rows is None or M.shape[0] != len(rows):
+        return M.tolist()
+    out = np.zeros((2, M.shape[1]))
+    out[rows] = M
+    return out.tolist()
 
 
 def _control():

@@ -37,6 +37,16 @@ defaults to 1, i.e. the parallelism is the workers' thread slots; give a larger 
 for workers started with fewer slots than cores. Dask (and pandas, for the table) are
 optional: nothing here imports them until they are needed.
 
+Controllers and records
+-----------------------
+``run(..., controller=c)`` runs a linear controller ``c`` (python-control
+``StateSpace``/``TransferFunction`` or :func:`flexarm.controllers.statespace`) in
+every scenario as the scenario's own ``controller.statespace`` section: plain data,
+so it ships to Dask workers and runs in Rust. Python controllers are refused
+(``TypeError``): they run with the GIL, one run at a time. Runs record the light set
+(t, q, qd, theta_ref, tau) plus the signals the named metrics read (the ``tip`` for
+the vibration metrics); ``record=`` asks for more (see :func:`run`).
+
 Rows and statuses
 -----------------
 Every scenario gives exactly one row, in input order. ``status`` is the core's run
@@ -322,6 +332,11 @@ def _target(r) -> np.ndarray:
     return np.asarray(r.scenario.reference.target, dtype=float)
 
 
+def _tip(r) -> np.ndarray:
+    """Tip position (M, 2): the full record's, or the ``tip`` signals of a light one."""
+    return r.tip if r.tip is not None else np.column_stack([r.signals["tip_x"], r.signals["tip_y"]])
+
+
 def _rigid_tip(r) -> np.ndarray:
     from .kinematics import rigid_joint_positions
 
@@ -344,7 +359,7 @@ def _residual_vibration(r) -> float:
     from . import analysis as an
 
     m = _residual_window(r)
-    dev = r.tip[m] - _rigid_tip(r)[m]
+    dev = _tip(r)[m] - _rigid_tip(r)[m]
     return float(np.max(an.residual_vibration_half_p2p(r.t[m], dev)))
 
 
@@ -372,7 +387,7 @@ def _perf_registry() -> dict:
     reg["residual_vibration"] = (_residual_vibration,
                                  "half peak-to-peak of the tip's deviation from the rigid-arm tip [m], max of x/y, "
                                  "after the reference stops (quintic) or over the second half of the record")
-    reg["max_tip_deflection"] = (lambda r: float(np.max(np.linalg.norm(r.tip - _rigid_tip(r), axis=1))),
+    reg["max_tip_deflection"] = (lambda r: float(np.max(np.linalg.norm(_tip(r) - _rigid_tip(r), axis=1))),
                                  "max |tip − rigid tip| over the record [m]")
     return reg
 
@@ -408,6 +423,29 @@ METRICS = _metric_docs()
 
 DEFAULT_METRICS = ("overshoot", "settling_time", "final_error", "itae", "control_energy", "peak_torque",
                    "residual_vibration")
+
+
+#: Signals a registry metric reads beyond the light record (t, q, qd, theta_ref, tau).
+_SIGNALS = {"residual_vibration": ("tip",), "max_tip_deflection": ("tip",)}
+
+
+def _record_for(metrics: list, keep: str, record=None):
+    """What a sweep records. ``record=None``: the light set plus the signals its named
+    metrics read; the full set (None) when it keeps trajectories, has a callable
+    metric (it may read any array) or reports ``within_envelope`` (the validity
+    monitor). A ``record`` given is checked to hold what the named metrics read."""
+    signals = sorted({sig for m in metrics if not callable(m) for sig in _SIGNALS.get(m, ())})
+    if record is None:
+        if keep == "trajectories" or "within_envelope" in metrics or any(callable(m) for m in metrics):
+            return None
+        return ["light", *signals] if signals else "light"
+    names = [record] if isinstance(record, str) else [str(x) for x in record]
+    if "light" in names:
+        missing = [x for x in signals if x not in names] + (["the full set"] if "within_envelope" in metrics else [])
+        if missing:
+            raise ValueError(f"record: {record!r} lacks {', '.join(missing)}, which the metrics read; "
+                             "leave record=None to record what they need")
+    return record
 
 
 def _resolve_metrics(metrics) -> list:
@@ -527,11 +565,12 @@ def _status_of(exc: BaseException) -> str:
     return "invalid" if isinstance(exc, (ParameterError, ValueError, TypeError, KeyError)) else "error"
 
 
-def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0) -> list:
-    """Scenarios rebuilt from dicts and run: ``[(scenario | None, Result)]`` in order;
-    messages name the run number ``start + i``. A dict that does not make a Scenario
-    gives a Result with status "invalid"; the core gives its own "invalid"/"error"
-    Results (:func:`flexarm.simulate_many`)."""
+def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None) -> list:
+    """Scenarios rebuilt from dicts and run (``record`` as :func:`flexarm.simulate`):
+    ``[(scenario | None, Result)]`` in order; messages name the run number
+    ``start + i``. A dict that does not make a Scenario gives a Result with status
+    "invalid"; the core gives its own "invalid"/"error" Results
+    (:func:`flexarm.simulate_many`)."""
     from .closed_loop import _simulate_many
 
     outcome, runnable = [], []
@@ -541,7 +580,7 @@ def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0) -> list:
         else:
             outcome.append((s, None))
             runnable.append(i)
-    results = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable])
+    results = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable], record=record)
     for i, r in zip(runnable, results):
         outcome[i] = (outcome[i][0], r)
     return outcome
@@ -589,16 +628,18 @@ def _write_batch(path: Path, start: int, entries: list) -> None:
 
 
 def _run_batch(dicts: Sequence[Mapping], batch: int = 0, start: int = 0, *, metrics=None, keep: str = "metrics",
-               out_dir=None, threads: Optional[int] = None) -> list:
+               out_dir=None, threads: Optional[int] = None, record=None) -> list:
     """Runs one batch and returns one small row dict per scenario, in order.
 
     ``dicts`` are ``Scenario.to_dict()`` dicts (or Scenarios); ``batch`` and ``start``
     number the batch and its first run (for the trajectory file and the ``run``
     column). Never raises for a bad scenario: its row has status "invalid"/"error".
     With ``keep="trajectories"`` the batch's trajectories go to
-    ``out_dir/batch_{batch:05d}.npz`` (format in the module docstring).
+    ``out_dir/batch_{batch:05d}.npz`` (format in the module docstring). ``record`` as
+    :func:`flexarm.simulate`.
     """
-    return _batch_rows(dicts, _outcomes(dicts, threads, start), batch, start, metrics=metrics, keep=keep, out_dir=out_dir)
+    return _batch_rows(dicts, _outcomes(dicts, threads, start, record), batch, start, metrics=metrics, keep=keep,
+                       out_dir=out_dir)
 
 
 def _batch_rows(dicts, outcomes, batch, start, *, metrics, keep, out_dir) -> list:
@@ -818,7 +859,8 @@ def _default_batch_size(n: int, slots: int) -> int:
 
 
 def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size: Optional[int] = None,
-        threads: Optional[int] = None, out_dir=None, retries: int = 3, progress: Optional[bool] = None) -> SweepResult:
+        threads: Optional[int] = None, out_dir=None, retries: int = 3, progress: Optional[bool] = None,
+        controller=None, record=None) -> SweepResult:
     """Runs every scenario and returns one row per scenario, in input order.
 
     Parameters
@@ -841,6 +883,20 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
     progress : tqdm progress bar over batches on stderr; None = when tqdm is installed
         and stderr is a terminal, True forces it, False turns it off (one rule for
         ``run``, ``optimize.minimize`` and ``optimize.tune``).
+    controller : None (each scenario's own), or a linear controller (python-control
+        ``StateSpace``/``TransferFunction``, :func:`flexarm.controllers.statespace`)
+        that replaces every scenario's (:func:`flexarm.controllers.scenario_with`): it
+        becomes scenario data, so it ships to Dask workers as plain data and runs in
+        Rust. To sweep its gains, build the base with ``scenario_with`` and sweep
+        ``controller.statespace.*`` paths instead. A Python controller is refused with
+        ``TypeError``: it is code that runs with the GIL, one run at a time, which a
+        sweep's batches (parallel in Rust, or on other processes) cannot do; loop over
+        :func:`flexarm.simulate` for it.
+    record : what each run records (as :func:`flexarm.simulate`). None: the light set
+        (t, q, qd, theta_ref, tau) plus the signals the named metrics read (``tip`` for
+        ``residual_vibration``, ``max_tip_deflection``); the full set when trajectories
+        are kept, a metric is a callable (it may read any array) or ``within_envelope``
+        is asked for. A light ``record`` lacking what a metric reads is a ``ValueError``.
 
     Ctrl-C raises ``KeyboardInterrupt`` within a fraction of a second (embedded runs);
     its ``partial`` attribute is a :class:`SweepResult` of the batches completed.
@@ -852,7 +908,12 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
     if threads is not None and (isinstance(threads, bool) or int(threads) < 1):
         raise ValueError(f"threads: expected a positive integer or None, got {threads!r}")
     resolved = _resolve_metrics(metrics)  # fail fast on unknown names, client side
+    rec = _record_for(resolved, keep, record)
     sset = _as_set(scenarios)
+    if controller is not None:
+        from .controllers import scenario_with
+
+        sset = ScenarioSet([scenario_with(s, controller) for s in sset.scenarios], sset.params)
     n = len(sset)
     if keep == "trajectories":
         out_dir = Path(tempfile.mkdtemp(prefix="flexarm-sweep-")) if out_dir is None else Path(out_dir)
@@ -869,7 +930,7 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
             executor = "embedded"
             batch_rows: list = []
             try:
-                _run_embedded(sset.scenarios, starts, bs, resolved, keep, out_dir, threads, progress, batch_rows)
+                _run_embedded(sset.scenarios, starts, bs, resolved, keep, out_dir, threads, progress, batch_rows, rec)
             except KeyboardInterrupt as e:
                 done = starts[:len(batch_rows)]
                 e.partial = _sweep_result(sset, done, batch_rows, bs, None, time.perf_counter() - t0, executor)
@@ -880,7 +941,7 @@ def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size:
             starts = list(range(0, n, bs))
             dicts = [s.to_dict() for s in sset.scenarios]  # the wire format: plain data
             batch_rows = _run_on_dask(client, dicts, starts, bs, resolved, keep, out_dir, threads or 1, retries,
-                                      progress)
+                                      progress, rec)
             executor = f"dask:{getattr(client.scheduler, 'address', '?')}"
     finally:
         if owned:
@@ -910,7 +971,7 @@ def _sweep_result(sset, starts, batch_rows, bs, out_dir, wall, executor) -> "Swe
     return SweepResult(rows=rows, out_dir=out_dir, wall_time=wall, n_batches=len(starts), executor=executor)
 
 
-def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progress, out: list) -> list:
+def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progress, out: list, record=None) -> list:
     """Batches in this process, appended to ``out`` as they complete. The simulations
     (Rust, GIL released) run in this thread, so Ctrl-C reaches them; the metrics of
     batch b are computed in a helper thread while batch b+1 simulates."""
@@ -922,7 +983,7 @@ def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progre
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
             pending = None
             for b, st in enumerate(starts):
-                outcomes = _outcomes(batches[b], threads, st)
+                outcomes = _outcomes(batches[b], threads, st, record)
                 if pending is not None:
                     out.append(pending.result())
                     if bar is not None:
@@ -949,7 +1010,7 @@ def _lost_rows(st: int, count: int, b: int, exc: BaseException, metrics: list) -
     return rows
 
 
-def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, retries, progress) -> list:
+def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, retries, progress, record=None) -> list:
     from distributed import as_completed
 
     tag = uuid.uuid4().hex[:10]
@@ -966,6 +1027,7 @@ def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, ret
         keep=keep,
         out_dir=None if out_dir is None else str(out_dir),
         threads=threads,
+        record=record,
     )
     where = {f.key: b for b, f in enumerate(futures)}
     out: list = [None] * len(starts)
@@ -992,10 +1054,16 @@ def _run_on_dask(client, dicts, starts, bs, metrics, keep, out_dir, threads, ret
 # population evaluation for the BB-BC tuner
 
 
+#: The arrays of the light record (besides t).
+_LIGHT = ("q", "qd", "theta_ref", "tau")
+
+
 def _evaluate_batch(dicts, threads=None, arrays=None) -> list:
-    """Worker side of :func:`population_evaluator`: Results in order, never raises."""
+    """Worker side of :func:`population_evaluator`: Results in order, never raises;
+    the light record when ``arrays`` are all in it."""
     out = []
-    for _s, r in _outcomes(dicts, threads):
+    record = "light" if arrays is not None and set(arrays) <= set(_LIGHT) else None
+    for _s, r in _outcomes(dicts, threads, record=record):
         if r.message is None and arrays is not None:
             for name in ("q", "qd", "tip", "energy", "theta_ref", "tau", "tau_net", "tau_d", "sigma", "payload",
                          "theta_ddot", "controller_state", "adapted_frequency"):
@@ -1030,7 +1098,8 @@ def population_evaluator(client=None, threads: Optional[int] = None, batch_size:
     otherwise), as ``simulate_many`` does — ``optimize.cost`` only knows the four core
     statuses, and ``tune`` checks its bounds so that every candidate is valid.
     ``arrays`` keeps only those arrays besides ``t`` (the others are None), to cut
-    what Dask ships back: ``arrays=("q", "theta_ref", "tau")`` is all that
+    what Dask ships back (when they are all among q, qd, theta_ref, tau the runs record
+    only the light set): ``arrays=("q", "theta_ref", "tau")`` is all that
     ``optimize.cost``/``tune`` read (with ``status`` and ``t_fail``), e.g.
     ``optimize.tune(s, evaluator=sweep.population_evaluator(client, arrays=("q",
     "theta_ref", "tau")))``. ``wall_time`` is the core's integration time of each run.
