@@ -212,7 +212,8 @@ struct ClosedLoop<'a> {
     qc: Vec<f64>,
     qcd: Vec<f64>,
     meas: Measurement,
-    /// Whether some block reads the tip position.
+    /// Whether the controller reads the tip position (in every RHS; a recorded tip
+    /// signal alone is computed at the output samples).
     needs_tip: bool,
     /// Sampled-data control: the held output and the measurement of the last sample.
     sampled: bool,
@@ -229,7 +230,7 @@ struct ClosedLoop<'a> {
 }
 
 impl<'a> ClosedLoop<'a> {
-    fn new(cfg: &'a ClosedLoopConfig, record_signals: &[Signal]) -> Result<Self> {
+    fn new(cfg: &'a ClosedLoopConfig) -> Result<Self> {
         let same_basis = Arc::ptr_eq(&cfg.plant, &cfg.controller_model)
             || (cfg.plant.reduction() == cfg.controller_model.reduction()
                 && (0..2).all(|k| cfg.plant.basis(k) == cfg.controller_model.basis(k)));
@@ -263,8 +264,7 @@ impl<'a> ClosedLoop<'a> {
         let nc = cfg.controller_model.ndof();
         let mut plant_data = cfg.plant.data();
         plant_data.payload_mass = cfg.payload.value_at_segment(0);
-        let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
-        let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
+        let needs_tip = cfg.controller.inputs().iter().any(|s| matches!(s, Signal::Tip(_)));
         let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
         if shared_links {
             inner.keep_links();
@@ -579,7 +579,8 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();
     let record_signals = Signal::parse_list("record.signals", &cfg.record.signals, &cfg.controller_model)?;
-    let mut sys = ClosedLoop::new(cfg, &record_signals)?;
+    let mut sys = ClosedLoop::new(cfg)?;
+    let record_tip = !sys.needs_tip && record_signals.iter().any(|s| matches!(s, Signal::Tip(_)));
     let nc = sys.nc_states();
     let mut x0 = initial_state(plant, "q0", cfg.q0.as_deref())?;
     x0.extend(initial_state(plant, "qd0", cfg.qd0.as_deref())?);
@@ -634,6 +635,9 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         let o = s.last;
         out.theta_ref.extend_from_slice(&o.reference);
         out.tau.extend_from_slice(&o.tau);
+        if record_tip {
+            s.meas.tip = plant.joint_and_tip_position(&x[..n]).1;
+        }
         out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
         if !full {
             out.t.push(t);
