@@ -77,9 +77,14 @@ impl JointLoop {
     }
 
     /// Largest real part of the eigenvalues for the frozen row Ψ (NaN if the
-    /// eigen-solve fails).
+    /// eigen-solve fails, or for a non-finite matrix, e.g. a σ path through σ0 = 5e-324
+    /// whose geometric points overflow: the Schur iteration would not end on it).
     pub fn max_real_part(&self, psi: &[f64]) -> f64 {
-        self.matrix(psi).complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+        let m = self.matrix(psi);
+        if m.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        m.complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -167,6 +172,8 @@ mod tests {
             let psi = im.psi0();
             let diff = (paper(kc2).matrix(&psi) - sim.matrix(&psi)).abs().max();
             assert!(diff < 1e-12, "{kc1}/{kc2}: {diff}");
+            // a non-finite loop matrix is "unknown" (NaN), not an endless Schur iteration
+            assert!(paper(0.0).max_real_part(&[f64::INFINITY, 0.0, 0.0, 0.0]).is_nan());
         }
     }
 
