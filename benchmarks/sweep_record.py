@@ -92,6 +92,8 @@ def main() -> None:
     for name in configs:
         med = statistics.median(walls[name])
         lines.append(f"| {name} | {med:.2f} | {min(walls[name]):.2f} | {a.n / med:.0f} | {med / ref:.2f} |")
+    lines += ["", "Reading: compare the ratios. When they agree within the noise of the loaded machine the runs",
+              "are integration-bound: the light record then saves memory and what a worker ships back, not time."]
     text = "\n".join(lines) + "\n"
     Path(a.out).write_text(text)
     print(text)
