@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
@@ -719,22 +720,39 @@ def _gain_path(kind, name):
     return f"controller.sim.{name}" if kind == "sim" and name != "ka" else f"controller.{name}"
 
 
+#: A SIM F-pole gain: ``f_re{i}`` / ``f_im{i}``, real / imaginary part of pole group i.
+_F_POLE_GAIN = re.compile(r"f_(re|im)(\d+)")
+
+
 def _set_gains(scenario, names, x, declared=()):
-    """``scenario`` with the gains ``names`` set to ``x``. A state-space controller's
-    ``gain`` and ``D[<output>,<input>]`` go into ``controller.statespace``; ``declared``
-    is its declared gain names in the core's order (gain, then D row by row)."""
+    """``scenario`` with the declared gains ``names`` set to ``x``; a SIM F-pole gain
+    (``f_re{i}``, ``f_im{i}``) sets that part of ``controller.sim.f_poles[i]``; a
+    state-space controller's ``gain`` and ``D[<output>,<input>]`` go into
+    ``controller.statespace`` (``declared``: its declared gain names in the core's
+    order, gain then D row by row)."""
     kind = scenario.controller.kind
-    values = {n: float(v) for n, v in zip(names, x)}
     if kind == "statespace":
         ss = scenario.controller.statespace
-        D, m = [list(row) for row in ss.D], (len(declared) - 1) // 2
-        for n, v in values.items():
-            if n != "gain":
+        D, m, gain = [list(row) for row in ss.D], (len(declared) - 1) // 2, ss.gain
+        for n, v in zip(names, x):
+            if n == "gain":
+                gain = float(v)
+            else:
                 k = list(declared).index(n) - 1
-                D[k // m][k % m] = v
-        section = ss.replace(gain=values.get("gain", ss.gain), D=D)
-        return scenario.replace(controller=scenario.controller.replace(statespace=section))
-    return scenario.with_values({_gain_path(kind, n): v for n, v in values.items()})
+                D[k // m][k % m] = float(v)
+        return scenario.replace(controller=scenario.controller.replace(statespace=ss.replace(gain=gain, D=D)))
+    values, poles = {}, None
+    for n, v in zip(names, x):
+        m = _F_POLE_GAIN.fullmatch(n) if kind == "sim" else None
+        if m is None:
+            values[_gain_path(kind, n)] = float(v)
+            continue
+        if poles is None:
+            poles = [list(p) for p in scenario.controller.sim.f_poles]
+        poles[int(m.group(2))][m.group(1) == "im"] = float(v)
+    if poles is not None:
+        values["controller.sim.f_poles"] = [tuple(p) for p in poles]
+    return scenario.with_values(values)
 
 
 def tune(
@@ -764,7 +782,10 @@ def tune(
     params : names of gains the controller declares (:func:`flexarm.controllers.gains`),
         case-insensitive: adaptive ``kc1`` [1/s²], ``kc2`` [1/s], ``ka``; nonadaptive
         ``kp`` [1/s²], ``kd`` [1/s], ``ka``; pd ``pd_kp`` [N m/rad], ``pd_kd``
-        [N m s/rad]; sim ``k_s``, ``k``, ``ka``, ``gamma``, ``mu`` (``controller.sim.*``);
+        [N m s/rad]; sim ``k_s``, ``k``, ``ka``, ``gamma``, ``mu`` (``controller.sim.*``)
+        and per F pole group i ``f_re{i}`` [1/s] (< 0: keep its upper bound below 0, F
+        Hurwitz) and ``f_im{i}`` [rad/s] (0: a real pole, > 0: the pair re ± j im) of
+        ``controller.sim.f_poles[i]``;
         a state-space controller ``gain`` and ``D[<output>,<input>]``.
     bounds : (low, high) per name (as :func:`minimize`), inside each gain's declared range.
     population, iterations, alpha, seed, crunch : optimiser options (see

@@ -30,6 +30,7 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from .kinematics import arm_model, of_result
 
@@ -42,6 +43,7 @@ __all__ = [
     "bbbc_convergence",
     "payload_sweep",
     "basin_map",
+    "plant_difference",
     "comparison",
     "side_by_side",
     "overview",
@@ -95,8 +97,9 @@ def event_times(result) -> list:
     if s.disturbance.kind == "exosystem":
         for tt, sv in zip(s.disturbance.sigma_times, s.disturbance.sigma_values[1:]):
             ev.append((float(tt), "sigma", f"σ → {sv:g}"))
-    if s.controller.kind == "adaptive":
-        ev.append((float(s.controller.internal_model.t_adapt), "adapt", "adaptation on"))
+    if s.controller.kind in ("adaptive", "sim"):
+        im = s.controller.sim if s.controller.kind == "sim" else s.controller.internal_model
+        ev.append((float(im.t_adapt), "adapt", "adaptation on"))
     return sorted(e for e in ev if t0 <= e[0] <= t1)
 
 
@@ -289,11 +292,19 @@ def flexible_coordinates(result, title: Optional[str] = None, model=None, ax=Non
 
 def adapted_frequency(result, title: Optional[str] = None, ax=None):
     """Frequencies of the internal model F + GΨ̂(t) (lower pair vs σ(t), upper pair vs
-    10σ(t), the structure Φ(σ) of Table II) for both joints. Two panels."""
+    10σ(t), the structure Φ(σ) of Table II) for both joints. Two panels; a one-frequency
+    SIM model has no upper pair (its panel says so)."""
     fig, axes, own = _axes(ax, 7.0, 5.0, nrows=2, sharex=True)
     af = result.adapted_frequency
+    ctrl = result.scenario.controller
+    one = ctrl.kind == "sim" and len(ctrl.sim.harmonics) == 1  # a single pair: nothing above it
     for k, (lab, mult) in enumerate((("low", 1.0), ("high", 10.0))):
         ax = axes[k, 0]
+        if one and k == 1:
+            ax.text(0.5, 0.5, "one-frequency internal model: no upper pair", transform=ax.transAxes, ha="center")
+            ax.set_ylabel(f"{lab} frequency [rad/s]")
+            ax.set_yticks([])
+            continue
         if af is not None:
             ax.plot(result.t, af[:, k], lw=1.3, label=f"joint 1 ({lab})")
             ax.plot(result.t, af[:, 2 + k], lw=1.3, ls="--", label=f"joint 2 ({lab})")
@@ -456,6 +467,48 @@ _QUANTITY_LABEL = {
     "error": "error $\\theta_{j}-\\theta_r$ [rad]",
     "tau": "$\\tau_{j}$ [N m]",
 }
+
+
+def plant_difference(amplitude, peak_slope, tip, theta, statuses=None,
+                     title="Plant difference against deflection amplitude", ax=None):
+    """The difference between plants under the same controller and an input scaled by
+    ``amplitude`` (a, N values). ``peak_slope`` (the peak slope [rad] each run reached),
+    ``tip`` (largest tip distance [m]) and ``theta`` (largest |Δθ| [rad]) are (N,) arrays
+    or dicts ``{pair label: (N,)}`` for several plant pairs; ``statuses`` likewise (text
+    per point, drawn where it is not "ok"). Left: tip distance against peak slope
+    (log-log, points marked with a); right: tip distance (solid) and |Δθ| (dashed) per
+    unit a against a — flat where the difference is linear in a, rising where the
+    geometry takes over. Two panels."""
+    a = np.asarray(amplitude, float)
+    slope, tip, theta = (v if isinstance(v, Mapping) else {"": v} for v in (peak_slope, tip, theta))
+    statuses = {} if statuses is None else statuses if isinstance(statuses, Mapping) else {"": statuses}
+    fig, axes, own = _axes(ax, 10.0, 4.0, ncols=2)
+    left, right = axes[0, 0], axes[0, 1]
+    for i, lab in enumerate(tip):
+        c = f"C{i}"
+        x, y, th = np.asarray(slope[lab], float), np.asarray(tip[lab], float), np.asarray(theta[lab], float)
+        left.loglog(x, y, "o-", color=c, ms=4, label=lab)
+        right.loglog(a, y / a, "o-", color=c, ms=4, label=f"{lab}: tip / a [m]".lstrip(": "))
+        right.loglog(a, th / a, "s--", color=c, ms=4, label=f"{lab}: |Δθ| / a [rad]".lstrip(": "))
+        for xi, yi, ai in zip(x, y, a):
+            left.annotate(f"a = {ai:g}", (xi, yi), xytext=(4, -10), textcoords="offset points", fontsize=7, color=c)
+        for ai, yi, st in zip(a, y / a, statuses.get(lab, ())):
+            if st != "ok":
+                right.annotate(st, (ai, yi), xytext=(4, 4), textcoords="offset points", fontsize=7, color="tab:red")
+    left.axvline(0.1, color="k", ls=":", lw=1)
+    left.annotate("small-deflection envelope", xy=(0.1, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
+                  textcoords="offset points", fontsize=7, va="top", rotation=90)
+    left.set_xlabel("peak slope [rad]")
+    left.set_ylabel("max tip distance [m]")
+    right.set_xlabel("amplitude a (input scale)")
+    right.set_ylabel("difference per unit a")
+    for x in (left, right):
+        x.grid(alpha=0.3, which="both")
+        x.xaxis.set_minor_formatter(NullFormatter())
+        if x.get_legend_handles_labels()[0]:
+            x.legend(fontsize=7, loc="best")
+    _caption(fig, axes, own, title)
+    return fig
 
 
 def _check_quantity(quantity):

@@ -9,7 +9,9 @@ Stages (each printed with its elapsed time):
 3. the runs: non-adaptive (literal step, constant-payload twin, quintic reference,
    geometric stiffening), adaptive cases 1/2 untuned and tuned, large exosystem, the
    paper's 800/60 gains in the adaptive loop, the torque reading of the disturbance,
-   the most favourable adaptation variant, controller-vs-plant reduction spillover;
+   the most favourable adaptation variant, controller-vs-plant reduction spillover, the
+   literal step and adaptive case 1 on the geometrically exact plant (issue 13) and a
+   step-amplitude study of the difference between the exact and the `paper` plant;
 4. Figs. 3-13 as PNG; 5. extra figures, payload sweep, basin-of-attraction map, GIF;
 6. ``REPORT.md`` and a self-contained ``report.html`` with the claims table of SPEC 6,
    every number and verdict computed from this invocation's runs (claim 9 is read from
@@ -49,9 +51,23 @@ PAPER_NEGLECTED = (344.0, 245.0)
 #: Budgets of the two modes. ``tune_bounds`` is the BB-BC box for (Kc1, Kc2).
 BUDGETS = {
     "full": dict(population=20, iterations=15, sweep_n=20, basin_n=13, anim_every=100, study_t=60.0,
-                 tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                 harmonic_t=30.0, tune_bounds=((1.0, 150.0), (0.1, 40.0)), exact=None,
+                 amplitudes=(0.01, 0.03, 0.1, 0.3, 1.0)),
     "quick": dict(population=4, iterations=2, sweep_n=6, basin_n=5, anim_every=None, anim_frames=6,
-                  study_t=20.0, tune_bounds=((1.0, 150.0), (0.1, 40.0))),
+                  study_t=20.0, harmonic_t=15.0, tune_bounds=((1.0, 150.0), (0.1, 40.0)),
+                  exact=dict(exact_elements=(1, 1), exact_degree=3, exact_gauss=5), amplitudes=(0.01, 0.1, 1.0)),
+}
+#: Horizon of the step-amplitude study of the exact plant [s].
+AMPLITUDE_T_END = 2.0
+#: Plant pairs of the amplitude study: label → (plant values of the exact run, of the
+#: small-deflection run). The second pair shares its linearisation (degree 2 on the
+#: `full` mesh), so its difference is the geometry alone; "exact" stands for the
+#: budget's discretisation.
+AMPLITUDE_PAIRS = {
+    "exact vs paper": ("exact", {}),
+    "exact p=2 vs full, 2 elements": (
+        {"reduction": "exact", "elements": (2, 2), "exact_elements": (2, 2), "exact_degree": 2, "exact_gauss": 4},
+        {"reduction": "full", "elements": (2, 2)}),
 }
 
 #: The paper's figures: file → (caption, kind, run, joint).
@@ -71,9 +87,10 @@ FIGURES = {
 
 EXTRA_FILES = [
     "flex_nonadaptive.png", "flex_case1.png", "adapted_frequency_case1.png", "adapted_frequency_variant.png",
-    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png",
+    "adapted_frequency_sim_case1.png", "adapted_frequency_sim_case2.png", "identifiability_sim_harmonic.png",
     "bbbc_convergence.png", "payload_sweep.png", "basin_map.png", "literal_step_variants.png",
-    "spillover.png", "torque_reading.png", "comparison_optimised.png", "animation_case1.gif",
+    "spillover.png", "torque_reading.png", "comparison_optimised.png", "exact_plant_step.png",
+    "exact_plant_case1.png", "exact_plant_amplitude.png", "animation_case1.gif",
     "animation_frame.png", "REPORT.md", "report.html",
 ]
 
@@ -161,17 +178,23 @@ def _tv(r, t_from=0.5):
     return np.abs(np.diff(r.tau[m], axis=0)).sum(axis=0) / (r.t[m][-1] - r.t[m][0])
 
 
-def _adapt_delay(r, event_value):
-    """Delay after the σ switch until the lower adapted frequency stays within 5 % of σ
-    (per joint; nan = never within the record)."""
+def _t_adapt(s):
+    """Adaptation start of the scenario's structure (``controller.sim`` for the SIM one)."""
+    return s.controller.sim.t_adapt if s.controller.kind == "sim" else s.controller.internal_model.t_adapt
+
+
+def _adapt_delay(r, event_value, pair=0):
+    """Delay after the σ switch until adapted-frequency pair ``pair`` (0: the lower,
+    compared with σ; 1: the upper, compared with 10σ) stays within 5 % (per joint; nan =
+    never within the record)."""
     s = r.scenario
     if r.adapted_frequency is None or r.t.size < 3:
         return np.array([np.nan, np.nan])
-    sched = (s.disturbance.sigma_times, s.disturbance.sigma_values)
-    at = an.adaptation_time(r.t, r.adapted_frequency[:, [0, 2]], sched, tol=0.05,
-                            t_adapt=s.controller.internal_model.t_adapt)
+    mult = 10.0 if pair else 1.0
+    sched = (s.disturbance.sigma_times, [mult * v for v in s.disturbance.sigma_values])
+    at = an.adaptation_time(r.t, r.adapted_frequency[:, [pair, 2 + pair]], sched, tol=0.05, t_adapt=_t_adapt(s))
     for k, sv in enumerate(at.sigma):
-        if np.isclose(sv, event_value) and at.events[k] >= s.controller.internal_model.t_adapt:
+        if np.isclose(sv, mult * event_value) and at.events[k] >= _t_adapt(s):
             return at.delays[k]
     return np.array([np.nan, np.nan])
 
@@ -246,6 +269,31 @@ def _spillover(plant_red: str, ctrl_red: str) -> S.Scenario:
                           "controller.model": dataclasses.replace(s.plant, reduction=ctrl_red)})
 
 
+def _exact(base: S.Scenario, discretisation: Optional[dict], name: str) -> S.Scenario:
+    """``base`` on the geometrically exact plant (the controller keeps its `paper` model;
+    ``discretisation``: exact_elements/degree/gauss, None = the core defaults)."""
+    values = {"name": name, "plant.reduction": "exact", "method": "auto"}
+    values.update({f"plant.{k}": v for k, v in (discretisation or {}).items()})
+    return base.with_values(values)
+
+
+def _amplitude_scen(a: float, plant: dict) -> S.Scenario:
+    """The step a·θd under the joint PD (no model: neither plant's modes feed back through
+    a controller model), no Coulomb friction, constant 0.2 kg, 2 s, on the plant ``plant``."""
+    values = {"name": f"PD step × {a:g}, plant {plant.get('reduction', 'paper')}", "payload": S.PayloadSchedule.constant(),
+              "t_end": AMPLITUDE_T_END, "controller.kind": "pd", "plant.coulomb_friction": 0.0, "method": "auto",
+              "rtol": 1e-7, "atol": 1e-10, "reference.target": tuple(float(x) for x in a * STEP)}
+    values.update({f"plant.{k}": v for k, v in plant.items()})
+    return S.nonadaptive().with_values(values)
+
+
+def _plant_difference(small, exact) -> tuple:
+    """Largest tip distance [m] and largest |Δθ| [rad] between two runs on their common grid."""
+    n = min(small.t.size, exact.t.size)
+    return (float(np.max(np.hypot(*(small.tip[:n] - exact.tip[:n]).T))),
+            float(np.max(np.abs(small.theta[:n] - exact.theta[:n]))))
+
+
 def _payload_scen(base: S.Scenario, m: float) -> S.Scenario:
     nominal = dataclasses.replace(base.plant, payload_mass=0.2)
     return base.with_values({"name": f"{base.name} m={m:.3g}", "payload": S.PayloadSchedule.constant(),
@@ -273,6 +321,38 @@ def _claim9(bm) -> dict:
                         f"(DEAP SBX): {'beaten' if beats_real else 'not beaten'}"
                         + (f"; CMA-ES better on {cm[2]}" if cm else ""),
                 envelope="benchmark functions (no arm run)")
+
+
+def _identifiability_text(rh, r0) -> str:
+    """Both pairs of the (σ, 10σ) run (and, with ``r0``, where the upper pair ends without
+    the harmonic)."""
+    sig = rh.scenario.disturbance.sigma_values[-1]
+    lo, hi = _adapt_delay(rh, sig, 0), _adapt_delay(rh, sig, 1)
+    f = rh.adapted_frequency[-1] if rh.adapted_frequency is not None and rh.t.size else [np.nan] * 4
+    both = bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
+    short = " – shortened by --quick" if rh.t[-1] < S.sim_harmonic().t_end else ""
+    text = (f"a (σ, 10σ) SIM model (sim-harmonic, {rh.t[-1]:g} s{short}, status {rh.status}) identifies "
+            f"{'both pairs' if both else 'NOT both pairs'}: within 5 % of σ = {sig:g} after {_fmt(lo)} s and of "
+            f"10σ = {10 * sig:g} after {_fmt(hi)} s (joint 1 / 2, from the switch); pairs at t_end ({_fmt(f[:2], 5)}) / "
+            f"({_fmt(f[2:], 5)}) rad/s; final max|e| {_fmt(_final_err(rh))} rad")
+    if r0 is not None and r0.adapted_frequency is not None and r0.t.size:
+        text += (f". Without the harmonic (a single sinusoid) only the excited pair is identifiable: the upper pair ends "
+                 f"at {_fmt(r0.adapted_frequency[-1, [1, 3]], 4)} rad/s, not {10 * sig:g}")
+    return text + " (benchmarks/results/adaptive_sim.md gives the averaging analysis behind the design)."
+
+
+def _identifiability_figure(rh, r0):
+    """Both adapted pairs vs σ and 10σ for the run with the harmonic and without it."""
+    from matplotlib.figure import Figure
+    from . import plots
+
+    fig = Figure(figsize=(11.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
+    plots.adapted_frequency(rh, title=f"{rh.scenario.name}: 10σ harmonic, a = "
+                            f"{rh.scenario.disturbance.harmonic_amplitude:g}", ax=axes[:, 0])
+    plots.adapted_frequency(r0, title="the same model, single sinusoid (a = 0)", ax=axes[:, 1])
+    fig.suptitle("Identifiability of a (σ, 10σ) SIM internal model")
+    return fig
 
 
 # --------------------------------------------------------------------------------------
@@ -489,6 +569,14 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         "sim-g10": S.sim_g10(),
         "sim-large-exo": S.sim_case1().with_values({"name": "sim-case1, w0 = (π/3, −π/3)",
                                                     "disturbance.w0": (math.pi / 3, -math.pi / 3)}),
+        # the geometrically exact plant (issue 13), the controllers keeping their `paper` model
+        "nonadaptive-exact": _exact(lit, budget["exact"], "nonadaptive, exact plant"),
+        "case1-exact": _exact(case1_t, budget["exact"], "adaptive-case1 (BB-BC), exact plant"),
+        # identifiability: a (σ, 10σ) model with and without the 10σ harmonic in ρ
+        "sim-harmonic": S.sim_harmonic().with_values({"t_end": budget["harmonic_t"]}),
+        "sim-harmonic-a0": S.sim_harmonic().with_values({"name": "sim-harmonic without the harmonic (a = 0)",
+                                                         "t_end": budget["harmonic_t"],
+                                                         "disturbance.harmonic_amplitude": 0.0}),
     }
     t0 = time.perf_counter()
     res = dict(zip(runs_spec, simulate_many(list(runs_spec.values()), threads=threads)))
@@ -506,6 +594,20 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     basin_base = res["large-exo"].scenario
     basin_scen = [basin_base.with_values({"name": f"basin {a:.3f},{b:.3f}", "disturbance.w0": (float(a), float(b)),
                                           "dt_out": 0.01}) for a in A_grid for b in A_grid]
+    amps = np.asarray(budget["amplitudes"], float)
+    exact_plant = {"reduction": "exact", **(budget["exact"] or {})}
+    plants = [(ex if ex != "exact" else exact_plant, small) for ex, small in AMPLITUDE_PAIRS.values()]
+    t0 = time.perf_counter()
+    amp_res = simulate_many([_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps], threads=threads)
+    amp = dict(a=amps, tip={}, theta={}, slope={}, status={}, runs={})
+    for i, lab in enumerate(AMPLITUDE_PAIRS):
+        ex, small = amp_res[2 * i * amps.size:(2 * i + 1) * amps.size], amp_res[(2 * i + 1) * amps.size:(2 * i + 2) * amps.size]
+        amp["tip"][lab], amp["theta"][lab] = np.array([_plant_difference(b, e) for e, b in zip(ex, small)]).T
+        amp["slope"][lab] = np.array([np.max(r.validity["peak_slope"]) for r in ex])
+        amp["status"][lab] = [e.status if e.status == b.status else f"{e.status}/{b.status}" for e, b in zip(ex, small)]
+        amp["runs"][lab] = (ex[0].reduction, small[0].reduction)
+    log.info(f"step-amplitude study (PD, exact vs small-deflection plants): {len(amp_res)} runs in "
+             f"{time.perf_counter() - t0:.1f} s")
     t0 = time.perf_counter()
     sweep_res = simulate_many(sweep_scen, threads=threads)
     log.info(f"payload sweep: {len(sweep_res)} runs in {time.perf_counter() - t0:.1f} s")
@@ -541,6 +643,8 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         .savefig(out / "adapted_frequency_sim_case1.png", dpi=110)
     plots.adapted_frequency(res["sim-case2"], title="Adapted frequency vs σ – SIM structure, case 2 (g = 100)") \
         .savefig(out / "adapted_frequency_sim_case2.png", dpi=110)
+    _identifiability_figure(res["sim-harmonic"], res["sim-harmonic-a0"]) \
+        .savefig(out / "identifiability_sim_harmonic.png", dpi=110)
     plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}) \
         .savefig(out / "bbbc_convergence.png", dpi=110)
 
@@ -580,6 +684,16 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
                      quantity="tau", title="Control on Θ2: non-optimised vs optimised", t_max=3.0) \
         .savefig(out / "comparison_optimised.png", dpi=110)
 
+    for key, small, title in (("nonadaptive-exact", "nonadaptive", "literal non-adaptive step"),
+                              ("case1-exact", "case1", "adaptive case 1")):
+        plots.comparison({f"plant {res[small].reduction}": res[small], f"plant {res[key].reduction}": res[key]}, 2,
+                         title=f"Θ2, {title}: two plants, controller model paper") \
+            .savefig(out / ("exact_plant_step.png" if small == "nonadaptive" else "exact_plant_case1.png"), dpi=110)
+    named = {k: {" vs ".join(amp["runs"][lab]): v for lab, v in amp[k].items()} for k in ("slope", "tip", "theta", "status")}
+    plots.plant_difference(amp["a"], named["slope"], named["tip"], named["theta"], statuses=named["status"],
+                           title="Joint PD, step × a: geometrically exact vs small-deflection plants") \
+        .savefig(out / "exact_plant_amplitude.png", dpi=110)
+
     t0 = time.perf_counter()
     rc1 = res["case1"]
     if budget.get("anim_every"):
@@ -594,7 +708,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
 
     # ---------------------------------------------------------------- 6 report
     log.stage("claims, REPORT.md and report.html")
-    ctx = dict(res=res, tuned=tuned, fem=fem, exact=exact, masses=masses, ov=ov, st=st, sweep_status=sweep_status,
+    ctx = dict(res=res, tuned=tuned, fem=fem, exact=exact, amp=amp, masses=masses, ov=ov, st=st, sweep_status=sweep_status,
                sweep_res=sweep_res, A_grid=A_grid, converged=converged, basin_metric=basin_metric,
                basin_thr=BASIN_THR, basin_res=basin_res, repo_root=repo_root)
     claims = _claims(ctx)
@@ -636,9 +750,10 @@ def _claims(c) -> list:
     out = []
 
     def envnote(*keys):
+        plants = "plant " + ", ".join(sorted({res[k].reduction for k in keys})) + "; "
         bad = [res[k].scenario.name for k in keys if not res[k].within_envelope]
-        return ("built from runs outside the small-deflection envelope: " + "; ".join(bad)) if bad else \
-            "all runs inside the envelope"
+        return plants + (("built from runs outside the small-deflection envelope: " + "; ".join(bad)) if bad else
+                         "all runs inside the envelope")
 
     step_band = BAND * np.abs(STEP)
 
@@ -745,7 +860,8 @@ def _claims(c) -> list:
                             f"case 2, adaptation {'quick' if s4[2] else 'absent/slow'} (verdict for the paper's law); "
                             f"SIM structure: {sim1['reading']}",
                     envelope=envnote("case1", "case2", "variant-D", "sim-case1")))
-    out[-1]["measured"] += f"; SIM structure (sim-case1): {sim1['measured']}"
+    out[-1]["measured"] += (f"; SIM structure (sim-case1): {sim1['measured']}; identifiability (sim-harmonic, (σ, 10σ) "
+                            f"model, 10σ harmonic in ρ): {_identifiability_text(res['sim-harmonic'], None)}")
 
     # 5 case 2
     fe2 = _final_err(r2)
@@ -842,7 +958,38 @@ def _claims(c) -> list:
 
     # 9 benchmark
     out.append(_claim9(_benchmark_claim9(c.get("repo_root"))))
+    out.append(_claim_exact(res, c["amp"]))
     return out
+
+
+def _claim_exact(res, amp) -> dict:
+    """Beyond the paper (issue 13): what the small-deflection plant misses, measured on
+    the geometrically exact plant with the controllers' `paper` model."""
+    parts = []
+    for small, key in (("nonadaptive", "nonadaptive-exact"), ("case1", "case1-exact")):
+        a, b = res[small], res[key]
+        tip, th = _plant_difference(a, b)
+        parts.append(f"{a.scenario.name}: plant {a.reduction} {a.status}, final max|e| {_fmt(_final_err(a))} rad, peak "
+                     f"slope {_fmt(np.max(a.validity['peak_slope']))} rad; plant {b.reduction} {b.status}"
+                     + (f" at t = {b.t_fail:.3g} s" if b.t_fail else f", final max|e| {_fmt(_final_err(b))} rad")
+                     + f", peak slope {_fmt(np.max(b.validity['peak_slope']))} rad; max |Δθ| {_fmt(th)} rad, "
+                       f"max tip distance {_fmt(tip)} m")
+    lab0, lab1 = AMPLITUDE_PAIRS
+    per = {lab: amp["tip"][lab] / amp["a"] for lab in AMPLITUDE_PAIRS}
+    parts.append("joint PD, step × a (a = " + ", ".join(f"{x:g}" for x in amp["a"]) + ", 2 s): peak slope "
+                 + ", ".join(_fmt(x, 2) for x in amp["slope"][lab0]) + " rad; tip distance per unit a, "
+                 + "; ".join(f"{' vs '.join(amp['runs'][lab])}: " + ", ".join(_fmt(x, 2) for x in per[lab]) + " m"
+                             for lab in AMPLITUDE_PAIRS))
+    ok = [r.status == "ok" for r in (res["nonadaptive-exact"], res["case1-exact"])]
+    return dict(id="E", claim="Beyond the paper: the laws on a geometrically exact plant (issue 13)",
+                measured="; ".join(parts), verdict="finding",
+                reading=f"literal step on the exact plant: {'runs' if ok[0] else 'fails'}; adaptive case 1: "
+                        f"{'runs' if ok[1] else 'fails (the paper model neglects modes the exact plant has, as with cb(3,3))'}"
+                        f"; PD step: tip difference per unit amplitude vs paper grows {_fmt(per[lab0][-1] / per[lab0][0], 2)}× "
+                        f"from a = {amp['a'][0]:g} to {amp['a'][-1]:g} (geometry alone, same linearisation: "
+                        f"{_fmt(per[lab1][-1] / per[lab1][0], 2)}×)",
+                envelope=f"plants {res['nonadaptive'].reduction} and {res['nonadaptive-exact'].reduction}; the exact "
+                         "plant is valid at any deflection")
 
 
 # --------------------------------------------------------------------------------------
@@ -954,8 +1101,9 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
     R.img("bbbc_convergence.png", "BB-BC convergence (best cost, spread, best gains per iteration)")
 
     R.h(2, "3. Runs")
-    R.table(["run", "status", "final 1 s max|e| [rad]", "overshoot [%]", "peak |τ| [N m]", "envelope", "wall [s]"],
-            [[r.scenario.name, r.status + (f" @ {r.t_fail:.3g} s" if r.t_fail else ""), _fmt(_final_err(r)),
+    R.table(["run", "plant", "status", "final 1 s max|e| [rad]", "overshoot [%]", "peak |τ| [N m]", "envelope",
+             "wall [s]"],
+            [[r.scenario.name, r.reduction, r.status + (f" @ {r.t_fail:.3g} s" if r.t_fail else ""), _fmt(_final_err(r)),
               _fmt(_overshoot(r)), _fmt(_peak_tau(r)), "inside" if r.within_envelope else "OUTSIDE: " + _env(r),
               _fmt(r.wall_time)] for r in res.values()])
 
@@ -1020,6 +1168,9 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
         f"{_fmt(_final_err(rs2))} / {_fmt(_final_err(rsg))} rad.")
     R.img("adapted_frequency_sim_case1.png", "Adapted frequency vs σ(t), SIM structure, case 1")
     R.img("adapted_frequency_sim_case2.png", "Adapted frequency vs σ(t), SIM structure, case 2")
+    R.p(_identifiability_text(res["sim-harmonic"], res["sim-harmonic-a0"]))
+    R.img("identifiability_sim_harmonic.png", "Identifiability: both adapted frequency pairs of a (σ, 10σ) SIM model "
+          "vs σ(t) and 10σ(t), with (left) and without (right) the 10σ harmonic in the disturbance")
     R.h(3, "Comparison the paper makes: non-optimised vs optimised")
     R.img("comparison_optimised.png", "Control on Θ2: the non-adaptive 800/60 loop vs the BB-BC-tuned adaptive loops")
     R.h(3, "Payload robustness sweep")
@@ -1047,6 +1198,25 @@ def _report(c, claims, freq_rows, lin_locked, budget, quick, seed, jobs, log) ->
                 "the feedback-linearising loop on the richer model is itself not stable (its undamped higher modes "
                 "are zero dynamics); read the mismatch run as spillover on top of that, beyond the paper."))
     R.img("spillover.png", "Θ2 error with mismatched and matched controller models")
+    R.h(3, "Large deflection: the geometrically exact plant")
+    ne, ce, am = res["nonadaptive-exact"], res["case1-exact"], c["amp"]
+    R.p(f"The same controllers (their own model still `paper`) on the geometrically exact plant {ne.reduction} "
+        "(planar elastica, `plant.reduction = \"exact\"`). Literal step: "
+        f"{ne.status}, final max|e| {_fmt(_final_err(ne))} rad, peak slope {_fmt(ne.validity['peak_slope'])} rad "
+        f"(small-deflection plant {_env(res['nonadaptive'])}). Adaptive case 1 (BB-BC): {ce.status}"
+        + (f" at t = {ce.t_fail:.3g} s" if ce.t_fail else "") + " — like the cb(3,3) plant under the "
+        "`paper` controller model (spillover, below): the exact plant has the modes that model neglects. "
+        "Step-amplitude study under the joint PD (no controller model), step × a for a = "
+        + ", ".join(f"{x:g}" for x in am["a"]) + ": max tip distance "
+        + "; ".join(f"{' vs '.join(am['runs'][lab])}: " + ", ".join(f"{_fmt(x, 2)} m" for x in am["tip"][lab])
+                    for lab in AMPLITUDE_PAIRS)
+        + ". Against `paper` the difference is first the modes it neglects (proportional to a, flat per unit a); "
+        "against `full` on the same mesh (same linearisation) it is the geometry alone (quadratic in a); at a = 1 "
+        "(peak slope " + _fmt(am["slope"][next(iter(AMPLITUDE_PAIRS))][-1], 2) + " rad) the two agree: the "
+        "geometry dominates.")
+    R.img("exact_plant_step.png", "Θ2, literal step: small-deflection plant vs geometrically exact plant")
+    R.img("exact_plant_case1.png", "Θ2, adaptive case 1: small-deflection plant vs geometrically exact plant")
+    R.img("exact_plant_amplitude.png", "Plant difference against deflection amplitude (step scaled by a)")
     R.h(3, "Animation")
     R.p("`animation_case1.gif` shows the deformed arm (true scale) in adaptive case 1; one frame:")
     R.img("animation_frame.png", "Deformed arm at the largest tip deflection, adaptive case 1")

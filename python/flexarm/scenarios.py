@@ -57,6 +57,7 @@ __all__ = [
     "sim_case1",
     "sim_case2",
     "sim_g10",
+    "sim_harmonic",
     "SCENARIOS",
     "get",
 ]
@@ -230,7 +231,11 @@ class Plant(_Node):
     ``elements`` (n1, n2); ``geometric_stiffening`` (SPEC 1.7); ``modal_damping`` ζ
     [-] per retained mode; ``rayleigh_damping`` (α [1/s], β [s]) on flexible DOFs;
     ``reduction``: basis name as understood by the core (SPEC 1.5: paper, full,
-    modal(m1, m2), cb(m1, m2)). The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
+    modal(m1, m2), cb(m1, m2)), or ``"exact"``: the geometrically exact plant (issue 13,
+    :class:`flexarm.ExactArmModel`) with ``exact_elements`` elements of degree
+    ``exact_degree`` and ``exact_gauss`` Gauss nodes per link; ``elements`` then only
+    shapes the controller's model, which defaults to ``paper`` on the same parameters.
+    The [interp] defaults of SPEC 1.1 are the zeros and n = 10.
     """
 
     link_lengths: tuple[float, float] = _d("plant.link_lengths")
@@ -252,6 +257,9 @@ class Plant(_Node):
     modal_damping: float = _d("plant.modal_damping")
     rayleigh_damping: tuple[float, float] = _d("plant.rayleigh_damping")
     reduction: str = _d("plant.reduction")
+    exact_elements: tuple[int, int] = _d("plant.exact_elements")
+    exact_degree: int = _d("plant.exact_degree")
+    exact_gauss: int = _d("plant.exact_gauss")
 
 
 @dataclass
@@ -602,6 +610,22 @@ def sim_g10() -> Scenario:
                                                      sim=Sim(f_poles=[(-0.5, 1.0)], gamma=30.0)))
 
 
+def sim_harmonic() -> Scenario:
+    """Issue 10, identifiability: σ 1 → 2 at 7 s and a 10σ harmonic of relative amplitude
+    0.5 in ρ, 30 s; a (σ, 10σ) SIM model (``SimController::design_harmonic``): observer
+    g = 100, harmonics [1, 10], F poles −5, −8, −10, −12, K_s = 80, k = 2, γ = 320,
+    W = diag(1, 0.1, 0.025, 5e-5), μ = 1e-12. Both pairs converge, to σ and 10σ
+    (benchmarks/results/adaptive_sim.md).
+    """
+    s = sim_case1()
+    return s.replace(name="sim-harmonic", t_end=30.0,
+                     controller=s.controller.replace(
+                         observer=Observer(g=100.0),
+                         sim=Sim(harmonics=[1.0, 10.0], f_poles=[(-5.0, 0.0), (-8.0, 0.0), (-10.0, 0.0), (-12.0, 0.0)],
+                                 k=2.0, k_s=80.0, gamma=320.0, mu=1e-12, weights=[1.0, 0.1, 0.025, 5e-5])),
+                     disturbance=s.disturbance.replace(harmonic_order=10, harmonic_amplitude=0.5))
+
+
 SCENARIOS = {
     "nonadaptive": nonadaptive,
     "nonadaptive-smooth": nonadaptive_smooth,
@@ -611,6 +635,7 @@ SCENARIOS = {
     "sim-case1": sim_case1,
     "sim-case2": sim_case2,
     "sim-g10": sim_g10,
+    "sim-harmonic": sim_harmonic,
 }
 
 

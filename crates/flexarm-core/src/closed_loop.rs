@@ -35,9 +35,239 @@ pub use crate::blocks::{
 use crate::control::{exosystem, PiecewiseConstant, Reference, StabilityCheck};
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
+use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
 use crate::model::{ArmData, ArmModel};
-use crate::params::joint_friction;
-use crate::simulate::{check_stiffness, initial_state, Recorder, ValidityEnvelope, ValidityMonitor};
+use crate::params::{joint_friction, ArmParams};
+use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
+
+/// The plant block: the small-deflection [`ArmModel`] (any reduction) or the
+/// geometrically exact [`ExactArmModel`] (issue 13).
+///
+/// The configuration holds the plant as this enum, so configurations stay one type
+/// (schema, tuning and mixed batches need no type parameter), while the loop itself is
+/// generic over [`LoopPlant`] and monomorphised per plant: the right-hand side has no
+/// per-call dispatch and the `ArmModel` loop compiles to what it was before.
+#[derive(Debug, Clone)]
+pub enum Plant {
+    Small(Arc<ArmModel>),
+    Exact(Arc<ExactArmModel>),
+}
+
+impl From<Arc<ArmModel>> for Plant {
+    fn from(m: Arc<ArmModel>) -> Self {
+        Plant::Small(m)
+    }
+}
+
+impl From<Arc<ExactArmModel>> for Plant {
+    fn from(m: Arc<ExactArmModel>) -> Self {
+        Plant::Exact(m)
+    }
+}
+
+impl Plant {
+    pub fn params(&self) -> &ArmParams {
+        match self {
+            Plant::Small(m) => m.params(),
+            Plant::Exact(m) => m.params(),
+        }
+    }
+
+    pub fn ndof(&self) -> usize {
+        match self {
+            Plant::Small(m) => m.ndof(),
+            Plant::Exact(m) => m.ndof(),
+        }
+    }
+
+    /// "paper", "cb(3,3)", "exact(p=6,g=8)" …
+    pub fn label(&self) -> String {
+        match self {
+            Plant::Small(m) => m.label(),
+            Plant::Exact(m) => m.label(),
+        }
+    }
+
+    pub fn coordinate_names(&self) -> &[String] {
+        match self {
+            Plant::Small(m) => m.coordinate_names(),
+            Plant::Exact(m) => m.coordinate_names(),
+        }
+    }
+
+    /// [`initial_state`] over this plant's coordinates.
+    pub fn initial_state(&self, field: &str, v: Option<&[f64]>) -> Result<Vec<f64>> {
+        match self {
+            Plant::Small(m) => initial_state(m, field, v),
+            Plant::Exact(m) => initial_state(m, field, v),
+        }
+    }
+}
+
+/// The controller model evaluated by the inner loop at the current state
+/// ([`InnerLoop::links`], [`InnerLoop::accel_and_input_gain`]).
+pub struct Links<'a> {
+    /// M̂ and ĥ (before factorisation) and the payload mass they include.
+    pub mass: &'a DMatrix<f64>,
+    pub bias: &'a nalgebra::DVector<f64>,
+    pub payload: f64,
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B.
+    pub accel: &'a nalgebra::DVector<f64>,
+    pub input_gain: &'a DMatrix<f64>,
+}
+
+/// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
+/// with the input gain M⁻¹B (left in the workspace's `rhs` and `input_gain`), and the
+/// measurement map from the plant state onto the controller model's coordinates.
+pub trait LoopPlant: PlantModel {
+    /// Precomputed measurement map with its scratch.
+    type Map;
+    /// The map onto `controller`'s coordinates (θ and the flexible coordinates).
+    fn measurement_map(&self, controller: &ArmModel) -> Result<Self::Map>;
+    /// Controller-model state (qc, q̇c) of the plant state (q, q̇). Allocation-free.
+    fn measure(&self, map: &mut Self::Map, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]);
+    /// True when the plant's M and h are the controller model's up to the payload
+    /// (same links and basis): the loop then evaluates the links once per RHS.
+    fn shares_links(&self, _map: &Self::Map, _controller: &ArmModel) -> bool {
+        false
+    }
+    /// q̈ = M⁻¹F(τ0) (friction included) and M⁻¹B into `d`; `links` is given only when
+    /// [`Self::shares_links`] holds, with the controller state (qc, q̇c) = (q, q̇).
+    fn accel_and_input_gain(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()>;
+}
+
+/// dst = P src (P dense).
+fn apply(p: &DMatrix<f64>, src: &[f64], dst: &mut [f64]) {
+    for (i, di) in dst.iter_mut().enumerate() {
+        *di = (0..p.ncols()).map(|j| p[(i, j)] * src[j]).sum();
+    }
+}
+
+/// Measurement map of a small-deflection plant: per link the mass-weighted projection
+/// of its basis onto the controller's ([`ArmModel::projection_from`]), or the identity.
+pub struct SmallMap {
+    proj: [DMatrix<f64>; 2],
+    same_basis: bool,
+    plant_links: [std::ops::Range<usize>; 2],
+    ctrl_links: [std::ops::Range<usize>; 2],
+}
+
+impl LoopPlant for ArmModel {
+    type Map = SmallMap;
+    fn measurement_map(&self, ctrl: &ArmModel) -> Result<SmallMap> {
+        let same_basis = self.reduction() == ctrl.reduction() && (0..2).all(|k| self.basis(k) == ctrl.basis(k));
+        Ok(SmallMap {
+            proj: ctrl.projection_from(self)?,
+            same_basis,
+            plant_links: [self.link_range(0), self.link_range(1)],
+            ctrl_links: [ctrl.link_range(0), ctrl.link_range(1)],
+        })
+    }
+    fn measure(&self, map: &mut SmallMap, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]) {
+        if map.same_basis {
+            qc.copy_from_slice(q);
+            qcd.copy_from_slice(qd);
+            return;
+        }
+        for (dst, src) in [(qc, q), (qcd, qd)] {
+            dst[..2].copy_from_slice(&src[..2]);
+            for k in 0..2 {
+                apply(&map.proj[k], &src[map.plant_links[k].clone()], &mut dst[map.ctrl_links[k].clone()]);
+            }
+        }
+    }
+    /// Same basis, and the parameters equal up to payload and friction.
+    fn shares_links(&self, map: &SmallMap, ctrl: &ArmModel) -> bool {
+        map.same_basis && {
+            let (mut pp, cp) = (self.params().clone(), ctrl.params());
+            pp.payload_mass = cp.payload_mass;
+            pp.viscous_friction = cp.viscous_friction;
+            pp.coulomb_friction = cp.coulomb_friction;
+            pp.friction_epsilon = cp.friction_epsilon;
+            pp == *cp
+        }
+    }
+    fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()> {
+        match links {
+            Some(l) if l.payload == d.payload_mass => {
+                // The controller's model is the plant's (payload included) up to
+                // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
+                let p = self.params();
+                let tau = [tau0[0] - joint_friction(p, qd[0]), tau0[1] - joint_friction(p, qd[1])];
+                d.input_gain.copy_from(l.input_gain);
+                for i in 0..q.len() {
+                    d.rhs[i] = l.accel[i] + l.input_gain[(i, 0)] * tau[0] + l.input_gain[(i, 1)] * tau[1];
+                }
+                Ok(())
+            }
+            Some(l) => {
+                // M and h from the controller's (same coordinates): copy, then add the
+                // payload difference ([`ArmModel::add_payload_mass`]).
+                d.mass.copy_from(l.mass);
+                d.bias.copy_from(l.bias);
+                let dm = d.payload_mass - l.payload;
+                self.add_payload_mass(d, q, qd, dm);
+                self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
+            }
+            None => self.accel_and_input_gain_into(d, q, qd, tau0, true),
+        }
+    }
+}
+
+/// Measurement map of the exact plant (SPEC 1.2 coordinates from the exact
+/// configuration). Per link k the controller's FEM nodal vector is sampled at its
+/// material nodes s_j = j L_k / n_k in the link's clamped frame ([`ClampedSampler`]:
+/// w(s_j) = ∫₀^{s_j} sin φ_k ds, w'(s_j) = φ_k(s_j), and their rates) and projected onto
+/// the controller's basis by its own mass-weighted least squares,
+/// η_k = (T_kᵀM_kT_k)⁻¹T_kᵀM_k d_k ([`ArmModel::nodal_projection`]); θ is taken as is
+/// (the tangent angles at the clamped hub ends, SPEC 1.3). In the small-deflection
+/// limit the map is the identity on the controller's own shapes.
+pub struct ExactMap {
+    samplers: [ClampedSampler; 2],
+    proj: [DMatrix<f64>; 2],
+    ctrl_links: [std::ops::Range<usize>; 2],
+    /// Scratch: nodal vectors and rates per link.
+    d: [Vec<f64>; 2],
+    dd: [Vec<f64>; 2],
+}
+
+impl LoopPlant for ExactArmModel {
+    type Map = ExactMap;
+    fn measurement_map(&self, ctrl: &ArmModel) -> Result<ExactMap> {
+        let sampler = |k: usize| {
+            let fem = ctrl.link_fem(k);
+            if (fem.length - self.params().link_lengths[k]).abs() > 1e-12 * fem.length {
+                return Err(FlexError::param(
+                    format!("link_lengths[{k}]"),
+                    self.params().link_lengths[k],
+                    format!("the plant and the controller model must have the same link lengths (controller: {})", fem.length),
+                ));
+            }
+            let s: Vec<f64> = (1..=fem.n).map(|j| fem.length * j as f64 / fem.n as f64).collect();
+            self.clamped_sampler(k, &s)
+        };
+        let dims = [2 * ctrl.link_fem(0).n, 2 * ctrl.link_fem(1).n];
+        Ok(ExactMap {
+            samplers: [sampler(0)?, sampler(1)?],
+            proj: ctrl.nodal_projection()?,
+            ctrl_links: [ctrl.link_range(0), ctrl.link_range(1)],
+            d: dims.map(|m| vec![0.0; m]),
+            dd: dims.map(|m| vec![0.0; m]),
+        })
+    }
+    fn measure(&self, map: &mut ExactMap, q: &[f64], qd: &[f64], qc: &mut [f64], qcd: &mut [f64]) {
+        qc[..2].copy_from_slice(&q[..2]);
+        qcd[..2].copy_from_slice(&qd[..2]);
+        for k in 0..2 {
+            map.samplers[k].eval(q, qd, &mut map.d[k], &mut map.dd[k]);
+            apply(&map.proj[k], &map.d[k], &mut qc[map.ctrl_links[k].clone()]);
+            apply(&map.proj[k], &map.dd[k], &mut qcd[map.ctrl_links[k].clone()]);
+        }
+    }
+    fn accel_and_input_gain(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau0: [f64; 2], _links: Option<Links<'_>>) -> Result<()> {
+        self.accel_and_input_gain_into(d, q, qd, tau0, true)
+    }
+}
 
 /// Where the exosystem output w enters the plant **[interp]**.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -80,8 +310,9 @@ impl Record {
 /// Everything that defines one closed-loop run.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopConfig {
-    /// The plant (its `params.payload_mass` shapes its basis; the dynamics use `payload`).
-    pub plant: Arc<ArmModel>,
+    /// The plant (its `params.payload_mass` shapes a reduced basis; the dynamics use
+    /// `payload`).
+    pub plant: Plant,
     /// Payload mass schedule m_P(t) (SPEC 1.6).
     pub payload: PiecewiseConstant,
     /// The controller's own model (nominal parameters, may use another reduction).
@@ -111,6 +342,8 @@ pub struct ClosedLoopConfig {
 /// outside the recorded set ([`Record`]) are empty.
 #[derive(Debug, Clone)]
 pub struct ClosedLoopResult {
+    /// The plant's label ([`Plant::label`]) and coordinate count.
+    pub plant: String,
     pub ndof: usize,
     pub n_controller: usize,
     pub t: Vec<f64>,
@@ -201,14 +434,13 @@ fn controller_failure(e: FlexError) -> Failure {
 }
 
 /// The wired diagram with its preallocated scratch.
-struct ClosedLoop<'a> {
+struct ClosedLoop<'a, P: LoopPlant> {
     cfg: &'a ClosedLoopConfig,
-    plant_data: ArmData,
+    plant: &'a P,
+    plant_data: P::Data,
     inner: InnerLoop,
-    /// Projection plant → controller flexible coordinates, per link.
-    proj: [DMatrix<f64>; 2],
-    /// True when the controller uses the plant's own basis (no projection needed).
-    same_basis: bool,
+    /// Plant state → controller-model coordinates.
+    map: P::Map,
     qc: Vec<f64>,
     qcd: Vec<f64>,
     meas: Measurement,
@@ -229,12 +461,9 @@ struct ClosedLoop<'a> {
     message: Option<String>,
 }
 
-impl<'a> ClosedLoop<'a> {
-    fn new(cfg: &'a ClosedLoopConfig) -> Result<Self> {
-        let same_basis = Arc::ptr_eq(&cfg.plant, &cfg.controller_model)
-            || (cfg.plant.reduction() == cfg.controller_model.reduction()
-                && (0..2).all(|k| cfg.plant.basis(k) == cfg.controller_model.basis(k)));
-        let proj = cfg.controller_model.projection_from(&cfg.plant)?;
+impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
+    fn new(cfg: &'a ClosedLoopConfig, plant: &'a P) -> Result<Self> {
+        let map = plant.measurement_map(&cfg.controller_model)?;
         let mut events: Vec<(f64, Event)> = cfg.payload.switch_times().iter().map(|&t| (t, Event::Payload)).collect();
         if let Some(exo) = &cfg.exosystem {
             events.extend(exo.sigma.switch_times().iter().map(|&t| (t, Event::Sigma)));
@@ -251,19 +480,12 @@ impl<'a> ClosedLoop<'a> {
         // Stable: at equal times payload, σ and adaptation switch before the sample.
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         // The controller's model is the plant's up to payload and friction: the plant's
-        // M and h are then the controller's plus the payload difference
-        // ([`ArmModel::add_payload_mass`]), so the links are evaluated once per RHS.
-        let shared_links = same_basis && {
-            let (mut pp, cp) = (cfg.plant.params().clone(), cfg.controller_model.params());
-            pp.payload_mass = cp.payload_mass;
-            pp.viscous_friction = cp.viscous_friction;
-            pp.coulomb_friction = cp.coulomb_friction;
-            pp.friction_epsilon = cp.friction_epsilon;
-            pp == *cp
-        };
+        // M and h are then the controller's plus the payload difference, so the links
+        // are evaluated once per RHS.
+        let shared_links = plant.shares_links(&map, &cfg.controller_model);
         let nc = cfg.controller_model.ndof();
-        let mut plant_data = cfg.plant.data();
-        plant_data.payload_mass = cfg.payload.value_at_segment(0);
+        let mut plant_data = plant.data();
+        *plant_data.payload_mass_mut() = cfg.payload.value_at_segment(0);
         let needs_tip = cfg.controller.inputs().iter().any(|s| matches!(s, Signal::Tip(_)));
         let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
         if shared_links {
@@ -271,10 +493,10 @@ impl<'a> ClosedLoop<'a> {
         }
         Ok(ClosedLoop {
             cfg,
+            plant,
             plant_data,
             inner,
-            proj,
-            same_basis,
+            map,
             qc: vec![0.0; nc],
             qcd: vec![0.0; nc],
             meas: Measurement::new(nc - 2),
@@ -293,7 +515,7 @@ impl<'a> ClosedLoop<'a> {
     }
 
     fn n(&self) -> usize {
-        self.cfg.plant.ndof()
+        self.plant.ndof()
     }
 
     fn nc_states(&self) -> usize {
@@ -302,7 +524,7 @@ impl<'a> ClosedLoop<'a> {
 
     /// Fills `self.meas` (and the controller-model state) from the plant state; θ̈ = NaN.
     fn measure(&mut self, t: f64, q: &[f64], qd: &[f64]) {
-        self.project(q, qd);
+        self.plant.measure(&mut self.map, q, qd, &mut self.qc, &mut self.qcd);
         let m = &mut self.meas;
         m.t = t;
         m.theta = [q[0], q[1]];
@@ -312,30 +534,9 @@ impl<'a> ClosedLoop<'a> {
         m.q_flex.copy_from_slice(&self.qc[2..]);
         m.q_flex_dot.copy_from_slice(&self.qcd[2..]);
         if self.needs_tip {
-            m.tip = self.cfg.plant.joint_and_tip_position(q).1;
+            m.tip = self.plant.joint_and_tip(&mut self.plant_data, q).1;
         }
         m.adapting = self.adapting;
-    }
-
-    /// Maps the plant state onto the controller model's coordinates.
-    fn project(&mut self, q: &[f64], qd: &[f64]) {
-        if self.same_basis {
-            self.qc.copy_from_slice(q);
-            self.qcd.copy_from_slice(qd);
-            return;
-        }
-        let (plant, ctrl) = (&self.cfg.plant, &self.cfg.controller_model);
-        for (dst, src) in [(&mut self.qc, q), (&mut self.qcd, qd)] {
-            dst[0] = src[0];
-            dst[1] = src[1];
-            for k in 0..2 {
-                let (rc, rp) = (ctrl.link_range(k), plant.link_range(k));
-                let p = &self.proj[k];
-                for (i, di) in rc.clone().enumerate() {
-                    dst[di] = (0..p.ncols()).map(|j| p[(i, j)] * src[rp.start + j]).sum();
-                }
-            }
-        }
     }
 
     /// The controller's output at the current measurement.
@@ -370,34 +571,16 @@ impl<'a> ClosedLoop<'a> {
         let (tau0, a) = (aff.tau0, aff.a);
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        let plant = &self.cfg.plant;
-        let exact_model = model_fresh && self.inner.links().is_some_and(|(_, _, payload)| payload == self.plant_data.payload_mass);
-        if exact_model {
-            // The controller's model is the plant's (payload included) up to friction:
-            // q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no second solve.
-            let (a_hat, d_hat) = self.inner.accel_and_input_gain();
-            let (pp, p) = (plant.params(), &mut self.plant_data);
-            let tau = [tau0[0] - joint_friction(pp, qd[0]), tau0[1] - joint_friction(pp, qd[1])];
-            p.input_gain.copy_from(d_hat);
-            for i in 0..q.len() {
-                p.rhs[i] = a_hat[i] + d_hat[(i, 0)] * tau[0] + d_hat[(i, 1)] * tau[1];
+        let links = match (model_fresh, self.inner.links()) {
+            (true, Some((mass, bias, payload))) => {
+                let (accel, input_gain) = self.inner.accel_and_input_gain();
+                Some(Links { mass, bias, payload, accel, input_gain })
             }
-            Ok(())
-        } else if let (true, Some((mass, bias, payload))) = (model_fresh, self.inner.links()) {
-            // Plant M and h from the controller's (same coordinates): copy, then add
-            // the payload difference.
-            let p = &mut self.plant_data;
-            p.mass.copy_from(mass);
-            p.bias.copy_from(bias);
-            let dm = p.payload_mass - payload;
-            plant.add_payload_mass(p, &self.qc, &self.qcd, dm);
-            plant.accel_and_input_gain_from_dynamics(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
-        } else {
-            plant.accel_and_input_gain_into(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], true)
-        }
-        .map_err(rhs_failure)?;
-        let pd = &self.plant_data;
-        let y_r = Matrix2::new(pd.input_gain[(0, 0)], pd.input_gain[(0, 1)], pd.input_gain[(1, 0)], pd.input_gain[(1, 1)]);
+            _ => None,
+        };
+        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], links).map_err(rhs_failure)?;
+        let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
+        let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
             (None, _) => Vector2::zeros(),
             (Some(exo), DisturbanceEntry::Torque) => Vector2::from(exo.disturbance([w[0], w[1]])),
@@ -405,7 +588,7 @@ impl<'a> ClosedLoop<'a> {
                 rhs_failure(FlexError::Numerical { context: "disturbance".into(), detail: "plant input gain D_r is singular".into() })
             })?,
         };
-        let x0_r = Vector2::new(pd.rhs[0], pd.rhs[1]) + y_r * tau_d;
+        let x0_r = Vector2::new(rhs[0], rhs[1]) + y_r * tau_d;
         let theta_ddot = if a == Matrix2::zeros() {
             x0_r
         } else {
@@ -434,10 +617,10 @@ impl<'a> ClosedLoop<'a> {
         let aff = aff.0;
         let dtau = aff.a * theta_ddot;
         let push = dtau + tau_d;
-        let pd = &self.plant_data;
+        let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         dx[..n].copy_from_slice(qd);
         for i in 0..n {
-            dx[n + i] = pd.rhs[i] + pd.input_gain[(i, 0)] * push[0] + pd.input_gain[(i, 1)] * push[1];
+            dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
         }
         self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
         let m = if self.sampled { &self.held_meas } else { &self.meas };
@@ -497,7 +680,7 @@ impl<'a> ClosedLoop<'a> {
     }
 }
 
-impl OdeSystem for ClosedLoop<'_> {
+impl<P: LoopPlant> OdeSystem for ClosedLoop<'_, P> {
     fn dim(&self) -> usize {
         2 * self.n() + self.nc_states() + if self.cfg.exosystem.is_some() { 2 } else { 0 }
     }
@@ -518,7 +701,7 @@ impl OdeSystem for ClosedLoop<'_> {
         match self.events[index].1 {
             Event::Payload => {
                 self.payload_segment += 1;
-                self.plant_data.payload_mass = self.cfg.payload.value_at_segment(self.payload_segment);
+                *self.plant_data.payload_mass_mut() = self.cfg.payload.value_at_segment(self.payload_segment);
             }
             Event::Sigma => self.sigma_segment += 1,
             Event::Adapt => self.adapting = true,
@@ -586,12 +769,19 @@ impl ClosedLoopConfig {
 /// controller failure are statuses of the result.
 pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> {
     cfg.validate()?;
-    let plant = &cfg.plant;
+    match &cfg.plant {
+        Plant::Small(m) => run(cfg, &**m),
+        Plant::Exact(m) => run(cfg, &**m),
+    }
+}
+
+/// [`simulate_closed_loop`] on one kind of plant.
+fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResult> {
     let t_out = &cfg.t_out;
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();
     let record_signals = Signal::parse_list("record.signals", &cfg.record.signals, &cfg.controller_model)?;
-    let mut sys = ClosedLoop::new(cfg)?;
+    let mut sys = ClosedLoop::new(cfg, plant)?;
     let record_tip = !sys.needs_tip && record_signals.iter().any(|s| matches!(s, Signal::Tip(_)));
     let nc = sys.nc_states();
     let mut x0 = initial_state(plant, "q0", cfg.q0.as_deref())?;
@@ -613,6 +803,7 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
     let fcap = if full { cap } else { 0 };
     let ns = record_signals.len();
     let mut out = ClosedLoopResult {
+        plant: plant.label(),
         ndof: n,
         n_controller: nc,
         t: Vec::with_capacity(cap),
@@ -648,7 +839,7 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         out.theta_ref.extend_from_slice(&o.reference);
         out.tau.extend_from_slice(&o.tau);
         if record_tip {
-            s.meas.tip = plant.joint_and_tip_position(&x[..n]).1;
+            s.meas.tip = s.plant.joint_and_tip(&mut s.plant_data, &x[..n]).1;
         }
         out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
         if !full {
@@ -657,7 +848,8 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
             out.qd.extend_from_slice(&x[n..2 * n]);
             return;
         }
-        energy_data.payload_mass = s.plant_data.payload_mass;
+        let payload = *s.plant_data.payload_mass_mut();
+        *energy_data.payload_mass_mut() = payload;
         rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
         let (pp, qd) = (plant.params(), &x[n..n + 2]);
@@ -665,7 +857,7 @@ pub fn simulate_closed_loop(cfg: &ClosedLoopConfig) -> Result<ClosedLoopResult> 
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));
-        out.payload.push(s.plant_data.payload_mass);
+        out.payload.push(payload);
         let xc = &x[2 * n..2 * n + nc];
         out.controller_state.extend_from_slice(xc);
         if let Some(f) = cfg.controller.adapted_frequencies(xc) {

@@ -52,9 +52,18 @@ use crate::error::{FlexError, Result};
 use crate::fem::generalized_modes;
 use crate::model::{link_damping, solve_spd, Deflection};
 use crate::params::{joint_friction, ArmParams, Damping};
+use crate::simulate::PlantModel;
 
 /// Largest polynomial degree of φ per element.
 pub const MAX_DEGREE: usize = 8;
+
+/// Default discretisation of the exact plant in a scenario (`plant.exact_elements`,
+/// `plant.exact_degree`, `plant.exact_gauss`): one element of degree 6 per link with 8
+/// Gauss nodes, within 2.2e-8 m of the converged tip on E1
+/// (`benchmarks/results/exact_plant.md`) at 14 DOF.
+pub const DEFAULT_ELEMENTS: [usize; 2] = [1, 1];
+pub const DEFAULT_DEGREE: usize = 6;
+pub const DEFAULT_GAUSS: usize = 8;
 /// Largest number of Gauss nodes per element.
 pub const MAX_GAUSS: usize = 32;
 
@@ -182,6 +191,70 @@ pub struct ExactData {
     elem_ra: Vec<f64>,
     /// Node positions (world) at the element boundaries, chain order.
     nodes: Vec<[f64; 2]>,
+}
+
+/// One quadrature point of a [`ClampedSampler`]: φ there is Σ_a shape_a q[dofs_a]
+/// (shape 0 for the clamped root node).
+#[derive(Debug, Clone, Copy)]
+struct SamplePoint {
+    weight: f64,
+    dofs: [usize; MAX_DEGREE + 1],
+    shape: [f64; MAX_DEGREE + 1],
+}
+
+impl SamplePoint {
+    #[inline]
+    fn value(&self, x: &[f64]) -> f64 {
+        self.dofs.iter().zip(&self.shape).map(|(&i, &c)| c * x[i]).sum()
+    }
+}
+
+/// Transverse displacement and tangent angle of one link at chosen material points,
+/// in the link's clamped frame (the closed loop's measurement of the exact plant in the
+/// small-deflection coordinates of SPEC 1.2). At arc length s_j
+///
+///   w(s_j) = ∫₀^{s_j} sin φ ds,   ẇ(s_j) = ∫₀^{s_j} cos φ · φ̇ ds,   w'(s_j) := φ(s_j),
+///
+/// the offset of the material point from the frame's axis (exact for the inextensible
+/// centreline r(s) = ∫ e(ψ0 + φ)) and its tangent angle, which the small-deflection
+/// model calls the slope (as in [`ExactArmModel::deflection_with`]). The integrals use
+/// the model's g-point rule on every piece of [s_{j−1}, s_j] inside one element, so at
+/// the model's own element boundaries w is the model's node position.
+#[derive(Debug, Clone)]
+pub struct ClampedSampler {
+    pts: Vec<SamplePoint>,
+    /// End of the points of interval j in `pts`.
+    ends: Vec<usize>,
+    slope: Vec<SamplePoint>,
+}
+
+impl ClampedSampler {
+    /// Number of material points.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+
+    /// Writes (w_1, w'_1, …, w_m, w'_m) to `u` and their rates to `ud` (the FEM DOF order
+    /// of SPEC 1.2) for the exact state (q, q̇). Allocation-free.
+    pub fn eval(&self, q: &[f64], qd: &[f64], u: &mut [f64], ud: &mut [f64]) {
+        let (mut w, mut wd, mut start) = (0.0, 0.0, 0);
+        for (j, &end) in self.ends.iter().enumerate() {
+            for pt in &self.pts[start..end] {
+                let (sn, cs) = pt.value(q).sin_cos();
+                w += pt.weight * sn;
+                wd += pt.weight * cs * pt.value(qd);
+            }
+            start = end;
+            u[2 * j] = w;
+            ud[2 * j] = wd;
+            u[2 * j + 1] = self.slope[j].value(q);
+            ud[2 * j + 1] = self.slope[j].value(qd);
+        }
+    }
 }
 
 /// Kinematic state at an element boundary while walking the chain.
@@ -446,15 +519,6 @@ impl ExactArmModel {
             nodes: vec![[0.0; 2]; ne + 1],
         }
     }
-
-    /// Checks that `v` has length n.
-    pub fn check_len(&self, field: &str, v: &[f64]) -> Result<()> {
-        if v.len() != self.ndof() {
-            return Err(FlexError::shape(field, format!("({},)", v.len()), format!("({},)", self.ndof())));
-        }
-        Ok(())
-    }
-
     /// Frame angle and rate of link k: θ1 (link 1), α = θ1 + φ1(L1) + θ2 (link 2).
     fn frame(&self, k: usize, x: &[f64]) -> f64 {
         if k == 0 {
@@ -707,52 +771,6 @@ impl ExactArmModel {
         }
     }
 
-    /// M(q) (allocating convenience).
-    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
-        self.check_len("q", q)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, &vec![0.0; self.ndof()]);
-        Ok(d.mass)
-    }
-
-    /// h(q, q̇) (allocating convenience).
-    pub fn bias(&self, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.compute_dynamics(&mut d, q, qd);
-        Ok(d.bias)
-    }
-
-    /// q̈ (allocating convenience).
-    pub fn accel(&self, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<DVector<f64>> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        let mut d = self.data();
-        self.accel_into(&mut d, q, qd, tau)?;
-        Ok(d.rhs)
-    }
-
-    /// T + V = ½ q̇ᵀM q̇ + ½ qᵀK q with the payload of `d`.
-    pub fn energy_with(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) -> f64 {
-        self.compute_dynamics(d, q, qd);
-        let n = self.ndof();
-        let mut e = 0.0;
-        for j in 0..n {
-            for i in 0..n {
-                e += 0.5 * qd[i] * d.mass[(i, j)] * qd[j] + 0.5 * q[i] * self.stiffness[(i, j)] * q[j];
-            }
-        }
-        e
-    }
-
-    /// T + V with the nominal payload.
-    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Result<f64> {
-        self.check_len("q", q)?;
-        self.check_len("qd", qd)?;
-        Ok(self.energy_with(&mut self.data(), q, qd))
-    }
-
     /// World positions of the element boundaries of both links (chain order: hub,
     /// link-1 nodes, joint 2 = node n1, link-2 nodes, tip), (n1 + n2 + 1) points.
     /// `d` is a workspace (its kinematic buffers are overwritten).
@@ -773,11 +791,6 @@ impl ExactArmModel {
         (ends[0].0, ends[1].0)
     }
 
-    /// World tip position.
-    pub fn tip_position(&self, q: &[f64]) -> Result<[f64; 2]> {
-        self.check_len("q", q)?;
-        Ok(self.joint_and_tip_position(q).1)
-    }
 
     /// Jacobian of the tip position, 2 × n (∂r_tip/∂q = b_i + C_i 𝐉 r_tip).
     pub fn tip_jacobian(&self, q: &[f64]) -> Result<DMatrix<f64>> {
@@ -808,6 +821,50 @@ impl ExactArmModel {
             }
         }
         out
+    }
+
+    /// The sampler of link k's clamped-frame field at the material points `s` (arc
+    /// lengths, strictly increasing in (0, L_k]): see [`ClampedSampler`].
+    pub fn clamped_sampler(&self, k: usize, s: &[f64]) -> Result<ClampedSampler> {
+        let (l, ne, p) = (self.le[k], self.params.elements[k], self.degree);
+        let length = self.params.link_lengths[k];
+        if s.iter().any(|x| !(x.is_finite() && *x > 0.0 && *x <= length * (1.0 + 1e-12))) || s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(FlexError::param("s", format!("{s:?}"), format!("must increase strictly within (0, {length}]")));
+        }
+        let lag_nodes: Vec<f64> = (0..=p).map(|a| a as f64 / p as f64).collect();
+        let rule = gauss_legendre(self.gauss);
+        // φ at arc length x: element e, local ξ, shape values on its DOFs.
+        let point = |x: f64, weight: f64| {
+            let e = ((x / l).floor() as usize).min(ne - 1);
+            let xi = (x / l - e as f64).clamp(0.0, 1.0);
+            let vals = lagrange(&lag_nodes, xi);
+            let mut pt = SamplePoint { weight, dofs: [0; MAX_DEGREE + 1], shape: [0.0; MAX_DEGREE + 1] };
+            for a in 0..=p {
+                if let Some(i) = Self::local_dof(self.off[k], p, e, a) {
+                    (pt.dofs[a], pt.shape[a]) = (i, vals[a]);
+                }
+            }
+            pt
+        };
+        let (mut pts, mut ends, mut slope) = (Vec::new(), Vec::with_capacity(s.len()), Vec::with_capacity(s.len()));
+        let mut x0 = 0.0;
+        for &x1 in s {
+            let x1 = x1.min(length);
+            // [x0, x1] split at the element boundaries, the g-point rule on each piece.
+            let mut a = x0;
+            while a < x1 - 1e-12 * length {
+                let e = ((a / l + 1e-9).floor() as usize).min(ne - 1);
+                let b = ((e + 1) as f64 * l).min(x1);
+                for &(xg, wg) in &rule {
+                    pts.push(point(a + (b - a) * xg, (b - a) * wg));
+                }
+                a = b;
+            }
+            ends.push(pts.len());
+            slope.push(point(x1, 1.0));
+            x0 = x1;
+        }
+        Ok(ClampedSampler { pts, ends, slope })
     }
 
     /// Natural frequencies [rad/s] linearised about the straight arm (as
