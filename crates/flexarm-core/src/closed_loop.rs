@@ -444,7 +444,8 @@ struct ClosedLoop<'a, P: LoopPlant> {
     qc: Vec<f64>,
     qcd: Vec<f64>,
     meas: Measurement,
-    /// Whether some block reads the tip position.
+    /// Whether the controller reads the tip position (in every RHS; a recorded tip
+    /// signal alone is computed at the output samples).
     needs_tip: bool,
     /// Sampled-data control: the held output and the measurement of the last sample.
     sampled: bool,
@@ -461,7 +462,7 @@ struct ClosedLoop<'a, P: LoopPlant> {
 }
 
 impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
-    fn new(cfg: &'a ClosedLoopConfig, plant: &'a P, record_signals: &[Signal]) -> Result<Self> {
+    fn new(cfg: &'a ClosedLoopConfig, plant: &'a P) -> Result<Self> {
         let map = plant.measurement_map(&cfg.controller_model)?;
         let mut events: Vec<(f64, Event)> = cfg.payload.switch_times().iter().map(|&t| (t, Event::Payload)).collect();
         if let Some(exo) = &cfg.exosystem {
@@ -485,8 +486,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let nc = cfg.controller_model.ndof();
         let mut plant_data = plant.data();
         *plant_data.payload_mass_mut() = cfg.payload.value_at_segment(0);
-        let reads_tip = |s: &Signal| matches!(s, Signal::Tip(_));
-        let needs_tip = cfg.controller.inputs().iter().any(reads_tip) || record_signals.iter().any(reads_tip);
+        let needs_tip = cfg.controller.inputs().iter().any(|s| matches!(s, Signal::Tip(_)));
         let mut inner = InnerLoop::new(cfg.controller_model.clone(), cfg.friction_compensation);
         if shared_links {
             inner.keep_links();
@@ -781,7 +781,8 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     check_stiffness(plant, &cfg.integrator, t_out[t_out.len() - 1] - t_out[0])?;
     let n = plant.ndof();
     let record_signals = Signal::parse_list("record.signals", &cfg.record.signals, &cfg.controller_model)?;
-    let mut sys = ClosedLoop::new(cfg, plant, &record_signals)?;
+    let mut sys = ClosedLoop::new(cfg, plant)?;
+    let record_tip = !sys.needs_tip && record_signals.iter().any(|s| matches!(s, Signal::Tip(_)));
     let nc = sys.nc_states();
     let mut x0 = initial_state(plant, "q0", cfg.q0.as_deref())?;
     x0.extend(initial_state(plant, "qd0", cfg.qd0.as_deref())?);
@@ -837,6 +838,9 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         let o = s.last;
         out.theta_ref.extend_from_slice(&o.reference);
         out.tau.extend_from_slice(&o.tau);
+        if record_tip {
+            s.meas.tip = s.plant.joint_and_tip(&mut s.plant_data, &x[..n]).1;
+        }
         out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
         if !full {
             out.t.push(t);
