@@ -592,10 +592,14 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     exact_plant = {"reduction": "exact", **(budget["exact"] or {})}
     plants = [(ex if ex != "exact" else exact_plant, small) for ex, small in AMPLITUDE_PAIRS.values()]
     amp_scen = [_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps]
-    # One batch for every independent run: the threads stay busy until the last one.
+    # One batch for every independent run, the costly ones (exact plant, long horizons)
+    # first, so that no thread is left with a long run at the end.
     batch = list(runs_spec.values()) + amp_scen + sweep_scen + basin_scen
+    order = sorted(range(len(batch)), key=lambda i: (batch[i].plant.reduction != "exact", -batch[i].t_end))
     t0 = time.perf_counter()
-    out_all = simulate_many(batch, threads=threads)
+    out_all = [None] * len(batch)
+    for i, r in zip(order, simulate_many([batch[i] for i in order], threads=threads)):
+        out_all[i] = r
     log.info(f"{len(batch)} runs ({len(runs_spec)} closed-loop runs, {len(amp_scen)} of the step-amplitude study, "
              f"{len(sweep_scen)} of the payload sweep, {len(basin_scen)} of the basin map) in "
              f"{time.perf_counter() - t0:.1f} s")
