@@ -110,10 +110,20 @@ def _convert(tp, value, path: str):
     return value  # type/range checks happen in Rust
 
 
+_SCALARS = (float, int, str, bool, type(None))
+_FIELD_NAMES: dict = {}
+
+
 def _plain(value):
-    """Nested plain python types: dataclasses → dict, tuples → lists, numpy → python."""
+    """Nested plain python types: dataclasses → dict, tuples → lists, numpy → python.
+    (Sweeps convert every scenario: scalars return first, field names are cached.)"""
+    if type(value) in _SCALARS:
+        return value
     if isinstance(value, _Node):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        names = _FIELD_NAMES.get(type(value))
+        if names is None:
+            names = _FIELD_NAMES[type(value)] = tuple(f.name for f in dataclasses.fields(value))
+        return {k: _plain(getattr(value, k)) for k in names}
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     if isinstance(value, dict):
