@@ -5,8 +5,9 @@ Protocol: ``nonadaptive_smooth()`` with a constant payload, ``t_end = 0.3`` s,
 ``dt_out = 0.01`` s, payload mass ``linspace(0.1, 2, N)``, default metrics,
 keep="metrics"; ``flexarm.sweep.run`` embedded with 1 and 2 threads for N = 100, 300,
 1000, 3000, 10000; the wall time of ``run()`` (median of ``--repeats``). A straight line
-wall = a + bN is fitted per thread count; linear scaling means the per-scenario time
-wall/N is flat in N. The 2-thread speed-up is the ratio of the fitted slopes.
+wall = a + bN is fitted per thread count (weighted by 1/wall, so every N counts
+alike); linear scaling means the per-scenario time wall/N is flat in N, which the
+figure shows. The 2-thread speed-up is the ratio of the fitted slopes.
 
 Run:  python benchmarks/sweep_scaling.py [--repeats 1]
 Writes benchmarks/results/sweep_scaling.md and sweep_scaling.png.
@@ -58,7 +59,7 @@ def main() -> None:
             print(f"N = {n}, {t} thread(s): {wall[t][-1]:.2f} s", flush=True)
     load_after = os.getloadavg()
     n = np.array(SIZES, dtype=float)
-    fit = {t: np.polyfit(n, wall[t], 1) for t in THREADS}  # slope b, intercept a
+    fit = {t: np.polyfit(n, wall[t], 1, w=1.0 / np.asarray(wall[t])) for t in THREADS}  # slope b, intercept a
     lines = [
         "# Sweep scaling: 100 to 10,000 scenarios (embedded)",
         "",
@@ -85,11 +86,12 @@ def main() -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for t, mk in zip(THREADS, "os"):
-        ax.loglog(n, wall[t], mk, label=f"{t} thread{'s' if t > 1 else ''}")
-        ax.loglog(n, np.polyval(fit[t], n), "-", lw=0.8, color=ax.lines[-1].get_color())
+        ax.semilogx(n, 1e3 * np.asarray(wall[t]) / n, mk + "-", label=f"{t} thread{'s' if t > 1 else ''}")
+        ax.semilogx(n, 1e3 * np.polyval(fit[t], n) / n, ":", lw=0.8, color=ax.lines[-1].get_color())
     ax.set_xlabel("scenarios N")
-    ax.set_ylabel("wall time of sweep.run [s]")
-    ax.set_title("Embedded sweep: wall time vs N (lines: a + bN fits)")
+    ax.set_ylabel("wall time per scenario [ms]")
+    ax.set_ylim(bottom=0)
+    ax.set_title("Embedded sweep: time per scenario (flat = linear)", fontsize=10)
     ax.grid(True, which="both", lw=0.3)
     ax.legend()
     fig.tight_layout()
