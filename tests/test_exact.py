@@ -127,3 +127,39 @@ def test_the_controller_model_cannot_be_exact():
     s = _exact_scenario().with_values({"controller.model": fa.scenarios.Plant(reduction="exact")})
     with pytest.raises(fa.ParameterError, match="controller.model.reduction"):
         fa.simulate(s)
+
+
+def _arc_state(model, curvature):
+    """q of two circular arcs φ_k(s) = κ_k s (φ is nodal, exact for degree ≥ 1), θ = 0."""
+    q = np.zeros(model.ndof)
+    p, deg = model.params, model.degree
+    for i, name in enumerate(model.coordinate_names):
+        if name.startswith("phi"):
+            k, j = int(name[3]) - 1, int(name.split("_")[1])
+            q[i] = curvature[k] * p.link_lengths[k] * j / (p.elements[k] * deg)
+    return q
+
+
+def test_kinematics_draw_the_exact_centreline_of_circular_arcs():
+    # A link bent into an arc of curvature κ ends at (sin κL, 1 − cos κL)/κ in its clamped
+    # frame, turned by the end tangent κL (analytic; independent of the quadrature).
+    m = fa.ExactArmModel(fa.ArmParams(elements=(2, 1)), 2, 4)
+    kappa, (l1, l2) = (2.0, -1.5), m.params.link_lengths
+    kin = fa.kinematics.arm_kinematics(m, _arc_state(m, kappa), 4)
+    arc = [np.array([np.sin(c * ln), 1 - np.cos(c * ln)]) / c for c, ln in zip(kappa, (l1, l2))]
+    a = kappa[0] * l1
+    turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    assert np.abs(kin["joints"][1] - arc[0]).max() < 1e-12
+    assert np.abs(kin["joints"][2] - (arc[0] + turn @ arc[1])).max() < 1e-12
+    assert kin["slope2"][-1] == pytest.approx(kappa[1] * l2, abs=1e-13)
+    # every drawn point lies on the arc: radius 1/κ about the centre (0, 1/κ)
+    r = np.hypot(kin["link1"][:, 0], kin["link1"][:, 1] - 1 / kappa[0])
+    assert np.abs(r - 1 / kappa[0]).max() < 1e-12
+
+
+def test_exact_plant_results_animate_with_the_tip_they_recorded():
+    r = fa.simulate(_exact_scenario().with_values({"t_end": 0.3, "dt_out": 0.01}))
+    kin = fa.kinematics.of_result(r)  # the plant model of the scenario: ExactArmModel
+    assert r.reduction.startswith("exact") and kin["joints"].shape == (r.t.size, 3, 2)
+    # the loop's tip (node walk of the plant) and the drawn tip (clamped-frame sampler)
+    assert np.abs(kin["joints"][:, 2] - r.tip).max() < 1e-9

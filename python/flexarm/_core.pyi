@@ -221,7 +221,7 @@ def tune_cost(
 
 
 # Kinematics (SPEC 1.3) and metrics (one implementation, trapezoid rule) of the core.
-def arm_kinematics(model: ArmModel, q: ArrayLike, points_per_element: int = ...) -> dict[str, Any]: ...  # [m], [rad]
+def arm_kinematics(model: ArmModel | ExactArmModel, q: ArrayLike, points_per_element: int = ...) -> dict[str, Any]: ...  # [m], [rad]
 def rigid_joint_positions(link_lengths: tuple[float, float], theta: ArrayLike) -> _Array: ...  # [m] (3, 2)/(M, 3, 2)
 def metric_control_energy(t: ArrayLike, tau: ArrayLike) -> float: ...  # ∫ Σ τ² dt [N² m² s]
 def metric_decay_rate(t: ArrayLike, y: ArrayLike, min_peaks: int, tol: float) -> list[float]: ...  # [1/s]

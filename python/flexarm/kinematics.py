@@ -6,7 +6,9 @@ reproduction. With ``geometric_stiffening`` on, the drawn axial coordinate is th
 foreshortened ``s(x) = x − ½∫₀ˣ w'² dξ`` the model's kinetic energy uses, so a figure
 shows the arm that was simulated.
 
-* :func:`arm_kinematics` ``(model, q, points_per_element=1)`` → dict of arrays:
+* :func:`arm_kinematics` ``(model, q, points_per_element=1)`` → dict of arrays (``model``
+  an :class:`~flexarm.ArmModel`, or an :class:`~flexarm.ExactArmModel`, whose links are
+  drawn as their exact centrelines: s, w = ∫(cos φ, sin φ) ds, slope = φ):
   ``x1``, ``x2`` (P_k,) undeformed axial coordinates [m] (P_k = n_k·ppe + 1, nodes
   included); ``s{k}``, ``w{k}`` [m], ``slope{k}`` [rad] the body-frame field (M, P_k);
   ``link{k}`` (M, P_k, 2) world positions [m]; ``joints`` (M, 3, 2) base, joint 2, tip;
@@ -26,8 +28,9 @@ __all__ = ["arm_kinematics", "rigid_joint_positions", "arm_model", "of_result"]
 
 
 def arm_model(scenario, reduction: Optional[str] = None):
-    """The plant's :class:`flexarm.ArmModel` of a scenario (same parameters and basis)."""
-    from . import ArmModel, ArmParams
+    """The plant model of a scenario: its :class:`flexarm.ArmModel` (same parameters and
+    basis), or its :class:`flexarm.ExactArmModel` for ``plant.reduction = "exact"``."""
+    from . import ArmModel, ArmParams, ExactArmModel
 
     p = scenario.plant
     kw = {name: getattr(p, name) for name in (
@@ -40,7 +43,11 @@ def arm_model(scenario, reduction: Optional[str] = None):
         kw["modal_damping"] = p.modal_damping
     if any(p.rayleigh_damping):
         kw["rayleigh_damping"] = tuple(p.rayleigh_damping)
-    return ArmModel(ArmParams(**kw), reduction or p.reduction)
+    reduction = reduction or p.reduction
+    if reduction == "exact":
+        kw["elements"] = tuple(int(n) for n in p.exact_elements)
+        return ExactArmModel(ArmParams(**kw), int(p.exact_degree), int(p.exact_gauss))
+    return ArmModel(ArmParams(**kw), reduction)
 
 
 def of_result(result, index=None, points_per_element: int = 1, model=None) -> dict:

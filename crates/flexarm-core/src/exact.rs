@@ -238,6 +238,21 @@ impl ClampedSampler {
         self.ends.is_empty()
     }
 
+    /// The clamped-frame position (s_j, w_j) = ∫₀^{s_j} (cos φ, sin φ) ds and the tangent
+    /// angle φ(s_j) of each material point at configuration `q` (the drawn arm).
+    pub fn field_into(&self, q: &[f64], s: &mut [f64], w: &mut [f64], slope: &mut [f64]) {
+        let (mut x, mut y, mut start) = (0.0, 0.0, 0);
+        for (j, &end) in self.ends.iter().enumerate() {
+            for pt in &self.pts[start..end] {
+                let (sn, cs) = pt.value(q).sin_cos();
+                x += pt.weight * cs;
+                y += pt.weight * sn;
+            }
+            start = end;
+            (s[j], w[j], slope[j]) = (x, y, self.slope[j].value(q));
+        }
+    }
+
     /// Writes (w_1, w'_1, …, w_m, w'_m) to `u` and their rates to `ud` (the FEM DOF order
     /// of SPEC 1.2) for the exact state (q, q̇). Allocation-free.
     pub fn eval(&self, q: &[f64], qd: &[f64], u: &mut [f64], ud: &mut [f64]) {

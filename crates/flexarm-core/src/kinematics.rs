@@ -12,6 +12,7 @@
 
 use crate::error::{FlexError, Result};
 use crate::fem::{hermite, hermite_dx};
+use crate::exact::{ClampedSampler, ExactArmModel};
 use crate::model::{add_slope_gram, reduce_square, reduced_row, ArmModel};
 use nalgebra::DMatrix;
 
@@ -100,12 +101,130 @@ pub struct TrajectoryKinematics {
     pub rigid: Vec<f64>,
 }
 
+/// A model's sampled links: what [`trajectory`] needs from a plant model.
+pub trait LinkSampling {
+    /// Number of coordinates n.
+    fn ndof(&self) -> usize;
+    /// Undeformed link lengths [m].
+    fn lengths(&self) -> [f64; 2];
+    /// Undeformed axial coordinates of the sample points of `link` [m].
+    fn axial(&self, link: usize) -> &[f64];
+    /// Body-frame field of `link` at configuration `q` (length n, unchecked) into `out`;
+    /// the last point is the link's end.
+    fn field_into(&self, link: usize, q: &[f64], out: &mut LinkField);
+
+    /// Number of sample points of `link` (0 or 1).
+    fn points(&self, link: usize) -> usize {
+        self.axial(link).len()
+    }
+}
+
+/// Link frames at `q` from the sampled end of link 1 (its last point is x = L1).
+fn frames_at(q: &[f64], field1: &LinkField) -> LinkFrames {
+    let e = field1.s.len() - 1;
+    LinkFrames::new([q[0], q[1]], [field1.s[e], field1.w[e], field1.slope[e]])
+}
+
+/// Kinematics of M configurations `q` (M × n row-major) of the sampled model `kin`.
+pub fn trajectory<K: LinkSampling + ?Sized>(kin: &K, q: &[f64]) -> Result<TrajectoryKinematics> {
+    let n = kin.ndof();
+    if !q.len().is_multiple_of(n) {
+        return Err(FlexError::shape("q", format!("{} values", q.len()), format!("(M, {n})")));
+    }
+    if let Some(i) = q.iter().position(|v| !v.is_finite()) {
+        return Err(FlexError::param(format!("q[{}, {}]", i / n, i % n), q[i], "must be finite"));
+    }
+    let m = q.len() / n;
+    let mut out = TrajectoryKinematics::default();
+    for k in 0..2 {
+        let p = kin.points(k);
+        out.s[k].reserve(m * p);
+        out.w[k].reserve(m * p);
+        out.slope[k].reserve(m * p);
+        out.world[k].reserve(2 * m * p);
+    }
+    out.joints.reserve(6 * m);
+    out.rigid.reserve(6 * m);
+    let mut fields = [LinkField::default(), LinkField::default()];
+    for qi in q.chunks_exact(n) {
+        kin.field_into(0, qi, &mut fields[0]);
+        kin.field_into(1, qi, &mut fields[1]);
+        let frames = frames_at(qi, &fields[0]);
+        for (k, f) in fields.iter().enumerate() {
+            out.s[k].extend_from_slice(&f.s);
+            out.w[k].extend_from_slice(&f.w);
+            out.slope[k].extend_from_slice(&f.slope);
+            for (s, w) in f.s.iter().zip(&f.w) {
+                out.world[k].extend(frames.to_world(k, *s, *w));
+            }
+        }
+        let e = fields[1].s.len() - 1;
+        let tip = frames.to_world(1, fields[1].s[e], fields[1].w[e]);
+        out.joints.extend([0.0, 0.0, frames.origin[1][0], frames.origin[1][1], tip[0], tip[1]]);
+        out.rigid.extend(rigid_joint_positions(kin.lengths(), [qi[0], qi[1]]).iter().flatten());
+    }
+    Ok(out)
+}
+
+fn check_points_per_element(points_per_element: usize) -> Result<()> {
+    if !(1..=MAX_POINTS_PER_ELEMENT).contains(&points_per_element) {
+        return Err(FlexError::param("points_per_element", points_per_element, format!("must be in 1..={MAX_POINTS_PER_ELEMENT}")));
+    }
+    Ok(())
+}
+
+/// The geometrically exact plant's links sampled at `points_per_element` points per
+/// element (uniform in arc length, the root and the end included): the clamped-frame
+/// position (∫cos φ, ∫sin φ) and tangent angle φ of each point
+/// ([`ExactArmModel::clamped_sampler`]), so a figure draws the exact centreline.
+#[derive(Debug, Clone)]
+pub struct ExactKinematics {
+    samplers: [ClampedSampler; 2],
+    axial: [Vec<f64>; 2],
+    lengths: [f64; 2],
+    ndof: usize,
+}
+
+impl ExactKinematics {
+    pub fn new(model: &ExactArmModel, points_per_element: usize) -> Result<Self> {
+        check_points_per_element(points_per_element)?;
+        let p = model.params();
+        let axial = [0, 1].map(|k| {
+            let np = p.elements[k] * points_per_element;
+            (0..=np).map(|i| p.link_lengths[k] * i as f64 / np as f64).collect::<Vec<f64>>()
+        });
+        let samplers = [model.clamped_sampler(0, &axial[0][1..])?, model.clamped_sampler(1, &axial[1][1..])?];
+        Ok(ExactKinematics { samplers, axial, lengths: p.link_lengths, ndof: model.ndof() })
+    }
+}
+
+impl LinkSampling for ExactKinematics {
+    fn ndof(&self) -> usize {
+        self.ndof
+    }
+
+    fn lengths(&self) -> [f64; 2] {
+        self.lengths
+    }
+
+    fn axial(&self, link: usize) -> &[f64] {
+        &self.axial[link]
+    }
+
+    fn field_into(&self, link: usize, q: &[f64], out: &mut LinkField) {
+        let np = self.axial[link].len();
+        for v in [&mut out.s, &mut out.w, &mut out.slope] {
+            v.resize(np, 0.0);
+            v[0] = 0.0; // the clamped root
+        }
+        self.samplers[link].field_into(q, &mut out.s[1..], &mut out.w[1..], &mut out.slope[1..]);
+    }
+}
+
 impl ArmKinematics {
     /// Samples the links of `model` at `points_per_element` (1..=1000) points per element.
     pub fn new(model: &ArmModel, points_per_element: usize) -> Result<Self> {
-        if !(1..=MAX_POINTS_PER_ELEMENT).contains(&points_per_element) {
-            return Err(FlexError::param("points_per_element", points_per_element, format!("must be in 1..={MAX_POINTS_PER_ELEMENT}")));
-        }
+        check_points_per_element(points_per_element)?;
         let gs = model.params().geometric_stiffening;
         let links = [0, 1].map(|k| link_rows(model, k, points_per_element, gs));
         Ok(ArmKinematics {
@@ -116,18 +235,31 @@ impl ArmKinematics {
         })
     }
 
-    /// Number of sample points of `link` (0 or 1).
-    pub fn points(&self, link: usize) -> usize {
-        self.links[link].x.len()
+    /// Link frames at `q` from the sampled end of link 1 (its last point is x = L1).
+    pub fn frames(&self, q: &[f64], field1: &LinkField) -> LinkFrames {
+        frames_at(q, field1)
     }
 
-    /// Undeformed axial coordinates of the sample points of `link` [m].
-    pub fn axial(&self, link: usize) -> &[f64] {
+    /// Kinematics of M configurations `q` (M × n row-major).
+    pub fn trajectory(&self, q: &[f64]) -> Result<TrajectoryKinematics> {
+        trajectory(self, q)
+    }
+}
+
+impl LinkSampling for ArmKinematics {
+    fn ndof(&self) -> usize {
+        self.ndof
+    }
+
+    fn lengths(&self) -> [f64; 2] {
+        self.lengths
+    }
+
+    fn axial(&self, link: usize) -> &[f64] {
         &self.links[link].x
     }
 
-    /// Body-frame field of `link` at configuration `q` (length n, unchecked) into `out`.
-    pub fn field_into(&self, link: usize, q: &[f64], out: &mut LinkField) {
+    fn field_into(&self, link: usize, q: &[f64], out: &mut LinkField) {
         let rows = &self.links[link];
         let eta = &q[self.ranges[link].clone()];
         let r = eta.len();
@@ -145,53 +277,6 @@ impl ArmKinematics {
                 out.s[p] -= 0.5 * quad;
             }
         }
-    }
-
-    /// Link frames at `q` from the sampled end of link 1 (its last point is x = L1).
-    pub fn frames(&self, q: &[f64], field1: &LinkField) -> LinkFrames {
-        let e = field1.s.len() - 1;
-        LinkFrames::new([q[0], q[1]], [field1.s[e], field1.w[e], field1.slope[e]])
-    }
-
-    /// Kinematics of M configurations `q` (M × n row-major).
-    pub fn trajectory(&self, q: &[f64]) -> Result<TrajectoryKinematics> {
-        let n = self.ndof;
-        if !q.len().is_multiple_of(n) {
-            return Err(FlexError::shape("q", format!("{} values", q.len()), format!("(M, {n})")));
-        }
-        if let Some(i) = q.iter().position(|v| !v.is_finite()) {
-            return Err(FlexError::param(format!("q[{}, {}]", i / n, i % n), q[i], "must be finite"));
-        }
-        let m = q.len() / n;
-        let mut out = TrajectoryKinematics::default();
-        for k in 0..2 {
-            let p = self.points(k);
-            out.s[k].reserve(m * p);
-            out.w[k].reserve(m * p);
-            out.slope[k].reserve(m * p);
-            out.world[k].reserve(2 * m * p);
-        }
-        out.joints.reserve(6 * m);
-        out.rigid.reserve(6 * m);
-        let mut fields = [LinkField::default(), LinkField::default()];
-        for qi in q.chunks_exact(n) {
-            self.field_into(0, qi, &mut fields[0]);
-            self.field_into(1, qi, &mut fields[1]);
-            let frames = self.frames(qi, &fields[0]);
-            for (k, f) in fields.iter().enumerate() {
-                out.s[k].extend_from_slice(&f.s);
-                out.w[k].extend_from_slice(&f.w);
-                out.slope[k].extend_from_slice(&f.slope);
-                for (s, w) in f.s.iter().zip(&f.w) {
-                    out.world[k].extend(frames.to_world(k, *s, *w));
-                }
-            }
-            let e = fields[1].s.len() - 1;
-            let tip = frames.to_world(1, fields[1].s[e], fields[1].w[e]);
-            out.joints.extend([0.0, 0.0, frames.origin[1][0], frames.origin[1][1], tip[0], tip[1]]);
-            out.rigid.extend(rigid_joint_positions(self.lengths, [qi[0], qi[1]]).iter().flatten());
-        }
-        Ok(out)
     }
 }
 

@@ -7,7 +7,7 @@
 //! * The `metric_*` functions take `t` (N,) and signals (N,) or (N, k) (converted with
 //!   `numpy.ascontiguousarray(..., dtype=float64)`) and return one value per column.
 
-use flexarm_core::kinematics::{rigid_joint_positions as core_rigid, ArmKinematics};
+use flexarm_core::kinematics::{rigid_joint_positions as core_rigid, trajectory, ArmKinematics, ExactKinematics, LinkSampling};
 use flexarm_core::metrics;
 use flexarm_core::FlexError;
 use numpy::ndarray::{ArrayD, IxDyn};
@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{to_py, IntoPy};
+use crate::exact::PyExactArmModel;
 use crate::model::{as_array, shape_str, PyArmModel};
 
 /// A float64 array of rank 1 or 2 as (row-major values, rows, columns); rank 1 is one column.
@@ -59,19 +60,34 @@ fn array_py<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<B
 /// for the rigid arm at the same joint angles.
 #[pyfunction]
 #[pyo3(signature = (model, q, points_per_element=1))]
-fn arm_kinematics<'py>(py: Python<'py>, model: &Bound<'py, PyArmModel>, q: &Bound<'py, PyAny>, points_per_element: i64) -> PyResult<Bound<'py, PyDict>> {
-    let m = model.get().inner.clone();
+fn arm_kinematics<'py>(py: Python<'py>, model: &Bound<'py, PyAny>, q: &Bound<'py, PyAny>, points_per_element: i64) -> PyResult<Bound<'py, PyDict>> {
     let points_per_element = count_arg("points_per_element", points_per_element)?;
+    // The small-deflection model's FEM field, or the exact plant's centreline.
+    type Build = Box<dyn FnOnce() -> Result<Box<dyn LinkSampling + Send>, FlexError> + Send>;
+    let (build, n): (Build, usize) = if let Ok(m) = model.cast::<PyArmModel>() {
+        let m = m.get().inner.clone();
+        let n = m.ndof();
+        (Box::new(move || Ok(Box::new(ArmKinematics::new(&m, points_per_element)?) as Box<dyn LinkSampling + Send>)), n)
+    } else if let Ok(m) = model.cast::<PyExactArmModel>() {
+        let m = m.get().inner.clone();
+        let n = m.ndof();
+        (Box::new(move || Ok(Box::new(ExactKinematics::new(&m, points_per_element)?) as Box<dyn LinkSampling + Send>)), n)
+    } else {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "model: expected an ArmModel or an ExactArmModel, got {}",
+            model.get_type().name()?
+        )));
+    };
     let (qv, rows, cols, one_d) = table_arg(q, "q")?;
     let (rows, cols) = if one_d { (1, rows) } else { (rows, cols) };
-    if cols != m.ndof() {
+    if cols != n {
         let got = if one_d { format!("({cols},)") } else { format!("({rows}, {cols})") };
-        return Err(to_py(FlexError::shape("q", got, format!("({n},) or (M, {n})", n = m.ndof()))));
+        return Err(to_py(FlexError::shape("q", got, format!("({n},) or (M, {n})"))));
     }
     let (kin, tr) = py
         .detach(move || -> Result<_, FlexError> {
-            let kin = ArmKinematics::new(&m, points_per_element)?;
-            let tr = kin.trajectory(&qv)?;
+            let kin = build()?;
+            let tr = trajectory(kin.as_ref(), &qv)?;
             Ok((kin, tr))
         })
         .py_err()?;

@@ -17,7 +17,7 @@ use flexarm_core::basis::Reduction;
 use flexarm_core::error::check_positive;
 use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
 use flexarm_core::integrate::{IntegratorOptions, Status};
-use flexarm_core::kinematics::{ArmKinematics, LinkField};
+use flexarm_core::kinematics::{ArmKinematics, LinkField, LinkSampling};
 use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::input::{Interp, SampledTorque};
 use flexarm_core::params::ArmParams;
