@@ -905,27 +905,29 @@ pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut 
 #[inline(always)]
 fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usize) -> bool {
     let a = &mut a[..n * n];
+    // Column slices (no index arithmetic in the inner loops, so they vectorise).
     for k in 0..n {
-        let d = a[k + k * n];
+        let (done, rest) = a.split_at_mut((k + 1) * n);
+        let colk = &mut done[k * n..];
+        let d = colk[k];
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let inv = 1.0 / d.sqrt();
-        a[k + k * n] = inv;
-        for i in k + 1..n {
-            a[i + k * n] *= inv;
+        colk[k] = inv;
+        for v in &mut colk[k + 1..] {
+            *v *= inv;
         }
-        for j in k + 1..n {
-            let ljk = a[j + k * n];
-            for i in j..n {
-                a[i + j * n] -= a[i + k * n] * ljk;
+        let colk: &[f64] = colk;
+        for (j, colj) in (k + 1..n).zip(rest.chunks_exact_mut(n)) {
+            let ljk = colk[j];
+            for (aij, aik) in colj[j..].iter_mut().zip(&colk[j..]) {
+                *aij -= aik * ljk;
             }
         }
     }
-    for j in 1..n {
-        for i in 0..j {
-            a[i + j * n] = 0.0;
-        }
+    for (j, col) in a.chunks_exact_mut(n).enumerate() {
+        col[..j].fill(0.0);
     }
     let a: &[f64] = a;
     chol_solve(a, &mut x[..n], n);
@@ -941,19 +943,16 @@ fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usiz
 #[inline(always)]
 fn chol_solve(l: &[f64], b: &mut [f64], n: usize) {
     let b = &mut b[..n];
-    for j in 0..n {
-        let bj = b[j] * l[j + j * n];
+    for (j, col) in l.chunks_exact(n).enumerate() {
+        let bj = b[j] * col[j];
         b[j] = bj;
-        for i in j + 1..n {
-            b[i] -= l[i + j * n] * bj;
+        for (bi, lij) in b[j + 1..].iter_mut().zip(&col[j + 1..]) {
+            *bi -= lij * bj;
         }
     }
-    for j in (0..n).rev() {
-        let mut s = b[j];
-        for i in j + 1..n {
-            s -= l[i + j * n] * b[i];
-        }
-        b[j] = s * l[j + j * n];
+    for (j, col) in l.chunks_exact(n).enumerate().rev() {
+        let s: f64 = b[j + 1..].iter().zip(&col[j + 1..]).fold(b[j], |s, (bi, lij)| s - lij * bi);
+        b[j] = s * col[j];
     }
 }
 
