@@ -16,6 +16,7 @@ pub mod simulate;
 pub mod integrate;
 pub mod interrupt;
 pub mod kinematics;
+pub mod mass_border;
 pub mod metrics;
 
 pub use error::{FlexError, Result};

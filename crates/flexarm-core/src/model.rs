@@ -31,6 +31,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::basis::{link_bases, LinkBasis, Reduction};
 use crate::error::{FlexError, Result};
 use crate::kinematics::LinkFrames;
+use crate::mass_border::{BorderData, MassBorder};
 use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
 use crate::params::{joint_friction, ArmParams, Damping};
 use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
@@ -119,13 +120,16 @@ pub struct ArmModel {
     rotary_mass: DMatrix<f64>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
+    /// Border/interior partition of M(q) when it pays ([`crate::mass_border`]).
+    border: Option<MassBorder>,
 }
 
 /// Per-run workspace of an [`ArmModel`]: every buffer the right-hand side needs.
 /// Dimensions: n = `model.ndof()`.
 #[derive(Debug, Clone)]
 pub struct ArmData {
-    /// M(q), n × n (overwritten by its Cholesky factor in [`ArmModel::accel_into`]).
+    /// M(q), n × n (both triangles; the dense solve of [`ArmModel::accel_into`]
+    /// overwrites it with its Cholesky factor).
     pub mass: DMatrix<f64>,
     /// h(q, q̇), n.
     pub bias: DVector<f64>,
@@ -135,6 +139,8 @@ pub struct ArmData {
     pub input_gain: DMatrix<f64>,
     /// Current payload mass m_P [kg] (the payload schedule changes it between segments).
     pub payload_mass: f64,
+    /// Workspace of the bordered mass solve (models with a [`MassBorder`]).
+    border: Option<BorderData>,
     jx: Vec<f64>,
     jy: Vec<f64>,
     jex: Vec<f64>,
@@ -230,10 +236,28 @@ impl ArmModel {
             rotary_mass: DMatrix::zeros(n, n),
             stiffness,
             damping,
+            border: None,
         };
         model.rotary_mass = model.build_rotary_mass();
         model.check_numerics()?;
+        model.border = model.mass_border();
         Ok(model)
+    }
+
+    /// The border of M(q) ([`crate::mass_border`]): θ1, θ2 and the link-1 coordinates
+    /// joint 2's end rows u, v touch; None with geometric stiffening (its G(x)η terms
+    /// make every η row state-dependent) and for the small models (n ≤ 12), whose
+    /// size-specialised dense solve is faster.
+    fn mass_border(&self) -> Option<MassBorder> {
+        let n = self.ndof();
+        if self.params.geometric_stiffening || n <= 12 {
+            return None;
+        }
+        let (u, v) = (&self.ends[0].u, &self.ends[0].v);
+        let touched = (0..self.r[0]).filter(|&j| u[j] != 0.0 || v[j] != 0.0).map(|j| self.off[0] + j);
+        let mut d = self.data();
+        self.compute_dynamics(&mut d, &vec![0.0; n], &vec![0.0; n]);
+        MassBorder::new([0, 1].into_iter().chain(touched).collect(), &d.mass)
     }
 
     /// Refuses a model whose matrices are not usable in double precision: K, C and the
@@ -351,6 +375,7 @@ impl ArmModel {
             rhs: DVector::zeros(n),
             input_gain: DMatrix::zeros(n, 2),
             payload_mass: self.params.payload_mass,
+            border: self.border.as_ref().map(MassBorder::data),
             jx: vec![0.0; n],
             jy: vec![0.0; n],
             jex: vec![0.0; n],
@@ -680,7 +705,25 @@ impl ArmModel {
     pub fn accel_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<()> {
         self.compute_dynamics(d, q, qd);
         self.generalized_force_into(d, q, qd, tau, true);
-        solve_spd(&mut d.mass, &mut d.rhs, None)
+        self.solve_mass(d, false)
+    }
+
+    /// d.rhs ← M⁻¹ d.rhs and, with `gain`, d.input_gain ← M⁻¹ d.input_gain, for M in
+    /// `d.mass` (both triangles; destroyed by the dense path): bordered when the model
+    /// has a [`MassBorder`], else [`solve_spd`].
+    fn solve_mass(&self, d: &mut ArmData, gain: bool) -> Result<()> {
+        let ArmData { mass, rhs, input_gain, payload_mass, border, .. } = d;
+        let g = gain.then_some(input_gain);
+        match (&self.border, border) {
+            (Some(mb), Some(w)) => {
+                if mb.solve(w, mass, *payload_mass, rhs, g) {
+                    Ok(())
+                } else {
+                    Err(not_positive_definite())
+                }
+            }
+            _ => solve_spd(mass, rhs, g),
+        }
     }
 
     /// Writes M⁻¹F(τ) to `d.rhs` and the input gain M⁻¹B to `d.input_gain` with one
@@ -699,7 +742,7 @@ impl ArmModel {
         d.input_gain.fill(0.0);
         d.input_gain[(0, 0)] = 1.0;
         d.input_gain[(1, 1)] = 1.0;
-        solve_spd(&mut d.mass, &mut d.rhs, Some(&mut d.input_gain))
+        self.solve_mass(d, true)
     }
 
     /// d.rhs = B(τ − f(θ̇)) − h − K q − C q̇ (friction only if `friction`), using
@@ -895,8 +938,12 @@ pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut 
         Ok(())
     } else {
         a.fill(0.0);
-        Err(FlexError::Numerical { context: "mass matrix".into(), detail: "not positive definite".into() })
+        Err(not_positive_definite())
     }
+}
+
+fn not_positive_definite() -> FlexError {
+    FlexError::Numerical { context: "mass matrix".into(), detail: "not positive definite".into() }
 }
 
 /// The kernel of [`solve_spd`] (inlined into each size-specialised arm): factor `a`
@@ -904,9 +951,30 @@ pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut 
 /// a pivot is not positive and finite.
 #[inline(always)]
 fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usize) -> bool {
+    let band = n.saturating_sub(1);
+    if !band_factor(a, n, band) {
+        return false;
+    }
+    let a: &[f64] = a;
+    band_chol_solve(a, x, n, band);
+    if let Some(extra) = extra {
+        for col in extra.chunks_exact_mut(n) {
+            band_chol_solve(a, col, n, band);
+        }
+    }
+    true
+}
+
+/// In-place Cholesky factorisation M = LLᵀ of the column-major n × n `a` whose lower
+/// triangle holds M with half-bandwidth `band` (n − 1: dense); L keeps the band (no
+/// fill-in). Afterwards `a` holds L below the diagonal and 1/L_kk on it, zeros above.
+/// False when a pivot is not positive and finite.
+#[inline(always)]
+pub(crate) fn band_factor(a: &mut [f64], n: usize, band: usize) -> bool {
     let a = &mut a[..n * n];
     // Column slices (no index arithmetic in the inner loops, so they vectorise).
     for k in 0..n {
+        let end = n.min(k + band + 1);
         let (done, rest) = a.split_at_mut((k + 1) * n);
         let colk = &mut done[k * n..];
         let d = colk[k];
@@ -915,13 +983,13 @@ fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usiz
         }
         let inv = 1.0 / d.sqrt();
         colk[k] = inv;
-        for v in &mut colk[k + 1..] {
+        for v in &mut colk[k + 1..end] {
             *v *= inv;
         }
         let colk: &[f64] = colk;
-        for (j, colj) in (k + 1..n).zip(rest.chunks_exact_mut(n)) {
+        for (j, colj) in (k + 1..end).zip(rest.chunks_exact_mut(n)) {
             let ljk = colk[j];
-            for (aij, aik) in colj[j..].iter_mut().zip(&colk[j..]) {
+            for (aij, aik) in colj[j..end].iter_mut().zip(&colk[j..end]) {
                 *aij -= aik * ljk;
             }
         }
@@ -929,29 +997,25 @@ fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usiz
     for (j, col) in a.chunks_exact_mut(n).enumerate() {
         col[..j].fill(0.0);
     }
-    let a: &[f64] = a;
-    chol_solve(a, &mut x[..n], n);
-    if let Some(extra) = extra {
-        for col in extra.chunks_exact_mut(n) {
-            chol_solve(a, col, n);
-        }
-    }
     true
 }
 
-/// Solves L Lᵀ x = b in place with the factor of [`solve_spd`] (1/L_kk on the diagonal).
+/// Solves L Lᵀ x = b in place with the factor of [`band_factor`] (1/L_kk on the
+/// diagonal, half-bandwidth `band`).
 #[inline(always)]
-fn chol_solve(l: &[f64], b: &mut [f64], n: usize) {
+pub(crate) fn band_chol_solve(l: &[f64], b: &mut [f64], n: usize, band: usize) {
     let b = &mut b[..n];
-    for (j, col) in l.chunks_exact(n).enumerate() {
+    for (j, col) in l[..n * n].chunks_exact(n).enumerate() {
+        let end = n.min(j + band + 1);
         let bj = b[j] * col[j];
         b[j] = bj;
-        for (bi, lij) in b[j + 1..].iter_mut().zip(&col[j + 1..]) {
+        for (bi, lij) in b[j + 1..end].iter_mut().zip(&col[j + 1..end]) {
             *bi -= lij * bj;
         }
     }
-    for (j, col) in l.chunks_exact(n).enumerate().rev() {
-        let s: f64 = b[j + 1..].iter().zip(&col[j + 1..]).fold(b[j], |s, (bi, lij)| s - lij * bi);
+    for (j, col) in l[..n * n].chunks_exact(n).enumerate().rev() {
+        let end = n.min(j + band + 1);
+        let s: f64 = b[j + 1..end].iter().zip(&col[j + 1..end]).fold(b[j], |s, (bi, lij)| s - lij * bi);
         b[j] = s * col[j];
     }
 }
@@ -1146,6 +1210,37 @@ mod tests {
     }
 
     const REDUCTIONS: [&str; 4] = ["paper", "modal(2,2)", "cb(2,1)", "full"];
+
+    /// The bordered solve of the nodal models is a Cholesky factorisation with the
+    /// border last, so it is backward stable: M x = F and M X = B hold at random
+    /// states to rounding (‖M x − F‖ ≤ 1e-13 ‖M‖ ‖x‖), with M and F computed afresh,
+    /// also after payload changes (M[C, C] refactored) on the same workspace.
+    #[test]
+    fn bordered_mass_solve_satisfies_the_equations_of_motion() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for elements in [[10, 10], [7, 13]] {
+            let m = model("full", |p| p.elements = elements);
+            assert!(m.border.is_some(), "{elements:?}: the full model solves bordered");
+            let mut d = m.data();
+            for payload in [0.2, 1.2, 1.2, 0.5, 0.0] {
+                d.payload_mass = payload;
+                let (q, qd) = random_state(&m, &mut rng);
+                m.accel_and_input_gain_into(&mut d, &q, &qd, [0.3, -0.2], true).unwrap();
+                let (x, xg) = (d.rhs.clone(), d.input_gain.clone());
+                m.compute_dynamics(&mut d, &q, &qd);
+                m.generalized_force_into(&mut d, &q, &qd, [0.3, -0.2], true);
+                let scale = d.mass.norm();
+                let res = (&d.mass * &x - &d.rhs).norm() / (scale * x.norm());
+                assert!(res < 1e-13, "{elements:?} m_P = {payload}: relative residual {res:.2e}");
+                let mut b = DMatrix::zeros(m.ndof(), 2);
+                b[(0, 0)] = 1.0;
+                b[(1, 1)] = 1.0;
+                let res = (&d.mass * &xg - b).norm() / (scale * xg.norm());
+                assert!(res < 1e-13, "{elements:?} m_P = {payload}: input gain relative residual {res:.2e}");
+            }
+        }
+        assert!(model("paper", |_| {}).border.is_none() && model("full", |p| p.geometric_stiffening = true).border.is_none());
+    }
 
     #[test]
     fn mass_matrix_positive_definite() {
