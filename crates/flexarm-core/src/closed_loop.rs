@@ -131,9 +131,22 @@ pub trait LoopPlant: PlantModel {
     fn shares_links(&self, _map: &Self::Map, _controller: &ArmModel) -> bool {
         false
     }
-    /// q̈ = M⁻¹F(τ0) (friction included) and M⁻¹B into `d`; `links` is given only when
-    /// [`Self::shares_links`] holds, with the controller state (qc, q̇c) = (q, q̇).
-    fn accel_and_input_gain(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()>;
+    /// q̈ = M⁻¹F(τ0) (friction included) and, with `gain`, M⁻¹B into `d`; `links` is
+    /// given only when [`Self::shares_links`] holds, with the controller state
+    /// (qc, q̇c) = (q, q̇).
+    fn accel_and_input_gain(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>, gain: bool) -> Result<()>;
+}
+
+/// The controller model's links at this state when the inner loop just evaluated
+/// them (`model_fresh`) and the plant shares them.
+fn shared_links(inner: &InnerLoop, model_fresh: bool) -> Option<Links<'_>> {
+    match (model_fresh, inner.links()) {
+        (true, Some((mass, bias, payload))) => {
+            let (accel, input_gain) = inner.accel_and_input_gain();
+            Some(Links { mass, bias, payload, accel, input_gain })
+        }
+        _ => None,
+    }
 }
 
 /// dst = P src (P dense).
@@ -187,7 +200,7 @@ impl LoopPlant for ArmModel {
             pp == *cp
         }
     }
-    fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>) -> Result<()> {
+    fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>, gain: bool) -> Result<()> {
         match links {
             Some(l) if l.payload == d.payload_mass => {
                 // The controller's model is the plant's (payload included) up to
@@ -207,9 +220,14 @@ impl LoopPlant for ArmModel {
                 d.bias.copy_from(l.bias);
                 let dm = d.payload_mass - l.payload;
                 self.add_payload_mass(d, q, qd, dm);
-                self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
+                if gain {
+                    self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
+                } else {
+                    self.accel_from_dynamics(d, q, qd, tau0, true)
+                }
             }
-            None => self.accel_and_input_gain_into(d, q, qd, tau0, true),
+            None if gain => self.accel_and_input_gain_into(d, q, qd, tau0, true),
+            None => self.accel_into(d, q, qd, tau0),
         }
     }
 }
@@ -264,8 +282,12 @@ impl LoopPlant for ExactArmModel {
             apply(&map.proj[k], &map.dd[k], &mut qcd[map.ctrl_links[k].clone()]);
         }
     }
-    fn accel_and_input_gain(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau0: [f64; 2], _links: Option<Links<'_>>) -> Result<()> {
-        self.accel_and_input_gain_into(d, q, qd, tau0, true)
+    fn accel_and_input_gain(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau0: [f64; 2], _links: Option<Links<'_>>, gain: bool) -> Result<()> {
+        if gain {
+            self.accel_and_input_gain_into(d, q, qd, tau0, true)
+        } else {
+            self.accel_into(d, q, qd, tau0)
+        }
     }
 }
 
@@ -570,15 +592,14 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
     ) -> std::result::Result<(Vector2<f64>, Vector2<f64>), Failure> {
         let (tau0, a) = (aff.tau0, aff.a);
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
-        // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d.
-        let links = match (model_fresh, self.inner.links()) {
-            (true, Some((mass, bias, payload))) => {
-                let (accel, input_gain) = self.inner.accel_and_input_gain();
-                Some(Links { mass, bias, payload, accel, input_gain })
-            }
-            _ => None,
-        };
-        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], links).map_err(rhs_failure)?;
+        // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d. Without A and τ_d,
+        // q̈ = x0 and Y is not needed.
+        if !self.needs_input_gain(&a) {
+            self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], shared_links(&self.inner, model_fresh), false).map_err(rhs_failure)?;
+            let rhs = self.plant_data.rhs();
+            return Ok((Vector2::new(rhs[0], rhs[1]), Vector2::zeros()));
+        }
+        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], shared_links(&self.inner, model_fresh), true).map_err(rhs_failure)?;
         let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
@@ -597,6 +618,12 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
             })?
         };
         Ok((theta_ddot, tau_d))
+    }
+
+    /// Whether q̈ needs the plant's input gain M⁻¹B: τ depends on θ̈ (A ≠ 0) or a
+    /// disturbance enters.
+    fn needs_input_gain(&self, a: &Matrix2<f64>) -> bool {
+        *a != Matrix2::zeros() || self.cfg.exosystem.is_some()
     }
 
     /// Full right-hand side; also stores the algebraic outputs in `self.last`.
@@ -619,8 +646,12 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let push = dtau + tau_d;
         let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         dx[..n].copy_from_slice(qd);
-        for i in 0..n {
-            dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
+        if self.needs_input_gain(&aff.a) {
+            for i in 0..n {
+                dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
+            }
+        } else {
+            dx[n..2 * n].copy_from_slice(rhs.as_slice());
         }
         self.meas.theta_ddot = [theta_ddot[0], theta_ddot[1]];
         let m = if self.sampled { &self.held_meas } else { &self.meas };

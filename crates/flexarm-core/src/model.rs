@@ -704,7 +704,13 @@ impl ArmModel {
     /// Returns an error if M(q) is not positive definite (a diverging state).
     pub fn accel_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<()> {
         self.compute_dynamics(d, q, qd);
-        self.generalized_force_into(d, q, qd, tau, true);
+        self.accel_from_dynamics(d, q, qd, tau, true)
+    }
+
+    /// [`Self::accel_into`] for M and h already in `d` (as
+    /// [`Self::accel_and_input_gain_from_dynamics`], without the input gain).
+    pub fn accel_from_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) -> Result<()> {
+        self.generalized_force_into(d, q, qd, tau, friction);
         self.solve_mass(d, false)
     }
 
@@ -948,21 +954,84 @@ fn not_positive_definite() -> FlexError {
 
 /// The kernel of [`solve_spd`] (inlined into each size-specialised arm): factor `a`
 /// (n × n, column-major), then solve for `x` and each n-column of `extra`. False when
-/// a pivot is not positive and finite.
+/// a pivot is not positive and finite. Two loop forms of the same algorithm: indexed
+/// for the literal sizes n ≤ 12 (the compiler unrolls them completely), on column
+/// slices for larger n (no bounds checks in the inner loops, so they vectorise; the
+/// indexed form is 1.5× slower at n = 42, the slice form 2× slower at n = 5).
 #[inline(always)]
 fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usize) -> bool {
-    let band = n.saturating_sub(1);
-    if !band_factor(a, n, band) {
-        return false;
-    }
-    let a: &[f64] = a;
-    band_chol_solve(a, x, n, band);
-    if let Some(extra) = extra {
-        for col in extra.chunks_exact_mut(n) {
-            band_chol_solve(a, col, n, band);
+    if n <= 12 {
+        if !dense_factor_indexed(a, n) {
+            return false;
+        }
+        chol_solve_indexed(a, x, n);
+        if let Some(extra) = extra {
+            for col in extra.chunks_exact_mut(n) {
+                chol_solve_indexed(a, col, n);
+            }
+        }
+    } else {
+        let band = n - 1;
+        if !band_factor(a, n, band) {
+            return false;
+        }
+        band_chol_solve(a, x, n, band);
+        if let Some(extra) = extra {
+            for col in extra.chunks_exact_mut(n) {
+                band_chol_solve(a, col, n, band);
+            }
         }
     }
     true
+}
+
+/// [`band_factor`] for a dense `a` in indexed loops (the small literal sizes).
+#[inline(always)]
+fn dense_factor_indexed(a: &mut [f64], n: usize) -> bool {
+    let a = &mut a[..n * n];
+    for k in 0..n {
+        let d = a[k + k * n];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let inv = 1.0 / d.sqrt();
+        a[k + k * n] = inv;
+        for i in k + 1..n {
+            a[i + k * n] *= inv;
+        }
+        for j in k + 1..n {
+            let ljk = a[j + k * n];
+            for i in j..n {
+                a[i + j * n] -= a[i + k * n] * ljk;
+            }
+        }
+    }
+    for j in 1..n {
+        for i in 0..j {
+            a[i + j * n] = 0.0;
+        }
+    }
+    true
+}
+
+/// [`band_chol_solve`] for a dense factor in indexed loops (the small literal sizes).
+#[inline(always)]
+fn chol_solve_indexed(l: &[f64], b: &mut [f64], n: usize) {
+    let b = &mut b[..n];
+    for j in 0..n {
+        let bj = b[j] * l[j + j * n];
+        b[j] = bj;
+        for i in j + 1..n {
+            b[i] -= l[i + j * n] * bj;
+        }
+    }
+    for j in (0..n).rev() {
+        let mut s = b[j];
+        for i in j + 1..n {
+            s -= l[i + j * n] * b[i];
+        }
+        b[j] = s * l[j + j * n];
+    }
 }
 
 /// In-place Cholesky factorisation M = LLᵀ of the column-major n × n `a` whose lower
@@ -1218,8 +1287,13 @@ mod tests {
     #[test]
     fn bordered_mass_solve_satisfies_the_equations_of_motion() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for elements in [[10, 10], [7, 13]] {
-            let m = model("full", |p| p.elements = elements);
+        for (elements, motor) in [([10, 10], 0.0), ([7, 13], 0.1)] {
+            let m = model("full", |p| {
+                p.elements = elements;
+                p.joint2_mass = motor;
+                p.joint2_stator_inertia = 1e-4 * motor;
+                p.payload_inertia = 1e-4 * motor;
+            });
             assert!(m.border.is_some(), "{elements:?}: the full model solves bordered");
             let mut d = m.data();
             for payload in [0.2, 1.2, 1.2, 0.5, 0.0] {

@@ -95,13 +95,13 @@ fn exact_plant_loop_pieces_do_not_allocate() {
     let (mut map, mut d) = (ex.measurement_map(&ctrl).unwrap(), ex.data());
     let (mut qc, mut qcd) = (vec![0.0; ctrl.ndof()], vec![0.0; ctrl.ndof()]);
     ex.measure(&mut map, &q, &qd, &mut qc, &mut qcd);
-    ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None).unwrap(); // warm-up
+    ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None, true).unwrap(); // warm-up
     let before = allocations();
     let mut sum = 0.0;
     for k in 0..1000 {
         qd[0] = 0.7 + 1e-4 * k as f64;
         ex.measure(&mut map, &q, &qd, &mut qc, &mut qcd);
-        ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None).unwrap();
+        ex.accel_and_input_gain(&mut d, &q, &qd, [0.1, -0.2], None, true).unwrap();
         sum += d.rhs[0] + qc[2];
     }
     let count = allocations() - before;
