@@ -36,7 +36,7 @@ use crate::control::{exosystem, PiecewiseConstant, Reference, StabilityCheck};
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
-use crate::model::{ArmData, ArmModel};
+use crate::model::{ArmData, ArmModel, PayloadRows};
 use crate::params::{joint_friction, ArmParams};
 use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
 
@@ -114,6 +114,8 @@ pub struct Links<'a> {
     /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B.
     pub accel: &'a nalgebra::DVector<f64>,
     pub input_gain: &'a DMatrix<f64>,
+    /// The payload point's rows at this state (for the payload difference).
+    pub payload_rows: &'a PayloadRows,
 }
 
 /// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
@@ -143,7 +145,7 @@ fn shared_links(inner: &InnerLoop, model_fresh: bool) -> Option<Links<'_>> {
     match (model_fresh, inner.links()) {
         (true, Some((mass, bias, payload))) => {
             let (accel, input_gain) = inner.accel_and_input_gain();
-            Some(Links { mass, bias, payload, accel, input_gain })
+            Some(Links { mass, bias, payload, accel, input_gain, payload_rows: inner.payload_rows() })
         }
         _ => None,
     }
@@ -207,7 +209,7 @@ impl LoopPlant for ArmModel {
                 // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
                 let p = self.params();
                 let tau = [tau0[0] - joint_friction(p, qd[0]), tau0[1] - joint_friction(p, qd[1])];
-                d.input_gain.copy_from(l.input_gain);
+                d.input_gain.as_mut_slice().copy_from_slice(l.input_gain.as_slice());
                 for i in 0..q.len() {
                     d.rhs[i] = l.accel[i] + l.input_gain[(i, 0)] * tau[0] + l.input_gain[(i, 1)] * tau[1];
                 }
@@ -216,10 +218,11 @@ impl LoopPlant for ArmModel {
             Some(l) => {
                 // M and h from the controller's (same coordinates): copy, then add the
                 // payload difference ([`ArmModel::add_payload_mass`]).
-                d.mass.copy_from(l.mass);
-                d.bias.copy_from(l.bias);
+                d.mass.as_mut_slice().copy_from_slice(l.mass.as_slice());
+                d.bias.as_mut_slice().copy_from_slice(l.bias.as_slice());
+                d.payload_rows.copy_from(l.payload_rows);
                 let dm = d.payload_mass - l.payload;
-                self.add_payload_mass(d, q, qd, dm);
+                self.add_payload_mass(d, dm);
                 if gain {
                     self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)
                 } else {
@@ -628,17 +631,31 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
 
     /// Full right-hand side; also stores the algebraic outputs in `self.last`.
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> std::result::Result<(), Failure> {
+        let cmd = self.command(t, x)?;
+        self.eval_command(t, x, dx, cmd)
+    }
+
+    /// Measures the state x at t and returns the controller's command (held between
+    /// samples of a sampled-data controller).
+    fn command(&mut self, t: f64, x: &[f64]) -> std::result::Result<Command, Failure> {
+        let n = self.n();
+        let (q, rest) = x.split_at(n);
+        let (qd, rest) = rest.split_at(n);
+        self.measure(t, q, qd);
+        match self.held {
+            Some(held) => Ok(held),
+            None if self.sampled => Ok(Command::torque([0.0; 2])),
+            None => self.controller_output(&rest[..self.nc_states()]),
+        }
+    }
+
+    /// [`Self::eval`] after [`Self::command`].
+    fn eval_command(&mut self, t: f64, x: &[f64], dx: &mut [f64], cmd: Command) -> std::result::Result<(), Failure> {
         let n = self.n();
         let nc = self.nc_states();
         let (q, rest) = x.split_at(n);
         let (qd, rest) = rest.split_at(n);
         let (xc, w) = rest.split_at(nc);
-        self.measure(t, q, qd);
-        let cmd = match self.held {
-            Some(held) => held,
-            None if self.sampled => Command::torque([0.0; 2]),
-            None => self.controller_output(xc)?,
-        };
         let aff = self.torque(&cmd)?;
         let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, aff)?;
         let aff = aff.0;
@@ -671,6 +688,20 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
             theta_ddot: [theta_ddot[0], theta_ddot[1]],
             reference: self.meas.reference.pos,
         };
+        Ok(())
+    }
+
+    /// τ and θ_r at (t, x) for the light record: the controller alone when τ does not
+    /// depend on θ̈ (the plant solve only serves θ̈, τ_d and q̈, which the light set
+    /// does not keep), else the full [`Self::eval`] (`dx` its scratch).
+    fn torque_at(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> std::result::Result<(), Failure> {
+        let cmd = self.command(t, x)?;
+        if cmd.g != [[0.0; 2]; 2] {
+            return self.eval_command(t, x, dx, cmd);
+        }
+        let (aff, _) = self.torque(&cmd)?;
+        self.last.tau = [aff.tau0[0], aff.tau0[1]];
+        self.last.reference = self.meas.reference.pos;
         Ok(())
     }
 
@@ -863,7 +894,8 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     let mut dx = vec![0.0; x0.len()];
     let (status, stats) = integrate(&mut sys, t_out[0], &x0, t_out, &times, &cfg.integrator, |s, t, x| {
         // Re-evaluate the algebraic outputs at the sample (right-continuous at events).
-        if let Err(f) = s.eval(t, x, &mut dx) {
+        let evaluated = if full || !record_signals.is_empty() { s.eval(t, x, &mut dx) } else { s.torque_at(t, x, &mut dx) };
+        if let Err(f) = evaluated {
             s.fail(f);
         }
         let o = s.last;

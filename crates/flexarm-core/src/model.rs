@@ -141,12 +141,33 @@ pub struct ArmData {
     pub payload_mass: f64,
     /// Workspace of the bordered mass solve (models with a [`MassBorder`]).
     border: Option<BorderData>,
+    /// The payload point's rows at the state of the last [`ArmModel::compute_dynamics`].
+    pub payload_rows: PayloadRows,
     jx: Vec<f64>,
     jy: Vec<f64>,
     jex: Vec<f64>,
     jey: Vec<f64>,
     aux: Vec<f64>,
     gq: Vec<f64>,
+}
+
+/// Jacobian rows J_x, J_y (n each) and velocity-product acceleration a of the payload
+/// point (x = L2 on link 2) in the link-2 frame: its terms in M and h are
+/// m_P (J_xᵀJ_x + J_yᵀJ_y) and m_P (J_xᵀa_x + J_yᵀa_y).
+#[derive(Debug, Clone, Default)]
+pub struct PayloadRows {
+    pub jx: Vec<f64>,
+    pub jy: Vec<f64>,
+    pub a: [f64; 2],
+}
+
+impl PayloadRows {
+    /// Copies `other` (same n) without allocating.
+    pub fn copy_from(&mut self, other: &PayloadRows) {
+        self.jx.copy_from_slice(&other.jx);
+        self.jy.copy_from_slice(&other.jy);
+        self.a = other.a;
+    }
 }
 
 /// Kinematic quantities of one point on a link, in that link's body frame.
@@ -376,6 +397,7 @@ impl ArmModel {
             input_gain: DMatrix::zeros(n, 2),
             payload_mass: self.params.payload_mass,
             border: self.border.as_ref().map(MassBorder::data),
+            payload_rows: PayloadRows { jx: vec![0.0; n], jy: vec![0.0; n], a: [0.0; 2] },
             jx: vec![0.0; n],
             jy: vec![0.0; n],
             jex: vec![0.0; n],
@@ -438,7 +460,7 @@ impl ArmModel {
     pub fn compute_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
         d.mass.as_mut_slice().copy_from_slice(self.rotary_mass.as_slice());
-        d.bias.fill(0.0);
+        d.bias.as_mut_slice().fill(0.0);
         if self.params.geometric_stiffening {
             self.dynamics_points(d, q, qd);
         } else {
@@ -477,24 +499,29 @@ impl ArmModel {
     fn moments_kernel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], r1: usize, r2: usize) {
         let n = 2 + r1 + r2;
         let (o1, o2) = (2, 2 + r1);
-        let ArmData { mass, bias, jx: c, jy: g, jex: ex, jey: ey, aux: sp, gq: sq, payload_mass, .. } = d;
-        let m_sl = mass.as_mut_slice();
-        let h_sl = bias.as_mut_slice();
+        let ArmData { mass, bias, jx: c, jy: g, jex: ex, jey: ey, aux: sp, gq: sq, payload_mass, payload_rows, .. } = d;
+        // Every buffer cut to its length here, so the indexing below is provably in
+        // bounds for the literal sizes (no checks left in the unrolled loops).
+        let (m_sl, h_sl) = (&mut mass.as_mut_slice()[..n * n], &mut bias.as_mut_slice()[..n]);
+        let (c, g, ex, ey, sp) = (&mut c[..n], &mut g[..n], &mut ex[..n], &mut ey[..n], &mut sp[..n]);
+        let sq = &mut sq[..r1.max(r2)];
+        let (q, qd) = (&q[..n], &qd[..n]);
         let th1d = qd[0];
 
         // Link 1 with the joint-2 motor.
         let (eta1, eta1d) = (&q[o1..o1 + r1], &qd[o1..o1 + r1]);
         let mo = &self.moments[0];
-        for (s, row) in sq[..r1].iter_mut().zip(mo.ss.chunks_exact(r1)) {
+        let (mo_ss, mo_sx) = (&mo.ss[..r1 * r1], &mo.sx[..r1]);
+        for (s, row) in sq[..r1].iter_mut().zip(mo_ss.chunks_exact(r1)) {
             *s = dot(row, eta1);
         }
         m_sl[0] += mo.x2 + dot(eta1, &sq[..r1]);
         h_sl[0] += 2.0 * th1d * dot(&sq[..r1], eta1d);
         for j in 0..r1 {
-            m_sl[(o1 + j) * n] += mo.sx[j];
+            m_sl[(o1 + j) * n] += mo_sx[j];
             let col = &mut m_sl[o1 + (o1 + j) * n..=o1 + j + (o1 + j) * n];
             for (i, mij) in col.iter_mut().enumerate() {
-                *mij += mo.ss[i * r1 + j];
+                *mij += mo_ss[i * r1 + j];
             }
             h_sl[o1 + j] -= th1d * th1d * sq[j];
         }
@@ -502,7 +529,7 @@ impl ArmModel {
         // Joint 2 at x = L1: velocity V_e = (−θ̇1 u_e, u̇_e + θ̇1 L1), velocity-product
         // acceleration (−θ̇1 u̇_e, 0), both in link 1's frame; rotated by −β below.
         let l1 = self.params.link_lengths[0];
-        let (urow, vrow) = (&self.ends[0].u, &self.ends[0].v);
+        let (urow, vrow) = (&self.ends[0].u[..r1], &self.ends[0].v[..r1]);
         let (u_e, u_ed) = (dot(urow, eta1), dot(urow, eta1d));
         let (v_e, v_ed) = (dot(vrow, eta1), dot(vrow, eta1d));
         let beta = q[1] + v_e;
@@ -528,17 +555,18 @@ impl ArmModel {
         let (eta2, eta2d) = (&q[o2..o2 + r2], &qd[o2..o2 + r2]);
         let mo = &self.moments[1];
         let (mp, l2) = (*payload_mass, self.params.link_lengths[1]);
-        let trow = &self.ends[1].u;
+        let trow = &self.ends[1].u[..r2];
+        let (mo_s, mo_sx, mo_ss) = (&mo.s[..r2], &mo.sx[..r2], &mo.ss[..r2 * r2]);
         let (ut, utd) = (dot(trow, eta2), dot(trow, eta2d));
         let mt = mo.m + mp;
         let x1 = mo.x1 + mp * l2;
         let x2 = mo.x2 + mp * l2 * l2;
         for i in 0..r2 {
-            sq[i] = dot(&mo.ss[i * r2..(i + 1) * r2], eta2) + mp * trow[i] * ut;
+            sq[i] = dot(&mo_ss[i * r2..(i + 1) * r2], eta2) + mp * trow[i] * ut;
         }
-        let w1 = dot(&mo.s, eta2) + mp * ut;
-        let w1d = dot(&mo.s, eta2d) + mp * utd;
-        let xw = dot(&mo.sx, eta2) + mp * l2 * ut;
+        let w1 = dot(mo_s, eta2) + mp * ut;
+        let w1d = dot(mo_s, eta2d) + mp * utd;
+        let xw = dot(mo_sx, eta2) + mp * l2 * ut;
         let w2 = dot(eta2, &sq[..r2]);
         let wd = dot(eta2d, &sq[..r2]);
         sp.fill(0.0);
@@ -546,8 +574,8 @@ impl ArmModel {
             g[k] = x1 * ey[k] - w1 * ex[k];
         }
         for i in 0..r2 {
-            sp[o2 + i] = mo.s[i] + mp * trow[i];
-            g[o2 + i] += mo.sx[i] + mp * l2 * trow[i];
+            sp[o2 + i] = mo_s[i] + mp * trow[i];
+            g[o2 + i] += mo_sx[i] + mp * l2 * trow[i];
         }
         // E_x, E_y and c vanish on η2, s on (θ1, θ2, η1): columns before η2 take every
         // term; η2 columns take c gᵀ + E_y sᵀ above the η2 block and S in it.
@@ -567,7 +595,7 @@ impl ArmModel {
                 *mij += c[i] * gj + ey[i] * spj;
             }
             for (i, mij) in block.iter_mut().enumerate() {
-                *mij += mo.ss[i * r2 + j] + mp * trow[i] * trow[j];
+                *mij += mo_ss[i * r2 + j] + mp * trow[i] * trow[j];
             }
         }
         let a0 = ra[0] - th1d * rv[1];
@@ -582,6 +610,17 @@ impl ArmModel {
         for i in 0..r2 {
             h_sl[o2 + i] += a1 * sp[o2 + i] - ad2 * sq[i];
         }
+        // The payload point (x = L2, w = u_tip): J_x = E_x − w c, J_y = E_y + L2 c + N,
+        // a = (A0 − 2α̇ẇ − α̇² L2, A1 − α̇² w).
+        let PayloadRows { jx: pjx, jy: pjy, a: pa } = payload_rows;
+        for k in 0..n {
+            pjx[k] = ex[k] - ut * c[k];
+            pjy[k] = ey[k] + l2 * c[k];
+        }
+        for i in 0..r2 {
+            pjy[o2 + i] += trow[i];
+        }
+        *pa = [a0 - 2.0 * alphad * utd - ad2 * l2, a1 - ad2 * ut];
     }
 
     /// Point-by-point form (geometric stiffening): adds the beam, motor and payload
@@ -589,7 +628,7 @@ impl ArmModel {
     fn dynamics_points(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
         let gs = self.params.geometric_stiffening;
-        let ArmData { mass, bias, jx, jy, jex, jey, gq, payload_mass, .. } = d;
+        let ArmData { mass, bias, jx, jy, jex, jey, gq, payload_mass, payload_rows, .. } = d;
         let m_sl = mass.as_mut_slice();
         let h_sl = bias.as_mut_slice();
         let th1d = qd[0];
@@ -621,11 +660,15 @@ impl ArmModel {
             } else {
                 (self.point_kin(1, None, q, qd, gq), &self.ends[1].u[..], *payload_mass)
             };
-            if m == 0.0 {
-                continue;
-            }
             let a = self.link2_point_rows(&frame, &pk, shape, gq, jex, jey, jx, jy);
-            accumulate(m_sl, h_sl, n, m, jx, jy, a, None);
+            if p == np {
+                payload_rows.jx.copy_from_slice(jx);
+                payload_rows.jy.copy_from_slice(jy);
+                payload_rows.a = a;
+            }
+            if m != 0.0 {
+                accumulate(m_sl, h_sl, n, m, jx, jy, a, None);
+            }
         }
     }
 
@@ -683,20 +726,17 @@ impl ArmModel {
         [vd0[0] - alphad * v[1], vd0[1] + alphad * v[0]]
     }
 
-    /// Adds `dm` × the payload point's terms to the M(q) and h(q, q̇) held in `d` (both
-    /// triangles): turns the dynamics at one payload mass into those at another
-    /// without recomputing the links (M and h are affine in m_P). Allocation-free.
-    pub fn add_payload_mass(&self, d: &mut ArmData, q: &[f64], qd: &[f64], dm: f64) {
+    /// Adds `dm` × the payload point's terms ([`PayloadRows`] in `d`, from the
+    /// [`Self::compute_dynamics`] that filled M and h) to the M(q) and h(q, q̇) held in
+    /// `d` (both triangles): turns the dynamics at one payload mass into those at
+    /// another without recomputing the links (M and h are affine in m_P).
+    /// Allocation-free.
+    pub fn add_payload_mass(&self, d: &mut ArmData, dm: f64) {
         if dm == 0.0 {
             return;
         }
-        let n = self.ndof();
-        let ArmData { mass, bias, jx, jy, jex, jey, gq, .. } = d;
-        let (ve, ae) = self.joint2_rows(q, qd, gq, jex, jey);
-        let frame = self.link2_frame(q, qd, ve, ae, jex, jey);
-        let pk = self.point_kin(1, None, q, qd, gq);
-        let a = self.link2_point_rows(&frame, &pk, &self.ends[1].u, gq, jex, jey, jx, jy);
-        small_n!(n, add_point_mass, mass.as_mut_slice(), bias.as_mut_slice(), jx, jy, a, dm);
+        let ArmData { mass, bias, payload_rows: r, .. } = d;
+        small_n!(self.ndof(), add_point_mass, mass.as_mut_slice(), bias.as_mut_slice(), &r.jx, &r.jy, r.a, dm);
     }
 
     /// Generalised acceleration q̈ for joint torques `tau` (before friction; friction of
@@ -745,7 +785,7 @@ impl ArmModel {
     /// [`Self::compute_dynamics`], possibly updated by [`Self::add_payload_mass`]).
     pub fn accel_and_input_gain_from_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) -> Result<()> {
         self.generalized_force_into(d, q, qd, tau, friction);
-        d.input_gain.fill(0.0);
+        d.input_gain.as_mut_slice().fill(0.0);
         d.input_gain[(0, 0)] = 1.0;
         d.input_gain[(1, 1)] = 1.0;
         self.solve_mass(d, true)
@@ -1117,7 +1157,7 @@ fn mirror_upper(m: &mut [f64], n: usize) {
 /// the two joint columns (column-major: one column per q_j).
 #[inline(always)]
 fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64]>, q: &[f64], qd: &[f64], n: usize) {
-    let (rhs, bias, k) = (&mut rhs[..n], &bias[..n], &k[..n * n]);
+    let (rhs, bias, k, q, qd) = (&mut rhs[..n], &bias[..n], &k[..n * n], &q[..n], &qd[..n]);
     for i in 0..n {
         rhs[i] = -bias[i];
     }
@@ -1467,8 +1507,8 @@ mod tests {
     }
 
     /// M and h are affine in the payload mass: the dynamics at 0.2 kg plus
-    /// `add_payload_mass(1.0)` (point formulas) equal those computed at 1.2 kg (moment
-    /// form without stiffening, point form with it).
+    /// `add_payload_mass(1.0)` (the payload rows left by `compute_dynamics`) equal
+    /// those computed at 1.2 kg (moment form without stiffening, point form with it).
     #[test]
     fn payload_mass_update_equals_direct_evaluation() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
@@ -1482,13 +1522,38 @@ mod tests {
                 let mut a = m.data();
                 a.payload_mass = 0.2;
                 m.compute_dynamics(&mut a, &q, &qd);
-                m.add_payload_mass(&mut a, &q, &qd, 1.0);
+                m.add_payload_mass(&mut a, 1.0);
                 let mut b = m.data();
                 b.payload_mass = 1.2;
                 m.compute_dynamics(&mut b, &q, &qd);
                 assert!((&a.mass - &b.mass).amax() < 1e-13 * b.mass.amax(), "{red} gs={gs}: M differs by {}", (&a.mass - &b.mass).amax());
                 assert!((&a.bias - &b.bias).amax() < 1e-12 * b.bias.amax().max(1e-3), "{red} gs={gs}: h differs by {}", (&a.bias - &b.bias).amax());
             }
+        }
+    }
+
+    /// The payload rows the moment form leaves in the workspace are the point
+    /// formulas' (Jacobian of the tip in the link-2 frame and its acceleration at
+    /// q̈ = 0), and they do not depend on the payload mass.
+    #[test]
+    fn payload_rows_of_the_moment_form_equal_the_point_formulas() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for red in REDUCTIONS {
+            let m = model(red, |p| p.joint2_mass = 0.3);
+            let (q, qd) = random_state(&m, &mut rng);
+            let mut d = m.data();
+            d.payload_mass = 0.0;
+            m.compute_dynamics(&mut d, &q, &qd);
+            let rows = d.payload_rows.clone();
+            let ArmData { jx, jy, jex, jey, gq, .. } = &mut d;
+            let (ve, ae) = m.joint2_rows(&q, &qd, gq, jex, jey);
+            let frame = m.link2_frame(&q, &qd, ve, ae, jex, jey);
+            let pk = m.point_kin(1, None, &q, &qd, gq);
+            let a = m.link2_point_rows(&frame, &pk, &m.ends[1].u, gq, jex, jey, jx, jy);
+            let dev = (0..m.ndof()).map(|k| (rows.jx[k] - jx[k]).abs().max((rows.jy[k] - jy[k]).abs())).fold(0.0, f64::max);
+            assert!(dev < 1e-14, "{red}: rows differ by {dev:e}");
+            let scale = a[0].abs().max(a[1].abs());
+            assert!((rows.a[0] - a[0]).abs() < 1e-13 * scale && (rows.a[1] - a[1]).abs() < 1e-13 * scale, "{red}: a {:?} vs {a:?}", rows.a);
         }
     }
 

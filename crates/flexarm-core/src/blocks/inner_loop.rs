@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
-use crate::model::{ArmData, ArmModel};
+use crate::model::{ArmData, ArmModel, PayloadRows};
 use crate::params::joint_friction;
 
 /// Joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
@@ -50,6 +50,11 @@ impl InnerLoop {
         self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass))
     }
 
+    /// The payload point's rows of the last ν command's model evaluation.
+    pub fn payload_rows(&self) -> &PayloadRows {
+        &self.data.payload_rows
+    }
+
     /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B (all n rows) of the last ν command
     /// (valid when [`Self::torque`] reported a fresh model evaluation).
     pub fn accel_and_input_gain(&self) -> (&DVector<f64>, &DMatrix<f64>) {
@@ -66,8 +71,8 @@ impl InnerLoop {
             OutputKind::Acceleration => {
                 self.model.compute_dynamics(&mut self.data, qc, qcd);
                 if let Some((m, h)) = &mut self.links {
-                    m.copy_from(&self.data.mass);
-                    h.copy_from(&self.data.bias);
+                    m.as_mut_slice().copy_from_slice(self.data.mass.as_slice());
+                    h.as_mut_slice().copy_from_slice(self.data.bias.as_slice());
                 }
                 self.model.accel_and_input_gain_from_dynamics(&mut self.data, qc, qcd, [0.0; 2], false)?;
                 let d = &self.data;
