@@ -9,8 +9,9 @@
 //!   (γ/h − J) and one complex n×n system ((α + iβ)/h − J);
 //! * J is reused across steps while Newton contracts fast (rate ≤ 0.1) and the LU
 //!   factors while h is unchanged; after an accepted step h is kept (and with it the
-//!   LU factors) when the controller proposes an increase by a factor in [1, 1.2]
-//!   (Hairer–Wanner's QUOT1/QUOT2 rule);
+//!   LU factors) when the controller proposes a change by a factor in [1, 1.2]
+//!   (Hairer–Wanner's QUOT1/QUOT2 rule), or in [0.99, 4] for large systems
+//!   ([`LARGE_SYSTEM`]);
 //! * second-order structure (Hairer–Wanner's M1 = M2 option, detected here from J):
 //!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of J are
 //!   exactly e_{i+m}ᵀ, as for x = (q, q̇, …) — the linear
@@ -37,6 +38,14 @@ use nalgebra::{Complex, ComplexField, Matrix3, Vector3};
 const NIT: usize = 7;
 /// Safety factor of the step-size controller.
 const SAFE: f64 = 0.9;
+/// Condensed size from which an accepted step keeps h (and the LU factors) for
+/// h_new/h in [0.99, 4] instead of Hairer–Wanner's default [1, 1.2] (RADAU5's
+/// documentation suggests [0.99, 2] for large full systems; [0.99, 4] measured better
+/// here): there the two LUs of size n − m cost more than the extra steps. Measured
+/// (benchmarks/results/integrators.md): the full model's E1 at rtol 1e-9 (42
+/// unknowns) goes from 59,923 to 869 factorisations and 6.5 s to 4.7 s; the paper
+/// model's PD + Coulomb run (5 unknowns) would go from 19 to 28 ms.
+const LARGE_SYSTEM: usize = 24;
 /// Bounds of h_new/h.
 const QUOT_MIN: f64 = 0.2;
 const QUOT_MAX: f64 = 8.0;
@@ -517,6 +526,15 @@ impl Radau5 {
 
     /// Rejects the step. The Jacobian is re-evaluated at the current point unless it
     /// is already from here or (`newton_ok`: error-test rejection) Newton contracted fast.
+    /// The h_new/h for which an accepted step keeps h ([`LARGE_SYSTEM`]).
+    fn keep_h_window(&self) -> std::ops::RangeInclusive<f64> {
+        if self.n - self.m2 >= LARGE_SYSTEM {
+            0.99..=4.0
+        } else {
+            1.0..=1.2
+        }
+    }
+
     fn reject(&mut self, h_next: f64, newton_ok: bool) -> Attempt {
         self.last_rejected = true;
         let keep = self.jac_fresh || (newton_ok && self.theta <= THETA_JAC);
@@ -624,8 +642,8 @@ impl Stepper for Radau5 {
             }
             self.last_rejected = false;
             self.jac_stale = self.theta > THETA_JAC;
-            // Keep h (and the LU factors) for small increases.
-            if !self.jac_stale && (1.0..=1.2).contains(&(h_next / h)) {
+            // Keep h (and the LU factors) for small changes.
+            if !self.jac_stale && self.keep_h_window().contains(&(h_next / h)) {
                 h_next = h;
             }
             Attempt::Accepted { h_next }
