@@ -44,7 +44,9 @@ pub struct BorderData {
     /// [Y | z] = M_CC⁻¹ [M_CV | b_C] row by row (nc × (nv + k)): Y in columns 0..nv,
     /// one column z per right-hand side after them.
     x: Vec<f64>,
-    /// M_VC [Y | z] of one border row (nv + k).
+    /// M_CV row by row (nc × nv).
+    mcv: Vec<f64>,
+    /// M_VC [Y | z] (nv × (nv + k), row by row).
     acc: Vec<f64>,
     /// S = M_VV − M_VC Y (nv × nv), overwritten by its factor.
     schur: Vec<f64>,
@@ -82,7 +84,8 @@ impl MassBorder {
             factor: vec![0.0; nc * nc],
             factor_payload: f64::NAN,
             x: vec![0.0; nc * (nv + RHS)],
-            acc: vec![0.0; nv + RHS],
+            mcv: vec![0.0; nc * nv],
+            acc: vec![0.0; nv * (nv + RHS)],
             schur: vec![0.0; nv * nv],
             r: vec![0.0; nv * RHS],
         }
@@ -108,14 +111,17 @@ impl MassBorder {
         }
         // One banded solve for the nv columns of M_CV and the k right-hand sides, held
         // row by row (w.x[i·(nv + k) + col]) so the pass over the factor is shared:
-        // Y = M_CC⁻¹ M_CV in columns 0..nv, z = M_CC⁻¹ b_C in the rest.
+        // Y = M_CC⁻¹ M_CV in columns 0..nv, z = M_CC⁻¹ b_C in the rest. M_CV is kept
+        // row by row in w.mcv (M_VC = M_CVᵀ for the products below).
         let k = if g.is_some() { RHS } else { 1 };
         let width = nv + k;
         let n = m.nrows();
+        let ms = m.as_slice();
         for (i, &ci) in c.iter().enumerate() {
-            let row = &mut w.x[i * width..(i + 1) * width];
-            for (x, &vk) in row.iter_mut().zip(v) {
-                *x = m[(ci, vk)];
+            let (row, mc) = (&mut w.x[i * width..(i + 1) * width], &mut w.mcv[i * nv..(i + 1) * nv]);
+            for ((x, mcv), &vk) in row.iter_mut().zip(mc.iter_mut()).zip(v) {
+                *mcv = ms[ci + vk * n];
+                *x = *mcv;
             }
             row[nv] = b[ci];
             if let Some(g) = &g {
@@ -124,25 +130,29 @@ impl MassBorder {
             }
         }
         band_solve_rows(&w.factor, &mut w.x[..nc * width], nc, self.band, width);
-        // S = M_VV − M_VC Y (the lower triangle is what the factorisation reads) and
-        // r = b_V − M_VC z.
+        // acc = M_VC [Y | z] (nv × width, row a at acc[a·width..]) in one pass over x,
+        // then S = M_VV − M_VC Y (the lower triangle is what the factorisation reads)
+        // and r = b_V − M_VC z.
+        let acc = &mut w.acc[..nv * width];
+        acc.fill(0.0);
+        for (row, mc) in w.x[..nc * width].chunks_exact(width).zip(w.mcv.chunks_exact(nv)) {
+            for (acc_a, &mva) in acc.chunks_exact_mut(width).zip(mc) {
+                for (s, x) in acc_a.iter_mut().zip(row) {
+                    *s += mva * x;
+                }
+            }
+        }
         let rhs = |col: usize, i: usize| match col {
             0 => b[i],
             c => g.as_ref().map_or(0.0, |g| g[(i, c - 1)]),
         };
         for (a, &va) in v.iter().enumerate() {
-            w.acc[..width].fill(0.0);
-            for (i, &ci) in c.iter().enumerate() {
-                let mvc = m[(va, ci)];
-                for (s, x) in w.acc[..width].iter_mut().zip(&w.x[i * width..(i + 1) * width]) {
-                    *s += mvc * x;
-                }
-            }
+            let acc_a = &acc[a * width..(a + 1) * width];
             for b2 in 0..=a {
-                w.schur[a + b2 * nv] = m[(va, v[b2])] - w.acc[b2];
+                w.schur[a + b2 * nv] = ms[va + v[b2] * n] - acc_a[b2];
             }
             for col in 0..k {
-                w.r[a + col * nv] = rhs(col, va) - w.acc[nv + col];
+                w.r[a + col * nv] = rhs(col, va) - acc_a[nv + col];
             }
         }
         if !band_factor(&mut w.schur, nv, nv - 1) {

@@ -122,6 +122,9 @@ pub struct ArmModel {
     damping: DMatrix<f64>,
     /// Border/interior partition of M(q) when it pays ([`crate::mass_border`]).
     border: Option<MassBorder>,
+    /// Per column j of K and C, the rows lo..hi outside which both vanish (K and C
+    /// are link-block-diagonal and banded in nodal coordinates).
+    elastic_rows: Vec<std::ops::Range<usize>>,
 }
 
 /// Per-run workspace of an [`ArmModel`]: every buffer the right-hand side needs.
@@ -256,9 +259,18 @@ impl ArmModel {
             ends: end_rows,
             rotary_mass: DMatrix::zeros(n, n),
             stiffness,
+            elastic_rows: vec![],
             damping,
             border: None,
         };
+        model.elastic_rows = (0..n)
+            .map(|j| {
+                let nz = |i: &usize| model.stiffness[(*i, j)] != 0.0 || model.damping[(*i, j)] != 0.0;
+                let lo = (0..n).find(nz).unwrap_or(0);
+                let hi = (0..n).rfind(nz).map_or(lo, |i| i + 1);
+                lo..hi
+            })
+            .collect();
         model.rotary_mass = model.build_rotary_mass();
         model.check_numerics()?;
         model.border = model.mass_border();
@@ -796,7 +808,7 @@ impl ArmModel {
     pub fn generalized_force_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) {
         let damping = (!matches!(self.params.damping, Damping::None)).then(|| self.damping.as_slice());
         let (rhs, bias) = (d.rhs.as_mut_slice(), d.bias.as_slice());
-        small_n!(self.ndof(), elastic_force, rhs, bias, self.stiffness.as_slice(), damping, q, qd);
+        small_n!(self.ndof(), elastic_force, rhs, bias, self.stiffness.as_slice(), damping, &self.elastic_rows, q, qd);
         d.rhs[0] += tau[0];
         d.rhs[1] += tau[1];
         if friction {
@@ -1156,14 +1168,17 @@ fn mirror_upper(m: &mut [f64], n: usize) {
 /// rhs = −h − K q − C q̇ (`damping` = C, or None when there is none). K and C vanish in
 /// the two joint columns (column-major: one column per q_j).
 #[inline(always)]
-fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64]>, q: &[f64], qd: &[f64], n: usize) {
+fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64]>, rows: &[std::ops::Range<usize>], q: &[f64], qd: &[f64], n: usize) {
     let (rhs, bias, k, q, qd) = (&mut rhs[..n], &bias[..n], &k[..n * n], &q[..n], &qd[..n]);
     for i in 0..n {
         rhs[i] = -bias[i];
     }
+    // The literal small sizes sweep whole columns (unrolled); larger ones only the rows
+    // where K and C can be nonzero.
+    let rows = |j: usize| if n <= 12 { 0..n } else { rows[j].clone() };
     for j in 2..n {
         let qj = q[j];
-        for i in 0..n {
+        for i in rows(j) {
             rhs[i] -= k[i + j * n] * qj;
         }
     }
@@ -1171,7 +1186,7 @@ fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64
         let c = &c[..n * n];
         for j in 2..n {
             let qdj = qd[j];
-            for i in 0..n {
+            for i in rows(j) {
                 rhs[i] -= c[i + j * n] * qdj;
             }
         }
