@@ -55,7 +55,7 @@ BUDGETS = {
                  amplitudes=(0.01, 0.03, 0.1, 0.3, 1.0)),
     "quick": dict(population=4, iterations=2, sweep_n=6, basin_n=5, anim_every=None, anim_frames=6,
                   study_t=20.0, harmonic_t=15.0, tune_bounds=((1.0, 150.0), (0.1, 40.0)),
-                  exact=dict(exact_elements=(1, 1), exact_degree=3, exact_gauss=5), amplitudes=(0.01, 0.1, 1.0)),
+                  exact=dict(exact_elements=(1, 1), exact_degree=3, exact_gauss=5), amplitudes=(0.01, 1.0)),
 }
 #: Horizon of the step-amplitude study of the exact plant [s].
 AMPLITUDE_T_END = 2.0
