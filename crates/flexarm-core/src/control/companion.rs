@@ -25,8 +25,8 @@ const MAX_NEWTON: usize = 60;
 /// Imaginary parts (≥ 0, ascending, one per conjugate pair: d/2 of them, into `out`)
 /// of the roots of λ^d − Σ a_k λ^k with `row` = (a_0, …, a_{d−1}), d even and at most
 /// [`MAX_DEGREE`]. A pair of real roots reports 0; all-zero coefficients give zeros;
-/// non-finite input gives NaN. The polynomial is rescaled (λ = sμ) so that its roots
-/// are O(1). Allocation-free unless the eigen-solve fallback runs.
+/// non-finite input gives NaN. The polynomial is rescaled (λ = sμ, s a power of two) so
+/// that its roots are O(1). Allocation-free unless the eigen-solve fallback runs.
 pub fn companion_frequencies_into(row: &[f64], out: &mut [f64]) {
     let d = row.len();
     assert!(d.is_multiple_of(2) && d <= MAX_DEGREE && out.len() >= d / 2, "companion degree {d} (even, ≤ {MAX_DEGREE})");
@@ -35,24 +35,34 @@ pub fn companion_frequencies_into(row: &[f64], out: &mut [f64]) {
         out.fill(f64::NAN);
         return;
     }
-    let s = row.iter().enumerate().fold(0.0f64, |s, (k, a)| s.max(a.abs().powf(1.0 / (d - k) as f64)));
-    if !(s.is_finite() && s > 0.0) {
+    // s = 2^e ≥ max_k |a_k|^(1/(d−k)), within a factor 2: a power of two, so the
+    // rescaling is exact and needs no pow.
+    let Some(e) = row.iter().enumerate().filter(|(_, a)| **a != 0.0).map(|(k, a)| -(-binary_exponent(*a)).div_euclid((d - k) as i32)).max() else {
         out.fill(0.0);
         return;
-    }
-    // Monic coefficients c[k] of μ^k of the scaled polynomial.
+    };
+    let e = e.clamp(-1022, 1023);
+    let (s, inv) = (2f64.powi(e), 2f64.powi(-e));
+    // Monic coefficients c[k] of μ^k of the scaled polynomial: −a_k / s^(d−k), one
+    // exact power-of-two factor at a time (each product lies between a_k and the result).
     let mut c = [0.0f64; MAX_DEGREE + 1];
     for (k, a) in row.iter().enumerate() {
-        c[k] = -a / s.powi((d - k) as i32);
+        c[k] = (0..d - k).fold(-a, |x, _| x * inv);
     }
     c[d] = 1.0;
     if !quadratic_factor_frequencies(&mut c[..=d], out) {
-        eigen_frequencies(&row.iter().enumerate().map(|(k, a)| a / s.powi((d - k) as i32)).collect::<Vec<_>>(), out);
+        eigen_frequencies(&c[..d].iter().map(|x| -x).collect::<Vec<_>>(), out);
     }
     for f in out.iter_mut() {
         *f *= s;
     }
     out.sort_by(f64::total_cmp);
+}
+
+/// The e with 2^(e−1) ≤ |a| < 2^e of a finite nonzero `a` (frexp's exponent; subnormals
+/// count as −1021, which only makes the scale slightly larger).
+fn binary_exponent(a: f64) -> i32 {
+    ((a.to_bits() >> 52) & 0x7ff).max(1) as i32 - 1022
 }
 
 /// Frequencies of the quadratic factors of the monic polynomial `c` (coefficients of
