@@ -1166,8 +1166,10 @@ fn mirror_upper(m: &mut [f64], n: usize) {
 }
 
 /// rhs = −h − K q − C q̇ (`damping` = C, or None when there is none). K and C vanish in
-/// the two joint columns (column-major: one column per q_j).
+/// the two joint columns (column-major: one column per q_j); `rows[j]`: the rows
+/// where column j of K or C can be nonzero (used for n > 12).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn elastic_force(rhs: &mut [f64], bias: &[f64], k: &[f64], damping: Option<&[f64]>, rows: &[std::ops::Range<usize>], q: &[f64], qd: &[f64], n: usize) {
     let (rhs, bias, k, q, qd) = (&mut rhs[..n], &bias[..n], &k[..n * n], &q[..n], &qd[..n]);
     for i in 0..n {
