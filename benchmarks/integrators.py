@@ -63,21 +63,25 @@ def main() -> None:
 
     # --- E1, full model (84 states) -------------------------------------------------
     t, tau = e1_input(2001)
-    # Reference: the rtol 1e-9 run (last row), the tightest this benchmark affords.
-    _, ref = timed(lambda: fa.simulate_open_loop(full, t, tau, rtol=1e-9, atol=1e-12), 1)
+    # Reference: a tighter run (rtol 1e-10 / atol 1e-13, cubic input).
+    _, ref = timed(lambda: fa.simulate_open_loop(full, t, tau, rtol=1e-10, atol=1e-13), 1)
     lines += ["## E1: `full` model, 2 s, 2001 torque samples, from rest", "",
-              "Error column: max |Δθ| on the 1 ms grid against the auto rtol 1e-9 / atol 1e-12 run (cubic input).", "",
+              f"Error column: max |Δθ| on the 1 ms grid against the auto rtol 1e-10 / atol 1e-13 run (cubic input, "
+              f"{ref.stats['steps']} steps). atol 1e-12 is the default of `simulate_open_loop`; at atol 1e-10 "
+              "(an absolute error of 1e-10 rad against θ of order 0.1–1 rad, the accuracy rtol 1e-9 asks for) the undamped "
+              "fast modes no longer need resolving.", "",
               row(["interp", "method", "rtol / atol", "status", "wall [s]", "steps", "rejected", "RHS evals",
                    "Jacobians", "switch at [s]", "max abs error theta vs reference [rad]"]),
               row(["---"] * 3 + ["---"] + ["---:"] * 7)]
     for interp, method, rtol, atol, reps in [("cubic", "auto", 1e-6, 1e-9, 3), ("cubic", "radau5", 1e-6, 1e-9, 3),
-                                             ("linear", "radau5", 1e-6, 1e-9, 1), ("cubic", "auto", 1e-9, 1e-12, 1)]:
+                                             ("linear", "radau5", 1e-6, 1e-9, 1), ("cubic", "auto", 1e-9, 1e-12, 3),
+                                             ("cubic", "auto", 1e-9, 1e-10, 3)]:
         wall, r = timed(lambda rtol=rtol, atol=atol, method=method, interp=interp: fa.simulate_open_loop(
             full, t, tau, rtol=rtol, atol=atol, method=method, interp=interp), reps)
         if interp != "cubic":
             err = "(other input)"
         else:
-            err = np.max(np.abs(r.theta - ref.theta)) if rtol > 1e-9 else "(reference)"
+            err = np.max(np.abs(r.theta - ref.theta))
         s = r.stats
         sw = f"{s['switch_time']:.4f}" if s["switch_time"] is not None else "-"
         lines.append(row([interp, method, f"{rtol:.0e} / {atol:.0e}", r.status, f"{wall:.2f}", s["steps"], s["rejected"],
