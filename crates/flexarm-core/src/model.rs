@@ -118,10 +118,18 @@ pub struct ArmModel {
     ends: [EndRows; 2],
     /// Constant rotary-inertia part of M (I0, I11, I12, I_P).
     rotary_mass: DMatrix<f64>,
+    /// The moment form's starting M: `rotary_mass` plus the state-independent beam
+    /// terms on the upper triangle (link 1's x2, sx and S, link 2's S).
+    moment_base: DMatrix<f64>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
     /// Border/interior partition of M(q) when it pays ([`crate::mass_border`]).
     border: Option<MassBorder>,
+    /// Coordinates before η2 on which joint 2's rows (E_x, E_y, c) can be nonzero: θ1,
+    /// θ2 and the link-1 coordinates joint 2's end rows u, v touch (ascending).
+    joint2_support: Vec<usize>,
+    /// The η2 coordinates (0-based within η2) on which the tip row is nonzero.
+    tip_support: Vec<usize>,
     /// Per column j of K and C, the rows lo..hi outside which both vanish (K and C
     /// are link-block-diagonal and banded in nodal coordinates).
     elastic_rows: Vec<std::ops::Range<usize>>,
@@ -258,11 +266,17 @@ impl ArmModel {
             moments,
             ends: end_rows,
             rotary_mass: DMatrix::zeros(n, n),
+            moment_base: DMatrix::zeros(n, n),
             stiffness,
             elastic_rows: vec![],
             damping,
             border: None,
+            joint2_support: vec![],
+            tip_support: vec![],
         };
+        let (u, v) = (&model.ends[0].u, &model.ends[0].v);
+        model.joint2_support = [0, 1].into_iter().chain((0..r[0]).filter(|&j| u[j] != 0.0 || v[j] != 0.0).map(|j| off[0] + j)).collect();
+        model.tip_support = (0..r[1]).filter(|&j| model.ends[1].u[j] != 0.0).collect();
         model.elastic_rows = (0..n)
             .map(|j| {
                 let nz = |i: &usize| model.stiffness[(*i, j)] != 0.0 || model.damping[(*i, j)] != 0.0;
@@ -272,6 +286,7 @@ impl ArmModel {
             })
             .collect();
         model.rotary_mass = model.build_rotary_mass();
+        model.moment_base = model.build_moment_base();
         model.check_numerics()?;
         model.border = model.mass_border();
         Ok(model)
@@ -286,11 +301,9 @@ impl ArmModel {
         if self.params.geometric_stiffening || n <= 12 {
             return None;
         }
-        let (u, v) = (&self.ends[0].u, &self.ends[0].v);
-        let touched = (0..self.r[0]).filter(|&j| u[j] != 0.0 || v[j] != 0.0).map(|j| self.off[0] + j);
         let mut d = self.data();
         self.compute_dynamics(&mut d, &vec![0.0; n], &vec![0.0; n]);
-        MassBorder::new([0, 1].into_iter().chain(touched).collect(), &d.mass)
+        MassBorder::new(self.joint2_support.clone(), &d.mass)
     }
 
     /// Refuses a model whose matrices are not usable in double precision: K, C and the
@@ -338,6 +351,27 @@ impl ArmModel {
             (p.payload_inertia, &payload),
         ] {
             m += c * c.transpose() * inertia;
+        }
+        m
+    }
+
+    /// `rotary_mass` plus the constant beam moments of [`Self::moments_kernel`] on the
+    /// upper triangle: M_θ1θ1 += x2, M_θ1η1 += sx (link 1), M_η1η1 += S1, M_η2η2 += S2.
+    fn build_moment_base(&self) -> DMatrix<f64> {
+        let mut m = self.rotary_mass.clone();
+        let (m1, m2) = (&self.moments[0], &self.moments[1]);
+        let (o1, o2, r1, r2) = (self.off[0], self.off[1], self.r[0], self.r[1]);
+        m[(0, 0)] += m1.x2;
+        for j in 0..r1 {
+            m[(0, o1 + j)] += m1.sx[j];
+            for i in 0..=j {
+                m[(o1 + i, o1 + j)] += m1.ss[i * r1 + j];
+            }
+        }
+        for j in 0..r2 {
+            for i in 0..=j {
+                m[(o2 + i, o2 + j)] += m2.ss[i * r2 + j];
+            }
         }
         m
     }
@@ -471,7 +505,8 @@ impl ArmModel {
     /// Moment form without geometric stiffening, point by point with it (module doc).
     pub fn compute_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
-        d.mass.as_mut_slice().copy_from_slice(self.rotary_mass.as_slice());
+        let base = if self.params.geometric_stiffening { &self.rotary_mass } else { &self.moment_base };
+        d.mass.as_mut_slice().copy_from_slice(base.as_slice());
         d.bias.as_mut_slice().fill(0.0);
         if self.params.geometric_stiffening {
             self.dynamics_points(d, q, qd);
@@ -482,7 +517,8 @@ impl ArmModel {
     }
 
     /// Moment form of the beam, motor and payload terms (no geometric stiffening):
-    /// adds them to the upper triangle of `d.mass` and to `d.bias`.
+    /// adds their state-dependent parts to the upper triangle of `d.mass` (which
+    /// starts from `moment_base`, holding the constant ones) and to `d.bias`.
     ///
     /// Link 1 (points at x, w = n·η1, with the joint-2 motor): J_x = −w e_θ1,
     /// J_y = x e_θ1 + n, a = (−2θ̇1 ẇ − θ̇1² x, −θ̇1² w), so M_θ1θ1 += x2 + η1ᵀSη1,
@@ -523,18 +559,13 @@ impl ArmModel {
         // Link 1 with the joint-2 motor.
         let (eta1, eta1d) = (&q[o1..o1 + r1], &qd[o1..o1 + r1]);
         let mo = &self.moments[0];
-        let (mo_ss, mo_sx) = (&mo.ss[..r1 * r1], &mo.sx[..r1]);
+        let mo_ss = &mo.ss[..r1 * r1];
         for (s, row) in sq[..r1].iter_mut().zip(mo_ss.chunks_exact(r1)) {
             *s = dot(row, eta1);
         }
-        m_sl[0] += mo.x2 + dot(eta1, &sq[..r1]);
+        m_sl[0] += dot(eta1, &sq[..r1]);
         h_sl[0] += 2.0 * th1d * dot(&sq[..r1], eta1d);
         for j in 0..r1 {
-            m_sl[(o1 + j) * n] += mo_sx[j];
-            let col = &mut m_sl[o1 + (o1 + j) * n..=o1 + j + (o1 + j) * n];
-            for (i, mij) in col.iter_mut().enumerate() {
-                *mij += mo_ss[i * r1 + j];
-            }
             h_sl[o1 + j] -= th1d * th1d * sq[j];
         }
 
@@ -592,22 +623,46 @@ impl ArmModel {
         // E_x, E_y and c vanish on η2, s on (θ1, θ2, η1): columns before η2 take every
         // term; η2 columns take c gᵀ + E_y sᵀ above the η2 block and S in it.
         let cc = w2 + x2;
-        for j in 0..o2 {
-            let (exj, eyj, cj, gj) = (ex[j], ey[j], c[j], g[j]);
-            let col = &mut m_sl[j * n..=j * n + j];
-            for (i, mij) in col.iter_mut().enumerate() {
-                *mij += mt * (ex[i] * exj + ey[i] * eyj) + cc * c[i] * cj + c[i] * gj + g[i] * cj;
+        if n <= 12 {
+            for j in 0..o2 {
+                let (exj, eyj, cj, gj) = (ex[j], ey[j], c[j], g[j]);
+                let col = &mut m_sl[j * n..=j * n + j];
+                for (i, mij) in col.iter_mut().enumerate() {
+                    *mij += mt * (ex[i] * exj + ey[i] * eyj) + cc * c[i] * cj + c[i] * gj + g[i] * cj;
+                }
             }
-        }
-        for j in 0..r2 {
-            let (gj, spj) = (g[o2 + j], sp[o2 + j]);
-            let col = &mut m_sl[(o2 + j) * n..=o2 + j + (o2 + j) * n];
-            let (above, block) = col.split_at_mut(o2);
-            for (i, mij) in above.iter_mut().enumerate() {
-                *mij += c[i] * gj + ey[i] * spj;
+            for j in 0..r2 {
+                let (gj, spj) = (g[o2 + j], sp[o2 + j]);
+                let col = &mut m_sl[(o2 + j) * n..=o2 + j + (o2 + j) * n];
+                let (above, block) = col.split_at_mut(o2);
+                for (i, mij) in above.iter_mut().enumerate() {
+                    *mij += c[i] * gj + ey[i] * spj;
+                }
+                for (i, mij) in block.iter_mut().enumerate() {
+                    *mij += mp * trow[i] * trow[j];
+                }
             }
-            for (i, mij) in block.iter_mut().enumerate() {
-                *mij += mo_ss[i * r2 + j] + mp * trow[i] * trow[j];
+        } else {
+            // The same sums over the supports only (E_x, E_y, c and g vanish before η2
+            // outside `joint2_support`, the tip row outside `tip_support`): the
+            // nodal models' rows are unit vectors, so O(n) entries instead of O(n²).
+            let (js, ts) = (&self.joint2_support, &self.tip_support);
+            for (b, &j) in js.iter().enumerate() {
+                let (exj, eyj, cj, gj) = (ex[j], ey[j], c[j], g[j]);
+                for &i in &js[..=b] {
+                    m_sl[i + j * n] += mt * (ex[i] * exj + ey[i] * eyj) + cc * c[i] * cj + c[i] * gj + g[i] * cj;
+                }
+            }
+            for j in 0..r2 {
+                let (gj, spj) = (g[o2 + j], sp[o2 + j]);
+                for &i in js {
+                    m_sl[i + (o2 + j) * n] += c[i] * gj + ey[i] * spj;
+                }
+            }
+            for (b, &j) in ts.iter().enumerate() {
+                for &i in &ts[..=b] {
+                    m_sl[o2 + i + (o2 + j) * n] += mp * trow[i] * trow[j];
+                }
             }
         }
         let a0 = ra[0] - th1d * rv[1];
@@ -1495,7 +1550,8 @@ mod tests {
     #[test]
     fn moment_form_equals_point_sums() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for red in REDUCTIONS {
+        // modal(6,6): a dense basis above the small literal sizes (the support loops).
+        for red in REDUCTIONS.into_iter().chain(["modal(6,6)"]) {
             let m = model(red, |p| {
                 p.joint2_mass = 0.3;
                 p.payload_inertia = 1e-3;
@@ -1506,7 +1562,7 @@ mod tests {
                 let run = |points: bool| {
                     let mut d = m.data();
                     d.payload_mass = payload;
-                    d.mass.copy_from(&m.rotary_mass);
+                    d.mass.copy_from(if points { &m.rotary_mass } else { &m.moment_base });
                     d.bias.fill(0.0);
                     if points {
                         m.dynamics_points(&mut d, &q, &qd);
