@@ -129,7 +129,14 @@ impl MassBorder {
                 row[nv + 2] = g[(ci, 1)];
             }
         }
-        band_solve_rows(&w.factor, &mut w.x[..nc * width], nc, self.band, width);
+        // The nodal models' widths (nv = 4; one or three right-hand sides) as literals,
+        // so the short row loops unroll.
+        let x = &mut w.x[..nc * width];
+        match width {
+            5 => band_solve_rows(&w.factor, x, nc, self.band, 5),
+            7 => band_solve_rows(&w.factor, x, nc, self.band, 7),
+            _ => band_solve_rows(&w.factor, x, nc, self.band, width),
+        }
         // acc = M_VC [Y | z] (nv × width, row a at acc[a·width..]) in one pass over x,
         // then S = M_VV − M_VC Y (the lower triangle is what the factorisation reads)
         // and r = b_V − M_VC z.
@@ -180,6 +187,7 @@ impl MassBorder {
 /// Solves L Lᵀ X = B in place for the `width` columns of `x`, stored row by row
 /// (x[i·width + col]), with the banded factor of [`band_factor`] (1/L_kk on its
 /// diagonal): one pass over the factor for every column.
+#[inline(always)]
 fn band_solve_rows(l: &[f64], x: &mut [f64], nc: usize, band: usize, width: usize) {
     for j in 0..nc {
         let end = nc.min(j + band + 1);
