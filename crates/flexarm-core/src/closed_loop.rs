@@ -947,5 +947,5 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
 /// Runs many configurations in parallel (rayon), results in input order. Each
 /// entry is the run's own `Result`, so one bad configuration does not lose the batch.
 pub fn simulate_many(cfgs: &[ClosedLoopConfig]) -> Vec<Result<ClosedLoopResult>> {
-    cfgs.par_iter().map(crate::interrupt::inherit(simulate_closed_loop)).collect()
+    cfgs.par_iter().with_max_len(1).map(crate::interrupt::inherit(simulate_closed_loop)).collect()
 }
