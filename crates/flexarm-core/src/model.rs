@@ -1399,14 +1399,15 @@ mod tests {
     #[test]
     fn bordered_mass_solve_satisfies_the_equations_of_motion() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for (elements, motor) in [([10, 10], 0.0), ([7, 13], 0.1)] {
-            let m = model("full", |p| {
+        // cb(3,10): a modal basis whose link-1 end rows are unit vectors (dense M[C, C]).
+        for (red, elements, motor) in [("full", [10, 10], 0.0), ("full", [7, 13], 0.1), ("cb(3,10)", [10, 10], 0.1)] {
+            let m = model(red, |p| {
                 p.elements = elements;
                 p.joint2_mass = motor;
                 p.joint2_stator_inertia = 1e-4 * motor;
                 p.payload_inertia = 1e-4 * motor;
             });
-            assert!(m.border.is_some(), "{elements:?}: the full model solves bordered");
+            assert!(m.border.is_some(), "{red} {elements:?}: solves bordered");
             let mut d = m.data();
             for payload in [0.2, 1.2, 1.2, 0.5, 0.0] {
                 d.payload_mass = payload;
@@ -1417,12 +1418,12 @@ mod tests {
                 m.generalized_force_into(&mut d, &q, &qd, [0.3, -0.2], true);
                 let scale = d.mass.norm();
                 let res = (&d.mass * &x - &d.rhs).norm() / (scale * x.norm());
-                assert!(res < 1e-13, "{elements:?} m_P = {payload}: relative residual {res:.2e}");
+                assert!(res < 1e-13, "{red} {elements:?} m_P = {payload}: relative residual {res:.2e}");
                 let mut b = DMatrix::zeros(m.ndof(), 2);
                 b[(0, 0)] = 1.0;
                 b[(1, 1)] = 1.0;
                 let res = (&d.mass * &xg - b).norm() / (scale * xg.norm());
-                assert!(res < 1e-13, "{elements:?} m_P = {payload}: input gain relative residual {res:.2e}");
+                assert!(res < 1e-13, "{red} {elements:?} m_P = {payload}: input gain relative residual {res:.2e}");
             }
         }
         assert!(model("paper", |_| {}).border.is_none() && model("full", |p| p.geometric_stiffening = true).border.is_none());
