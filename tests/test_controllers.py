@@ -11,6 +11,8 @@ import flexarm
 from flexarm import scenarios as sc
 from flexarm.linearize import _plant_model, signal_names
 
+from _metric_reference import reference_row
+
 control = pytest.importorskip("control")
 
 KP, KD = 20.0, 2.0  # the built-in PD defaults (N m/rad, N m s/rad)
@@ -206,7 +208,7 @@ def test_sweep_of_a_state_space_lqr_is_the_individual_runs():
     for i, scen in enumerate(sset):
         r = flexarm.simulate(scen, controller=lqr)
         assert r.ok and res.rows[i]["status"] == "ok"
-        want, _ = flexarm.sweep._metric_row(r, metrics)
+        want = reference_row(r, metrics)
         assert {k: res.rows[i][k] for k in want} == want
         assert rates.rows[i]["rate"] == decay(r)["rate"]
         assert abs(rates.rows[i]["rate"] / designed - 1.0) < 0.01, (rates.rows[i]["rate"], designed)

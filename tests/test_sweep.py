@@ -15,6 +15,8 @@ import flexarm as fa
 from flexarm import scenarios as sc
 from flexarm import sweep
 
+from _metric_reference import reference_row
+
 try:
     import pandas as pd
 except ImportError:  # only the tests that build tables need it
@@ -136,6 +138,31 @@ def test_embedded_rows_in_order_with_statuses_and_failed_rows():
     assert t.loc[3, "itae"] == float(np.sum(fa.analysis.itae(r.t, r.error)))
     assert t.loc[3, "control_energy"] == fa.analysis.control_energy(r.t, r.tau)
     assert res.statuses == {"ok": 10, "invalid": 1, "diverged": 1}
+
+
+def test_core_metrics_equal_the_analysis_formulas_bit_for_bit():
+    """Every performance metric, computed by the core inside the parallel run, equals
+    the same formula written with flexarm.analysis on an individual flexarm.simulate
+    run (full record) bit for bit: quintic and step references, a residual window that
+    falls back to the second half, a zero step (NaN), a diverged run (NaN); with the
+    light record plus the tip and with the full record (within_envelope asks for it)."""
+    base = short()
+    q0 = base.q0 if base.q0 is not None else (0.0, 0.0)
+    cases = [base, short(**{"plant.payload_mass": 1.7}), short(**{"reference.kind": "step"}),
+             short(**{"reference.duration": 0.295}),
+             short(**{"reference.target": (base.reference.target[0], float(q0[1]))}), diverging()]
+    names = [m for m in sweep.METRICS if m in sweep._PERF]
+    assert len(names) == 18
+    for extra in ([], ["within_envelope"]):
+        res = sweep.run(cases, metrics=names + extra, progress=False, threads=2)
+        for i, s in enumerate(cases):
+            want = reference_row(fa.simulate(s), names)
+            got = {k: res.rows[i][k] for k in names}
+            assert np.array_equal(np.array(list(got.values())), np.array(list(want.values())), equal_nan=True), \
+                (i, {k: (got[k], want[k]) for k in names if not (got[k] == want[k] or got[k] != got[k] == want[k] != want[k])})
+    row = res.rows
+    assert all(math.isnan(row[5][k]) for k in names) and row[5]["status"] == "diverged"
+    assert math.isnan(row[4]["overshoot_2"]) and not math.isnan(row[4]["overshoot_1"])  # zero step of joint 2
 
 
 @needs_pandas

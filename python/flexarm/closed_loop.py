@@ -333,15 +333,19 @@ def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller
 
     Ctrl-C raises ``KeyboardInterrupt`` with ``partial`` = the list of results (status
     "interrupted" for the runs that were stopped)."""
-    return _simulate_many([_as_scenario(s) for s in scenarios], threads, controller=controller, record=record)
+    return _simulate_many([_as_scenario(s) for s in scenarios], threads, controller=controller, record=record)[0]
 
 
-def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None) -> list:
-    """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i)."""
+def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None,
+                   metrics: tuple = ()) -> tuple[list, list]:
+    """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i).
+    Returns ``(results, values)``: ``values[i]`` maps each name of ``metrics`` (run
+    metrics computed by the core in the parallel run, NaN unless "ok") to its value for
+    run i, ``{}`` for a run that could not run."""
     from .controllers import scenario_with
 
     if not ss:
-        return []
+        return [], []
     if controller is not None:
         cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
         if len(cs) != len(ss):
@@ -350,9 +354,9 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
             raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
         ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
     try:
-        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, record=record)
+        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, record=record, metrics=list(metrics))
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise
     numbers = numbers if numbers is not None else [None] * len(ss)
-    return [_result(s, d, n) for s, d, n in zip(ss, out, numbers)]
+    return [_result(s, d, n) for s, d, n in zip(ss, out, numbers)], [d.get("metrics", {}) for d in out]

@@ -328,69 +328,29 @@ def monte_carlo(base: Scenario, distributions: Mapping[str, Any], n: int, seed: 
 # metrics
 
 
-def _target(r) -> np.ndarray:
-    return np.asarray(r.scenario.reference.target, dtype=float)
-
-
-def _tip(r) -> np.ndarray:
-    """Tip position (M, 2): the full record's, or the ``tip`` signals of a light one."""
-    return r.tip if r.tip is not None else np.column_stack([r.signals["tip_x"], r.signals["tip_y"]])
-
-
-def _rigid_tip(r) -> np.ndarray:
-    from .kinematics import rigid_joint_positions
-
-    return rigid_joint_positions(tuple(r.scenario.plant.link_lengths), r.theta)[:, 2]
-
-
-def _residual_window(r) -> np.ndarray:
-    """Samples after the reference stops moving (quintic: start + duration), or the
-    second half of the record if the record ends before that / for a step."""
-    t = r.t
-    ref = r.scenario.reference
-    t_quiet = t[0] + ref.duration if ref.kind == "quintic" else np.inf
-    mask = t >= t_quiet
-    if np.count_nonzero(mask) < 2:
-        mask = t >= t[0] + 0.5 * (t[-1] - t[0])
-    return mask
-
-
-def _residual_vibration(r) -> float:
-    from . import analysis as an
-
-    m = _residual_window(r)
-    dev = _tip(r)[m] - _rigid_tip(r)[m]
-    return float(np.max(an.residual_vibration_half_p2p(r.t[m], dev)))
-
-
-def _perf_registry() -> dict:
-    from . import analysis as an
-
-    reg = {}
+def _perf_docs() -> dict:
+    """Descriptions of the performance metrics; their values come from the core
+    (``flexarm_core::run_metrics``), computed inside the parallel run."""
+    docs = {}
     for j in (0, 1):
         k = j + 1
-        reg[f"overshoot_{k}"] = (lambda r, j=j: an.overshoot(r.t, r.theta[:, j], _target(r)[j]),
-                                 f"percent overshoot of θ{k} past reference.target[{j}] (start θ{k}(0))")
-        reg[f"rise_time_{k}"] = (lambda r, j=j: an.rise_time(r.t, r.theta[:, j], _target(r)[j]),
-                                 f"10-90 % rise time of θ{k} [s]")
-        reg[f"settling_time_{k}"] = (lambda r, j=j: an.settling_time(r.t, r.theta[:, j], _target(r)[j]),
-                                     f"2 % settling time of θ{k} [s] (NaN: not settled in the record)")
-        reg[f"steady_state_error_{k}"] = (lambda r, j=j: an.steady_state_error(r.t, r.theta[:, j], _target(r)[j]),
-                                          f"mean |θ{k} − target| over the last 1 s [rad]")
-        reg[f"final_error_{k}"] = (lambda r, j=j: abs(float(r.theta[-1, j]) - _target(r)[j]),
-                                   f"|θ{k}(t_end) − target| [rad]")
-        reg[f"peak_torque_{k}"] = (lambda r, j=j: an.peak_torque(r.tau[:, j]), f"max |τ{k}| [N m]")
-    reg["itae"] = (lambda r: float(np.sum(an.itae(r.t, r.error))), "Σ_joints ∫ t |θ − θ_r| dt")
-    reg["ise"] = (lambda r: float(np.sum(an.ise(r.t, r.error))), "Σ_joints ∫ (θ − θ_r)² dt")
-    reg["control_energy"] = (lambda r: an.control_energy(r.t, r.tau), "∫ Σ τ² dt")
-    reg["peak_torque"] = (lambda r: float(np.max(an.peak_torque(r.tau))), "max over joints and time of |τ| [N m]")
-    reg["residual_vibration"] = (_residual_vibration,
-                                 "half peak-to-peak of the tip's deviation from the rigid-arm tip [m], max of x/y, "
-                                 "after the reference stops (quintic) or over the second half of the record")
-    reg["max_tip_deflection"] = (lambda r: float(np.max(np.linalg.norm(_tip(r) - _rigid_tip(r), axis=1))),
-                                 "max |tip − rigid tip| over the record [m]")
-    return reg
+        docs[f"overshoot_{k}"] = f"percent overshoot of θ{k} past reference.target[{j}] (start θ{k}(0))"
+        docs[f"rise_time_{k}"] = f"10-90 % rise time of θ{k} [s]"
+        docs[f"settling_time_{k}"] = f"2 % settling time of θ{k} [s] (NaN: not settled in the record)"
+        docs[f"steady_state_error_{k}"] = f"mean |θ{k} − target| over the last 1 s [rad]"
+        docs[f"final_error_{k}"] = f"|θ{k}(t_end) − target| [rad]"
+        docs[f"peak_torque_{k}"] = f"max |τ{k}| [N m]"
+    docs["itae"] = "Σ_joints ∫ t |θ − θ_r| dt"
+    docs["ise"] = "Σ_joints ∫ (θ − θ_r)² dt"
+    docs["control_energy"] = "∫ Σ τ² dt"
+    docs["peak_torque"] = "max over joints and time of |τ| [N m]"
+    docs["residual_vibration"] = ("half peak-to-peak of the tip's deviation from the rigid-arm tip [m], max of x/y, "
+                                  "after the reference stops (quintic) or over the second half of the record")
+    docs["max_tip_deflection"] = "max |tip − rigid tip| over the record [m]"
+    return docs
 
+
+_PERF = _perf_docs()
 
 _INFO = {
     "t_fail": (lambda r: r.t_fail if r.t_fail is not None else math.nan, "time the run stopped early [s] (NaN: ok)"),
@@ -402,18 +362,8 @@ _INFO = {
     "worker": (lambda r: f"{socket.gethostname()}:{os.getpid()}", "host:pid of the process that ran it"),
 }
 
-_PERF = None
-
-
-def _perf() -> dict:
-    global _PERF
-    if _PERF is None:
-        _PERF = _perf_registry()
-    return _PERF
-
-
 def _metric_docs() -> dict:
-    out = {k: v[1] for k, v in _perf().items()}
+    out = dict(_PERF)
     out.update({k: v[1] for k, v in _INFO.items()})
     return out
 
@@ -473,10 +423,11 @@ def _resolve_metrics(metrics) -> list:
     return out
 
 
-def _metric_row(r, metrics: list) -> tuple[dict, list]:
+def _metric_row(r, metrics: list, values: Mapping) -> tuple[dict, list]:
+    """The row of run ``r``: the core's ``values`` of the performance metrics (NaN
+    unless "ok"), the information columns and the callables' columns ("ok" runs)."""
     row, notes = {}, []
     ok = r.status == "ok"
-    perf = _perf()
     for m in metrics:
         if callable(m):
             if not ok:
@@ -493,13 +444,7 @@ def _metric_row(r, metrics: list) -> tuple[dict, list]:
         elif m in _INFO:
             row[m] = _INFO[m][0](r)
         else:
-            v = math.nan
-            if ok:
-                try:
-                    v = float(perf[m][0](r))
-                except (ValueError, FloatingPointError, IndexError, ZeroDivisionError):
-                    v = math.nan
-            row[m] = v
+            row[m] = values[m]
     return row, notes
 
 
@@ -565,25 +510,33 @@ def _status_of(exc: BaseException) -> str:
     return "invalid" if isinstance(exc, (ParameterError, ValueError, TypeError, KeyError)) else "error"
 
 
-def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None) -> list:
+def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None, metrics=()) -> list:
     """Scenarios rebuilt from dicts and run (``record`` as :func:`flexarm.simulate`):
-    ``[(scenario | None, Result)]`` in order; messages name the run number
-    ``start + i``. A dict that does not make a Scenario gives a Result with status
-    "invalid"; the core gives its own "invalid"/"error" Results
-    (:func:`flexarm.simulate_many`)."""
+    ``[(scenario | None, Result, values)]`` in order, ``values`` the core's values of the
+    performance ``metrics`` (names of :data:`METRICS`) computed in the parallel run;
+    messages name the run number ``start + i``. A dict that does not make a Scenario
+    gives a Result with status "invalid"; the core gives its own "invalid"/"error"
+    Results (:func:`flexarm.simulate_many`)."""
     from .closed_loop import _simulate_many
 
     outcome, runnable = [], []
     for i, s in enumerate(_rebuild(dicts)):
         if isinstance(s, Exception):
-            outcome.append((None, failed_result(None, _status_of(s), f"{type(s).__name__}: scenario {start + i}: {s}")))
+            r = failed_result(None, _status_of(s), f"{type(s).__name__}: scenario {start + i}: {s}")
+            outcome.append((None, r, {}))
         else:
-            outcome.append((s, None))
+            outcome.append((s, None, {}))
             runnable.append(i)
-    results = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable], record=record)
-    for i, r in zip(runnable, results):
-        outcome[i] = (outcome[i][0], r)
+    results, values = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable],
+                                     record=record, metrics=_core_metrics(metrics))
+    for i, r, v in zip(runnable, results, values):
+        outcome[i] = (outcome[i][0], r, v)
     return outcome
+
+
+def _core_metrics(metrics) -> tuple:
+    """The performance metrics among ``metrics`` (those the core computes)."""
+    return tuple(m for m in (metrics or ()) if not callable(m) and m in _PERF)
 
 
 def _jsonable(v):
@@ -638,15 +591,16 @@ def _run_batch(dicts: Sequence[Mapping], batch: int = 0, start: int = 0, *, metr
     ``out_dir/batch_{batch:05d}.npz`` (format in the module docstring). ``record`` as
     :func:`flexarm.simulate`.
     """
-    return _batch_rows(dicts, _outcomes(dicts, threads, start, record), batch, start, metrics=metrics, keep=keep,
-                       out_dir=out_dir)
+    metrics = _resolve_metrics(metrics)
+    return _batch_rows(dicts, _outcomes(dicts, threads, start, record, metrics), batch, start, metrics=metrics,
+                       keep=keep, out_dir=out_dir)
 
 
 def _batch_rows(dicts, outcomes, batch, start, *, metrics, keep, out_dir) -> list:
     """Rows (and the trajectory file) of a batch from its :func:`_outcomes`."""
     metrics = _resolve_metrics(metrics)
     rows, entries = [], []
-    for k, (s, r) in enumerate(outcomes):
+    for k, (s, r, values) in enumerate(outcomes):
         row = {"run": start + k, "batch": batch}
         if r.message is not None:  # could not run: no trajectory, no metrics
             row.update(status=r.status, message=r.message)
@@ -655,9 +609,9 @@ def _batch_rows(dicts, outcomes, batch, start, *, metrics, keep, out_dir) -> lis
                     row[m] = math.nan
             r = None
         else:
-            values, notes = _metric_row(r, metrics)
+            cols, notes = _metric_row(r, metrics, values)
             row.update(status=r.status, message="; ".join(notes))
-            row.update(values)
+            row.update(cols)
         rows.append(row)
         entries.append((s, r, row, dicts[k]))
     if keep == "trajectories":
@@ -983,7 +937,7 @@ def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progre
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
             pending = None
             for b, st in enumerate(starts):
-                outcomes = _outcomes(batches[b], threads, st, record)
+                outcomes = _outcomes(batches[b], threads, st, record, metrics)
                 if pending is not None:
                     out.append(pending.result())
                     if bar is not None:
@@ -1063,7 +1017,7 @@ def _evaluate_batch(dicts, threads=None, arrays=None) -> list:
     the light record when ``arrays`` are all in it."""
     out = []
     record = "light" if arrays is not None and set(arrays) <= set(_LIGHT) else None
-    for _s, r in _outcomes(dicts, threads, record=record):
+    for _s, r, _v in _outcomes(dicts, threads, record=record):
         if r.message is None and arrays is not None:
             for name in ("q", "qd", "tip", "energy", "theta_ref", "tau", "tau_net", "tau_d", "sigma", "payload",
                          "theta_ddot", "controller_state", "adapted_frequency"):

@@ -17,6 +17,7 @@ pub mod integrate;
 pub mod interrupt;
 pub mod kinematics;
 pub mod metrics;
+pub mod run_metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;

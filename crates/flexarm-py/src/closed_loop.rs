@@ -5,7 +5,9 @@
 
 use std::time::Instant;
 
-use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult};
+use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
+use flexarm_core::run_metrics::RunMetric;
+use flexarm_core::schema::Scenario;
 use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
@@ -118,20 +120,45 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
     Ok(d)
 }
 
+/// One scenario of a batch after its pool thread: why it could not be built, or its
+/// configuration, run (or why the run failed), integration time [s] and metric values.
+enum BatchRun {
+    Invalid(FlexError),
+    Ran(Box<(ClosedLoopConfig, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
+}
+
+/// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
+/// (NaN unless the run ended "ok").
+fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
+    match s.build() {
+        Err(e) => BatchRun::Invalid(e),
+        Ok(mut cfg) => {
+            cfg.record = rec.clone();
+            let (r, wall) = timed_run(&cfg);
+            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
+            BatchRun::Ran(Box::new((cfg, r)), wall, values)
+        }
+    }
+}
+
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores, at
-/// most 1024), with the GIL released. Returns one outcome per scenario, in input order:
-/// the result dict of `simulate_scenario`, or for a scenario that could not run an
-/// error entry (`status` "invalid" or "error", `error_type`, `message`, `index`); the
-/// other scenarios still run. A run that fails numerically returns its status.
-/// Each scenario's own controller runs (a linear one as its `controller.statespace`
-/// section); `record` as `simulate_scenario`.
+/// most 1024). The dicts are read with the GIL held; building each run (models,
+/// bases, controller), integrating it and computing its `metrics` (names of
+/// `flexarm_core::run_metrics`) happen on the pool with the GIL released. Returns one
+/// outcome per scenario, in input order: the result dict of `simulate_scenario` (with
+/// `metrics`, a dict name → value, when metrics are asked for), or for a scenario that
+/// could not run an error entry (`status` "invalid" or "error", `error_type`,
+/// `message`, `index`); the other scenarios still run. A run that fails numerically
+/// returns its status. Each scenario's own controller runs (a linear one as its
+/// `controller.statespace` section); `record` as `simulate_scenario`.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, record=None))]
+#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<Bound<'py, PyAny>>,
     record: Option<Bound<'py, PyAny>>,
+    metrics: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
         None => None,
@@ -143,27 +170,35 @@ fn simulate_scenarios<'py>(
         }
     };
     let rec = record_from(record.as_ref())?;
+    let names = metrics.unwrap_or_default();
+    let wanted: Vec<RunMetric> = names.iter().map(|n| RunMetric::parse("metrics", n)).collect::<Result<_, _>>().py_err()?;
     let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    let parsed: Vec<PyResult<ClosedLoopConfig>> = items
-        .iter()
-        .map(|s| {
-            let mut cfg = config_from_dict(s)?;
-            cfg.record = rec.clone();
-            Ok(cfg)
-        })
-        .collect();
-    let valid: Vec<&ClosedLoopConfig> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
+    let parsed: Vec<PyResult<Scenario>> = items.iter().map(scenario_from_py).collect();
+    let valid: Vec<&Scenario> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
     let (runs, raised) = guard::run(py, || {
-        guard::with_threads(threads, || valid.par_iter().map(interrupt::inherit(|cfg: &&ClosedLoopConfig| timed_run(cfg))).collect::<Vec<_>>())
+        guard::with_threads(threads, || {
+            valid.par_iter().map(interrupt::inherit(|s: &&Scenario| build_and_run(s, &rec, &wanted))).collect::<Vec<_>>()
+        })
     });
     let mut runs = runs.py_err()?.into_iter();
     let out = PyList::empty(py);
     for (i, p) in parsed.into_iter().enumerate() {
-        let entry = match p {
+        let entry = match p.map(|_| runs.next().expect("one run per parsed scenario")) {
             Err(e) => error_entry(py, i, "invalid", e)?,
-            Ok(cfg) => match runs.next().expect("one run per valid scenario") {
-                (Ok(r), wall) => result_to_dict(py, &cfg, r, wall)?,
-                (Err(e), _) => error_entry(py, i, "error", to_py(e))?,
+            Ok(BatchRun::Invalid(e)) => error_entry(py, i, "invalid", to_py(e))?,
+            Ok(BatchRun::Ran(run, wall, values)) => match *run {
+                (_, Err(e)) => error_entry(py, i, "error", to_py(e))?,
+                (cfg, Ok(r)) => {
+                    let d = result_to_dict(py, &cfg, r, wall)?;
+                    if !names.is_empty() {
+                        let m = PyDict::new(py);
+                        for (name, v) in names.iter().zip(values) {
+                            m.set_item(name, v)?;
+                        }
+                        d.set_item("metrics", m)?;
+                    }
+                    d
+                }
             },
         };
         out.append(entry)?;
