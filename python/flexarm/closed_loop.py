@@ -19,7 +19,7 @@ from typing import Iterable, Optional
 import numpy as np
 
 from . import _core
-from .scenarios import Scenario
+from .scenarios import Scenario, _wire_dicts
 
 __all__ = ["Result", "STATUSES", "simulate", "simulate_many", "load"]
 
@@ -354,7 +354,7 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
             raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
         ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
     try:
-        out = _core.simulate_scenarios([s.to_dict() for s in ss], threads=threads, record=record, metrics=list(metrics))
+        out = _core.simulate_scenarios(_wire_dicts(ss), threads=threads, record=record, metrics=list(metrics))
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise
