@@ -174,3 +174,26 @@ def test_core_batch_error_entries():
         _core.simulate_scenarios([SHORT], threads=10**30)
     with pytest.raises(TypeError, match="threads"):
         _core.simulate_scenarios([SHORT], threads=True)
+
+
+def test_core_batch_metrics_and_summaries_without_arrays():
+    """metrics= adds the core's run metrics to each result dict (NaN for a run that did
+    not end ok), arrays=False leaves out exactly the arrays and signals: the summary
+    entries and metric values are the same objects' values bit for bit; an unknown
+    metric name is a ParameterError naming `metrics` and the known names."""
+    diverging = {**SHORT, "controller": {"kind": "adaptive", "kc1": 1e5, "kc2": 1.0}, "t_end": 1.0, "rtol": 1e-6}
+    batch = [SHORT, diverging, {**SHORT, "dt_out": -1.0}]
+    names = ["itae", "overshoot_1", "control_energy"]
+    full = _core.simulate_scenarios(batch, record=["light", "tip"], metrics=names)
+    bare = _core.simulate_scenarios(batch, record=["light", "tip"], metrics=names, arrays=False)
+    assert full[1]["status"] == "diverged" and all(math.isnan(v) for v in full[1]["metrics"].values())
+    assert full[2] == bare[2] and full[2]["status"] == "invalid"
+    r = flexarm.closed_loop._result(None, full[0])
+    assert full[0]["metrics"]["control_energy"] == flexarm.analysis.control_energy(r.t, r.tau)
+    arrays = set(flexarm.closed_loop.ARRAYS) | {"signals"}
+    for f, b in zip(full[:2], bare[:2]):
+        assert set(b) == set(f) - arrays
+        for k in b:
+            assert flexarm.closed_loop._same(b[k], f[k]) or k == "wall_time", k
+    with pytest.raises(flexarm.ParameterError, match="metrics.*no_such.*max_tip_deflection"):
+        _core.simulate_scenarios([SHORT], metrics=["no_such"])

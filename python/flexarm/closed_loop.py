@@ -93,10 +93,11 @@ class Result:
     signals: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
-        span = f"t = {self.t[0]:g} … {self.t[-1]:g} s" if self.t.size else "no samples"
+        m = 0 if self.t is None else self.t.size  # None: a sweep's summary without arrays
+        span = f"t = {self.t[0]:g} … {self.t[-1]:g} s" if m else "no samples"
         fail = f" at t = {self.t_fail:.4g} s" if self.t_fail is not None else ""
         return (f"Result({self.scenario.name!r}, controller {self.controller!r}, reduction {self.reduction!r}, "
-                f"status {self.status!r}{fail}, {span} ({self.t.size} samples, {len(self.coordinate_names)} "
+                f"status {self.status!r}{fail}, {span} ({m} samples, {len(self.coordinate_names)} "
                 f"coordinates), {'inside' if self.within_envelope else 'outside'} the envelope, "
                 f"{self.stats.get('steps')} steps, wall {self.wall_time:.3g} s)")
 
@@ -244,9 +245,10 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
         if number is not None:
             text = f"scenario {number}: " + text.removeprefix(f"scenario {d['index']}: ")
         return failed_result(scenario, d["status"], f"{d['error_type']}: {text}")
-    m = len(d["t"])
-    # Arrays outside the recorded set (record="light") come back empty: None here.
-    arrays = {k: (None if d[k] is not None and m and len(d[k]) == 0 else d[k]) for k in ARRAYS}
+    # Arrays outside the recorded set (record="light") come back empty: None here; a
+    # summary without arrays (simulate_scenarios(..., arrays=False)) has them all None.
+    m = len(d["t"]) if "t" in d else 0
+    arrays = {k: (None if d.get(k) is not None and m and len(d[k]) == 0 else d.get(k)) for k in ARRAYS}
     return Result(
         scenario=scenario,
         **arrays,
@@ -261,7 +263,7 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
         wall_time=d["wall_time"],
         stability=d.get("stability"),
         message=d["message"],
-        signals=dict(d["signals"]),
+        signals=dict(d.get("signals", {})),
     )
 
 
@@ -337,11 +339,13 @@ def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller
 
 
 def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None,
-                   metrics: tuple = ()) -> tuple[list, list]:
+                   metrics: tuple = (), arrays: bool = True) -> tuple[list, list]:
     """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i).
     Returns ``(results, values)``: ``values[i]`` maps each name of ``metrics`` (run
     metrics computed by the core in the parallel run, NaN unless "ok") to its value for
-    run i, ``{}`` for a run that could not run."""
+    run i, ``{}`` for a run that could not run. ``arrays=False``: the results carry
+    status, stats, validity and timing only (every array None), for sweeps that keep
+    just metrics."""
     from .controllers import scenario_with
 
     if not ss:
@@ -354,7 +358,8 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
             raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
         ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
     try:
-        out = _core.simulate_scenarios(_wire_dicts(ss), threads=threads, record=record, metrics=list(metrics))
+        out = _core.simulate_scenarios(_wire_dicts(ss), threads=threads, record=record, metrics=list(metrics),
+                                       arrays=arrays)
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise

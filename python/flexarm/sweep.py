@@ -510,11 +510,13 @@ def _status_of(exc: BaseException) -> str:
     return "invalid" if isinstance(exc, (ParameterError, ValueError, TypeError, KeyError)) else "error"
 
 
-def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None, metrics=()) -> list:
+def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None, metrics=(), arrays: bool = True) -> list:
     """Scenarios rebuilt from dicts and run (``record`` as :func:`flexarm.simulate`):
     ``[(scenario | None, Result, values)]`` in order, ``values`` the core's values of the
     performance ``metrics`` (names of :data:`METRICS`) computed in the parallel run;
-    messages name the run number ``start + i``. A dict that does not make a Scenario
+    ``arrays=False`` leaves the Results without arrays (rows need none unless a metric
+    is a callable or trajectories are kept, :func:`_needs_arrays`); messages name the
+    run number ``start + i``. A dict that does not make a Scenario
     gives a Result with status "invalid"; the core gives its own "invalid"/"error"
     Results (:func:`flexarm.simulate_many`)."""
     from .closed_loop import _simulate_many
@@ -528,10 +530,15 @@ def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None, me
             outcome.append((s, None, {}))
             runnable.append(i)
     results, values = _simulate_many([outcome[i][0] for i in runnable], threads, [start + i for i in runnable],
-                                     record=record, metrics=_core_metrics(metrics))
+                                     record=record, metrics=_core_metrics(metrics), arrays=arrays)
     for i, r, v in zip(runnable, results, values):
         outcome[i] = (outcome[i][0], r, v)
     return outcome
+
+
+def _needs_arrays(metrics, keep: str) -> bool:
+    """Whether a batch's rows need the runs' arrays: kept trajectories, callable metrics."""
+    return keep == "trajectories" or any(callable(m) for m in metrics)
 
 
 def _core_metrics(metrics) -> tuple:
@@ -592,8 +599,8 @@ def _run_batch(dicts: Sequence[Mapping], batch: int = 0, start: int = 0, *, metr
     :func:`flexarm.simulate`.
     """
     metrics = _resolve_metrics(metrics)
-    return _batch_rows(dicts, _outcomes(dicts, threads, start, record, metrics), batch, start, metrics=metrics,
-                       keep=keep, out_dir=out_dir)
+    outcomes = _outcomes(dicts, threads, start, record, metrics, _needs_arrays(metrics, keep))
+    return _batch_rows(dicts, outcomes, batch, start, metrics=metrics, keep=keep, out_dir=out_dir)
 
 
 def _batch_rows(dicts, outcomes, batch, start, *, metrics, keep, out_dir) -> list:
@@ -937,7 +944,7 @@ def _run_embedded(scenarios, starts, bs, metrics, keep, out_dir, threads, progre
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-sweep") as pool:
             pending = None
             for b, st in enumerate(starts):
-                outcomes = _outcomes(batches[b], threads, st, record, metrics)
+                outcomes = _outcomes(batches[b], threads, st, record, metrics, _needs_arrays(metrics, keep))
                 if pending is not None:
                     out.append(pending.result())
                     if bar is not None:

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::model::{result_common, rows_to_py, vec_to_py};
+use crate::model::{result_common, rows_to_py, run_summary, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
 
 /// Parses and validates a scenario dict into the run's configuration. Missing keys
@@ -26,30 +26,43 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfi
     scenario_from_py(s)?.build().py_err()
 }
 
-/// The result of one run as a dict of numpy arrays.
-fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64) -> PyResult<Bound<'py, PyDict>> {
-    let n = r.ndof;
-    let m = r.t.len();
-    let out = result_common(py, cfg.plant.coordinate_names(), r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
-    out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
-    out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
-    out.set_item("tau_net", rows_to_py(py, r.tau_net, 2)?)?;
-    out.set_item("tau_d", rows_to_py(py, r.tau_d, 2)?)?;
-    out.set_item("sigma", vec_to_py(py, r.sigma))?;
-    out.set_item("payload", vec_to_py(py, r.payload))?;
-    out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
-    if r.n_controller == 0 {
-        // A controller without states has an (M, 0) state array.
-        out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+/// The result of one run as a dict: its summary (status, stats, validity, names,
+/// controller, stability, wall_time, ...) and, with `arrays`, its numpy arrays and
+/// signals (without, a sweep that keeps only metrics converts no trajectory).
+fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64, arrays: bool) -> PyResult<Bound<'py, PyDict>> {
+    let names = cfg.plant.coordinate_names();
+    let out = if arrays {
+        let out = result_common(py, names, r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
+        let m = out.get_item("t")?.map_or(Ok(0), |t| t.len())?;
+        out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
+        out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
+        out.set_item("tau_net", rows_to_py(py, r.tau_net, 2)?)?;
+        out.set_item("tau_d", rows_to_py(py, r.tau_d, 2)?)?;
+        out.set_item("sigma", vec_to_py(py, r.sigma))?;
+        out.set_item("payload", vec_to_py(py, r.payload))?;
+        out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
+        if r.n_controller == 0 {
+            // A controller without states has an (M, 0) state array.
+            out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+        } else {
+            out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+        }
+        if r.adapted_frequency.is_empty() {
+            out.set_item("adapted_frequency", py.None())?;
+        } else {
+            out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
+        }
+        let signals = PyDict::new(py);
+        let k = r.signal_names.len();
+        for (j, name) in r.signal_names.iter().enumerate() {
+            signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
+        }
+        out.set_item("signals", signals)?;
+        out
     } else {
-        out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
-    }
+        run_summary(py, names, r.plant, r.status, r.stats, r.validity)?
+    };
     out.set_item("controller_state_names", PyList::new(py, &r.controller_state_names)?)?;
-    if r.adapted_frequency.is_empty() {
-        out.set_item("adapted_frequency", py.None())?;
-    } else {
-        out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
-    }
     match r.stability {
         None => out.set_item("stability", py.None())?,
         Some(st) => {
@@ -63,13 +76,7 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
     }
     out.set_item("controller", cfg.controller.name())?;
     out.set_item("message", r.message)?;
-    let signals = PyDict::new(py);
-    let k = r.signal_names.len();
-    for (j, name) in r.signal_names.iter().enumerate() {
-        signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
-    }
-    out.set_item("signals", signals)?;
-    out.set_item("ndof", n)?;
+    out.set_item("ndof", r.ndof)?;
     out.set_item("wall_time", wall_time)?;
     Ok(out)
 }
@@ -102,9 +109,9 @@ fn simulate_scenario<'py>(
         return Err(to_py(e));
     }
     match (r, raised) {
-        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall)?)),
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall, true)?)),
         (_, Some(e)) => Err(e),
-        (r, None) => result_to_dict(py, &cfg, r.py_err()?, wall),
+        (r, None) => result_to_dict(py, &cfg, r.py_err()?, wall, true),
     }
 }
 
@@ -150,15 +157,17 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun 
 /// could not run an error entry (`status` "invalid" or "error", `error_type`,
 /// `message`, `index`); the other scenarios still run. A run that fails numerically
 /// returns its status. Each scenario's own controller runs (a linear one as its
-/// `controller.statespace` section); `record` as `simulate_scenario`.
+/// `controller.statespace` section); `record` as `simulate_scenario`; `arrays=False`
+/// leaves the arrays and signals out of the result dicts.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None))]
+#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None, arrays=true))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<Bound<'py, PyAny>>,
     record: Option<Bound<'py, PyAny>>,
     metrics: Option<Vec<String>>,
+    arrays: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
         None => None,
@@ -189,7 +198,7 @@ fn simulate_scenarios<'py>(
             Ok(BatchRun::Ran(run, wall, values)) => match *run {
                 (_, Err(e)) => error_entry(py, i, "error", to_py(e))?,
                 (cfg, Ok(r)) => {
-                    let d = result_to_dict(py, &cfg, r, wall)?;
+                    let d = result_to_dict(py, &cfg, r, wall, arrays)?;
                     if !names.is_empty() {
                         let m = PyDict::new(py);
                         for (name, v) in names.iter().zip(values) {

@@ -716,9 +716,7 @@ pub(crate) fn plant_tip_position<'py, P: PlantModel>(py: Python<'py>, m: &P, q: 
     Ok(vec_to_py(py, m.tip_position(&q).py_err()?.to_vec()))
 }
 
-/// The entries every run result shares: t, q, qd, tip, energy, status, t_fail, message
-/// (what happened and what to do, None when ok), stats, validity, coordinate_names,
-/// reduction (the model's label; "exact(p=..,g=..)" for the exact plant).
+/// The entries every run result shares: t, q, qd, tip, energy and its [`run_summary`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn result_common<'py>(
     py: Python<'py>,
@@ -734,12 +732,27 @@ pub(crate) fn result_common<'py>(
     v: flexarm_core::simulate::ValidityMonitor,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = names.len();
-    let out = PyDict::new(py);
+    let out = run_summary(py, names, label, status, s, v)?;
     out.set_item("t", vec_to_py(py, t))?;
     out.set_item("q", rows_to_py(py, q, n)?)?;
     out.set_item("qd", rows_to_py(py, qd, n)?)?;
     out.set_item("tip", rows_to_py(py, tip, 2)?)?;
     out.set_item("energy", vec_to_py(py, energy))?;
+    Ok(out)
+}
+
+/// The scalar entries every run result shares: status, t_fail, message (what happened
+/// and what to do, None when ok), stats, validity, coordinate_names, reduction (the
+/// model's label; "exact(p=..,g=..)" for the exact plant).
+pub(crate) fn run_summary<'py>(
+    py: Python<'py>,
+    names: &[String],
+    label: String,
+    status: Status,
+    s: flexarm_core::integrate::Stats,
+    v: flexarm_core::simulate::ValidityMonitor,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
     out.set_item("status", status.as_str())?;
     out.set_item("t_fail", status.t_fail())?;
     out.set_item("message", status.message())?;
