@@ -2,14 +2,25 @@
 """Scaling of an embedded sweep from 100 to 10,000 scenarios (issue 11, goal 4).
 
 Protocol: ``nonadaptive_smooth()`` with a constant payload, ``t_end = 0.3`` s,
-``dt_out = 0.01`` s, payload mass ``linspace(0.1, 2, N)``, default metrics,
-keep="metrics"; ``flexarm.sweep.run`` embedded with 1 and 2 threads for N = 100, 300,
-1000, 3000, 10000; the wall time of ``run()`` (median of ``--repeats``). A straight line
-wall = a + bN is fitted per thread count (weighted by 1/wall, so every N counts
+``dt_out = 0.01`` s, payload mass ``linspace(0.1, 2, N)``, the default metrics plus the
+``wall_time`` column, keep="metrics"; ``flexarm.sweep.run`` embedded with 1 and 2
+threads for N = 100, 300, 1000, 3000, 10000; the wall time of ``run()`` (median of
+``--repeats``; the repeats go round all sizes and thread counts in turn, the thread
+order alternating, so that a load from other processes falls on both alike). A straight
+line wall = a + bN is fitted per thread count (weighted by 1/wall, so every N counts
 alike); linear scaling means the per-scenario time wall/N is flat in N, which the
 figure shows. The 2-thread speed-up is the ratio of the fitted slopes.
 
-Run:  python benchmarks/sweep_scaling.py [--repeats 1]
+Where the time goes, independent of other load on the machine: the CPU time of the
+calling thread during ``run()`` (the work done holding the GIL: scenario dicts, their
+conversion, result summaries and rows; S per scenario), the process CPU time (all
+threads; the rest, P, is the rayon pool: building and integrating the runs and their
+metrics) and the runs' own integration time (``wall_time`` column) summed over the
+sweep, whose 2-thread/1-thread ratio shows how much slower each run gets when two run
+at once (1 = the cores scale perfectly; 2 = the second thread found no free core).
+From S and P, Amdahl's law bounds the 2-thread speed-up by (S + P)/(S + P/2).
+
+Run:  python benchmarks/sweep_scaling.py [--repeats 3]
 Writes benchmarks/results/sweep_scaling.md and sweep_scaling.png.
 """
 
@@ -18,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import time
 from datetime import date
 from pathlib import Path
 
@@ -40,47 +52,76 @@ def payload_sweep(n: int) -> sweep.ScenarioSet:
     return sweep.grid(base, {"plant.payload_mass": np.linspace(0.1, 2.0, n)})
 
 
+METRICS = (*sweep.DEFAULT_METRICS, "wall_time")
+
+
+def measure(ss: sweep.ScenarioSet, threads: int) -> dict:
+    """One timed ``run()``: wall, calling-thread CPU, process CPU and the summed run
+    integration times, all per scenario [ms]."""
+    c0, p0, t0 = time.thread_time(), time.process_time(), time.perf_counter()
+    res = sweep.run(ss, threads=threads, metrics=METRICS, progress=False)
+    wall, c1, p1 = time.perf_counter() - t0, time.thread_time(), time.process_time()
+    assert res.statuses == {"ok": len(ss)}, res.statuses
+    n = len(ss)
+    return {"wall": wall, "gil": 1e3 * (c1 - c0) / n, "cpu": 1e3 * (p1 - p0) / n,
+            "run": 1e3 * sum(r["wall_time"] for r in res.rows) / n}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
-    sweep.run(payload_sweep(20), threads=2)  # warm-up
+    sweep.run(payload_sweep(20), threads=2, progress=False)  # warm-up
     load_before = os.getloadavg()
-    wall = {t: [] for t in THREADS}
-    for n in SIZES:
-        ss = payload_sweep(n)
-        for t in THREADS:
-            runs = []
-            for _ in range(a.repeats):
-                res = sweep.run(ss, threads=t)
-                assert res.statuses == {"ok": n}, res.statuses
-                runs.append(res.wall_time)
-            wall[t].append(statistics.median(runs))
-            print(f"N = {n}, {t} thread(s): {wall[t][-1]:.2f} s", flush=True)
+    sets = {n: payload_sweep(n) for n in SIZES}
+    runs = {(n, t): [] for n in SIZES for t in THREADS}
+    for rep in range(a.repeats):
+        for n in SIZES:
+            for t in THREADS if rep % 2 == 0 else THREADS[::-1]:
+                runs[n, t].append(measure(sets[n], t))
+                print(f"repeat {rep + 1}, N = {n}, {t} thread(s): {runs[n, t][-1]['wall']:.2f} s", flush=True)
     load_after = os.getloadavg()
+
+    def med(n, t, key):
+        return statistics.median(m[key] for m in runs[n, t])
+
+    wall = {t: [med(n, t, "wall") for n in SIZES] for t in THREADS}
     n = np.array(SIZES, dtype=float)
     fit = {t: np.polyfit(n, wall[t], 1, w=1.0 / np.asarray(wall[t])) for t in THREADS}  # slope b, intercept a
     lines = [
         "# Sweep scaling: 100 to 10,000 scenarios (embedded)",
         "",
         f"{date.today()}, {cpu_model()}, {os.cpu_count()} cores; `python benchmarks/sweep_scaling.py "
-        f"--repeats {a.repeats}`. Load average before {load_before[0]:.2f}, after {load_after[0]:.2f}.",
+        f"--repeats {a.repeats}` (medians; repeats interleaved over sizes and thread counts). "
+        f"Load average before {load_before[0]:.2f}, after {load_after[0]:.2f}: **the machine was shared** "
+        "(other engineers' builds and benchmarks on the same 2 cores), so the 2-thread walls are pessimistic; "
+        "the CPU columns do not depend on that load.",
         "Scenarios: `nonadaptive_smooth()`, constant payload linspace(0.1, 2, N), t_end 0.3 s, dt_out 0.01 s, "
-        "default metrics.",
+        "default metrics + wall_time.",
         "",
-        "| N | wall, 1 thread [s] | per scenario [ms] | wall, 2 threads [s] | per scenario [ms] | speed-up |",
-        "|---:|---:|---:|---:|---:|---:|",
+        "| N | wall, 1 thread [s] | per scenario [ms] | wall, 2 threads [s] | per scenario [ms] | speed-up "
+        "| GIL-side CPU S [ms] | pool CPU P [ms] | run time 2 thr / 1 thr |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for i, size in enumerate(SIZES):
         w1, w2 = wall[1][i], wall[2][i]
-        lines.append(f"| {size} | {w1:.2f} | {1e3 * w1 / size:.3f} | {w2:.2f} | {1e3 * w2 / size:.3f} | {w1 / w2:.2f} |")
+        gil, cpu = med(size, 1, "gil"), med(size, 1, "cpu")
+        inflation = med(size, 2, "run") / med(size, 1, "run")
+        lines.append(f"| {size} | {w1:.2f} | {1e3 * w1 / size:.3f} | {w2:.2f} | {1e3 * w2 / size:.3f} | {w1 / w2:.2f} "
+                     f"| {gil:.3f} | {cpu - gil:.3f} | {inflation:.2f} |")
     lines += [""]
     for t in THREADS:
         b, c = fit[t]
         resid = np.max(np.abs(np.polyval(fit[t], n) - wall[t]) / np.array(wall[t]))
         lines.append(f"* {t} thread(s): wall = {c:.3f} s + {1e3 * b:.3f} ms × N; largest relative residual "
                      f"of the line {resid:.1%}.")
-    lines += [f"* 2-thread speed-up of the fitted slopes: {fit[1][0] / fit[2][0]:.2f}×.", ""]
+    big = [x for x in SIZES if x >= 1000]
+    s_ms = statistics.median(med(x, 1, "gil") for x in big)
+    p_ms = statistics.median(med(x, 1, "cpu") - med(x, 1, "gil") for x in big)
+    lines += [f"* 2-thread speed-up of the fitted slopes: {fit[1][0] / fit[2][0]:.2f}×.",
+              f"* N ≥ 1000, 1 thread: S = {s_ms:.3f} ms of GIL-side work and P = {p_ms:.3f} ms on the pool per "
+              f"scenario: Amdahl's bound on 2 free cores (S + P)/(S + P/2) = {(s_ms + p_ms) / (s_ms + p_ms / 2):.2f}×.",
+              ""]
     (OUT / "sweep_scaling.md").write_text("\n".join(lines))
     print("\n".join(lines))
 

@@ -24,12 +24,15 @@ Running them::
 Execution
 ---------
 Scenarios are cut into batches of ``batch_size``. Each batch is one call of
-:func:`_run_batch`, which rebuilds the scenarios from their ``to_dict()`` dicts, runs
-them with :func:`flexarm.simulate_many` (Rust, rayon threads, GIL released), computes
-the metrics and returns small row dicts (trajectories, when kept, go to disk from the
+:func:`_run_batch`, which rebuilds the scenarios from their ``to_dict()`` dicts and runs
+them in Rust on rayon threads: each run is built, integrated and its performance
+metrics computed (``flexarm_core::run_metrics``) on the pool with the GIL released;
+only the dicts' conversion and the rows are Python's (with the runs' arrays only when a
+callable metric or the trajectory store needs them), so a sweep scales with the
+threads. It returns small row dicts (trajectories, when kept, go to disk from the
 worker). Without a client the batches run one after the other in this process on
 ``threads`` rayon threads (None = all cores), the simulations of the next batch
-overlapping the metrics of the current one. With ``client`` (a
+overlapping the rows (callable metrics, trajectory files) of the current one. With ``client`` (a
 ``dask.distributed.Client`` or a scheduler address) every batch is one Dask task
 (``pure=False``, ``retries``): a batch whose worker dies is recomputed by the
 scheduler elsewhere, and rows are put back in input order. On Dask ``threads``
