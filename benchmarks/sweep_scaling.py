@@ -17,8 +17,11 @@ conversion, result summaries and rows; S per scenario), the process CPU time (al
 threads; the rest, P, is the rayon pool: building and integrating the runs and their
 metrics) and the runs' own integration time (``wall_time`` column) summed over the
 sweep, whose 2-thread/1-thread ratio shows how much slower each run gets when two run
-at once (1 = the cores scale perfectly; 2 = the second thread found no free core).
-From S and P, Amdahl's law bounds the 2-thread speed-up by (S + P)/(S + P/2).
+at once (1 = the cores scale perfectly; 2 = the second thread found no free core), and
+the cores that other processes kept busy during the 2-thread runs (/proc/stat).
+From S and P, Amdahl's law bounds the 2-thread speed-up by (S + P)/(S + P/2). The
+ceiling of the machine and the core: one ``_core.simulate_scenarios`` call on the same
+3000 scenarios (only the dicts' parsing serial), 1 and 2 threads interleaved.
 
 Run:  python benchmarks/sweep_scaling.py [--repeats 3]
 Writes benchmarks/results/sweep_scaling.md and sweep_scaling.png.
@@ -55,16 +58,40 @@ def payload_sweep(n: int) -> sweep.ScenarioSet:
 METRICS = (*sweep.DEFAULT_METRICS, "wall_time")
 
 
+def busy_seconds() -> float:
+    """CPU seconds all processes of the machine have used (/proc/stat: all but idle
+    and iowait); 0 where there is no /proc/stat."""
+    try:
+        fields = [float(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except OSError:
+        return 0.0
+    return (sum(fields) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
+
+
 def measure(ss: sweep.ScenarioSet, threads: int) -> dict:
-    """One timed ``run()``: wall, calling-thread CPU, process CPU and the summed run
-    integration times, all per scenario [ms]."""
-    c0, p0, t0 = time.thread_time(), time.process_time(), time.perf_counter()
+    """One timed ``run()``: wall [s]; calling-thread CPU, process CPU and the summed run
+    integration times per scenario [ms]; the cores other processes kept busy meanwhile."""
+    b0, c0, p0, t0 = busy_seconds(), time.thread_time(), time.process_time(), time.perf_counter()
     res = sweep.run(ss, threads=threads, metrics=METRICS, progress=False)
-    wall, c1, p1 = time.perf_counter() - t0, time.thread_time(), time.process_time()
+    wall, c1, p1, b1 = time.perf_counter() - t0, time.thread_time(), time.process_time(), busy_seconds()
     assert res.statuses == {"ok": len(ss)}, res.statuses
     n = len(ss)
     return {"wall": wall, "gil": 1e3 * (c1 - c0) / n, "cpu": 1e3 * (p1 - p0) / n,
-            "run": 1e3 * sum(r["wall_time"] for r in res.rows) / n}
+            "run": 1e3 * sum(r["wall_time"] for r in res.rows) / n,
+            "others": max(0.0, (b1 - b0) - (p1 - p0)) / wall}
+
+
+def core_batch(ss: sweep.ScenarioSet, threads: int) -> float:
+    """Wall time [s] of the binding's batch call alone on ``ss`` (what a sweep's batch
+    does in Rust: parse, build, run, metrics; summaries without arrays)."""
+    from flexarm import _core
+    from flexarm.scenarios import _wire_dicts
+
+    dicts = _wire_dicts(ss.scenarios)
+    names = list(sweep._core_metrics(sweep._resolve_metrics(METRICS)))
+    t0 = time.perf_counter()
+    _core.simulate_scenarios(dicts, threads=threads, record=["light", "tip"], metrics=names, arrays=False)
+    return time.perf_counter() - t0
 
 
 def main() -> None:
@@ -75,11 +102,14 @@ def main() -> None:
     load_before = os.getloadavg()
     sets = {n: payload_sweep(n) for n in SIZES}
     runs = {(n, t): [] for n in SIZES for t in THREADS}
+    core = {t: [] for t in THREADS}
     for rep in range(a.repeats):
         for n in SIZES:
             for t in THREADS if rep % 2 == 0 else THREADS[::-1]:
                 runs[n, t].append(measure(sets[n], t))
                 print(f"repeat {rep + 1}, N = {n}, {t} thread(s): {runs[n, t][-1]['wall']:.2f} s", flush=True)
+        for t in THREADS if rep % 2 == 0 else THREADS[::-1]:
+            core[t].append(core_batch(sets[3000], t))
     load_after = os.getloadavg()
 
     def med(n, t, key):
@@ -100,15 +130,15 @@ def main() -> None:
         "default metrics + wall_time.",
         "",
         "| N | wall, 1 thread [s] | per scenario [ms] | wall, 2 threads [s] | per scenario [ms] | speed-up "
-        "| GIL-side CPU S [ms] | pool CPU P [ms] | run time 2 thr / 1 thr |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| GIL-side CPU S [ms] | pool CPU P [ms] | run time 2 thr / 1 thr | others' load, 2-thr runs [cores] |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for i, size in enumerate(SIZES):
         w1, w2 = wall[1][i], wall[2][i]
         gil, cpu = med(size, 1, "gil"), med(size, 1, "cpu")
         inflation = med(size, 2, "run") / med(size, 1, "run")
         lines.append(f"| {size} | {w1:.2f} | {1e3 * w1 / size:.3f} | {w2:.2f} | {1e3 * w2 / size:.3f} | {w1 / w2:.2f} "
-                     f"| {gil:.3f} | {cpu - gil:.3f} | {inflation:.2f} |")
+                     f"| {gil:.3f} | {cpu - gil:.3f} | {inflation:.2f} | {med(size, 2, 'others'):.2f} |")
     lines += [""]
     for t in THREADS:
         b, c = fit[t]
@@ -121,6 +151,10 @@ def main() -> None:
     lines += [f"* 2-thread speed-up of the fitted slopes: {fit[1][0] / fit[2][0]:.2f}×.",
               f"* N ≥ 1000, 1 thread: S = {s_ms:.3f} ms of GIL-side work and P = {p_ms:.3f} ms on the pool per "
               f"scenario: Amdahl's bound on 2 free cores (S + P)/(S + P/2) = {(s_ms + p_ms) / (s_ms + p_ms / 2):.2f}×.",
+              f"* The binding's batch call alone (`_core.simulate_scenarios`, 3000 scenarios, metrics, no arrays): "
+              f"{statistics.median(core[1]):.2f} s on 1 thread, {statistics.median(core[2]):.2f} s on 2: "
+              f"{statistics.median(core[1]) / statistics.median(core[2]):.2f}× (medians; the ceiling on this machine "
+              "while it ran).",
               ""]
     (OUT / "sweep_scaling.md").write_text("\n".join(lines))
     print("\n".join(lines))
