@@ -18,7 +18,10 @@ threads; the rest, P, is the rayon pool: building and integrating the runs and t
 metrics) and the runs' own integration time (``wall_time`` column) summed over the
 sweep, whose 2-thread/1-thread ratio shows how much slower each run gets when two run
 at once (1 = the cores scale perfectly; 2 = the second thread found no free core), and
-the cores that other processes kept busy during the 2-thread runs (/proc/stat).
+the cores that other processes kept busy during the 2-thread runs (/proc/stat). The pool
+CPU of the 2-thread runs against the 1-thread ones shows what running both cores at
+once costs each run (shared caches and memory), which time-sharing with other
+processes does not change.
 From S and P, Amdahl's law bounds the 2-thread speed-up by (S + P)/(S + P/2). The
 ceiling of the machine and the core: one ``_core.simulate_scenarios`` call on the same
 3000 scenarios (only the dicts' parsing serial), 1 and 2 threads interleaved.
@@ -130,15 +133,18 @@ def main() -> None:
         "default metrics + wall_time.",
         "",
         "| N | wall, 1 thread [s] | per scenario [ms] | wall, 2 threads [s] | per scenario [ms] | speed-up "
-        "| GIL-side CPU S [ms] | pool CPU P [ms] | run time 2 thr / 1 thr | others' load, 2-thr runs [cores] |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| GIL-side CPU S [ms] | pool CPU P [ms] | P, 2 thr / 1 thr | run time 2 thr / 1 thr "
+        "| others' load, 2-thr runs [cores] |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for i, size in enumerate(SIZES):
         w1, w2 = wall[1][i], wall[2][i]
         gil, cpu = med(size, 1, "gil"), med(size, 1, "cpu")
+        pool2 = med(size, 2, "cpu") - med(size, 2, "gil")
         inflation = med(size, 2, "run") / med(size, 1, "run")
         lines.append(f"| {size} | {w1:.2f} | {1e3 * w1 / size:.3f} | {w2:.2f} | {1e3 * w2 / size:.3f} | {w1 / w2:.2f} "
-                     f"| {gil:.3f} | {cpu - gil:.3f} | {inflation:.2f} | {med(size, 2, 'others'):.2f} |")
+                     f"| {gil:.3f} | {cpu - gil:.3f} | {pool2 / (cpu - gil):.3f} | {inflation:.2f} "
+                     f"| {med(size, 2, 'others'):.2f} |")
     lines += [""]
     for t in THREADS:
         b, c = fit[t]
@@ -148,9 +154,14 @@ def main() -> None:
     big = [x for x in SIZES if x >= 1000]
     s_ms = statistics.median(med(x, 1, "gil") for x in big)
     p_ms = statistics.median(med(x, 1, "cpu") - med(x, 1, "gil") for x in big)
+    s2_ms = statistics.median(med(x, 2, "gil") for x in big)
+    p2_ms = statistics.median(med(x, 2, "cpu") - med(x, 2, "gil") for x in big)
     lines += [f"* 2-thread speed-up of the fitted slopes: {fit[1][0] / fit[2][0]:.2f}×.",
               f"* N ≥ 1000, 1 thread: S = {s_ms:.3f} ms of GIL-side work and P = {p_ms:.3f} ms on the pool per "
               f"scenario: Amdahl's bound on 2 free cores (S + P)/(S + P/2) = {(s_ms + p_ms) / (s_ms + p_ms / 2):.2f}×.",
+              f"* With the CPU the 2-thread runs took (S = {s2_ms:.3f} ms, P = {p2_ms:.3f} ms: each run costs "
+              f"{p2_ms / p_ms - 1:+.1%} CPU when both cores compute), the speed-up on 2 otherwise idle cores is "
+              f"(S₁ + P₁)/(S₂ + P₂/2) = {(s_ms + p_ms) / (s2_ms + p2_ms / 2):.2f}×.",
               f"* The binding's batch call alone (`_core.simulate_scenarios`, 3000 scenarios, metrics, no arrays): "
               f"{statistics.median(core[1]):.2f} s on 1 thread, {statistics.median(core[2]):.2f} s on 2: "
               f"{statistics.median(core[1]) / statistics.median(core[2]):.2f}× (medians; the ceiling on this machine "
@@ -163,12 +174,15 @@ def main() -> None:
     for t, mk in zip(THREADS, "os"):
         ax.semilogx(n, 1e3 * np.asarray(wall[t]) / n, mk + "-", label=f"{t} thread{'s' if t > 1 else ''}")
         ax.semilogx(n, 1e3 * np.polyval(fit[t], n) / n, ":", lw=0.8, color=ax.lines[-1].get_color())
+    ideal = [med(x, 2, "gil") + (med(x, 2, "cpu") - med(x, 2, "gil")) / 2 for x in SIZES]
+    ax.semilogx(n, ideal, "s--", ms=3, lw=0.8, color="0.4", mfc="none",
+                label="2 threads on 2 idle cores: S + P/2 (from CPU times)")
     ax.set_xlabel("scenarios N")
     ax.set_ylabel("wall time per scenario [ms]")
     ax.set_ylim(bottom=0)
     ax.set_title("Embedded sweep: time per scenario (flat = linear)", fontsize=10)
     ax.grid(True, which="both", lw=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(OUT / "sweep_scaling.png", dpi=120)
 

@@ -328,7 +328,7 @@ impl<'de> de::Deserializer<'de> for De<'_, '_> {
         _variants: &'static [&'static str],
         visitor: V,
     ) -> Res<V::Value> {
-        let s = self.obj.cast::<PyString>().map_err(|_| wrong("a string", &self.obj).at(&self.path))?.to_string();
+        let s = self.obj.cast::<PyString>().map_err(|_| wrong("a string", &self.obj).at(&self.path))?.to_string_lossy().into_owned();
         visitor.visit_enum(s.into_deserializer()).map_err(|e: DeError| e.at(&self.path))
     }
 }
@@ -366,10 +366,14 @@ impl<'de> de::MapAccess<'de> for Map<'_, '_, '_> {
 
     fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Res<Option<K::Value>> {
         let Some((k, v)) = self.entries.next() else { return Ok(None) };
-        self.key = match k.cast::<PyString>() {
-            Ok(s) => s.to_string(),
+        match k.cast::<PyString>() {
+            Ok(s) => {
+                // reuses the buffer: no allocation per key, no round trip through str()
+                self.key.clear();
+                self.key.push_str(&s.to_string_lossy());
+            }
             Err(_) => return Err(DeError::new(Kind::Type("string keys".into(), format!("the key {k} ({})", type_name(&k)))).at(self.path)),
-        };
+        }
         self.value = Some(v);
         let key: &str = &self.key;
         seed.deserialize(key.into_deserializer()).map(Some).map_err(|e: DeError| e.at(&Path::Key(self.path, key)))
