@@ -29,8 +29,15 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfi
 /// The result of one run as a dict: its summary (status, stats, validity, names,
 /// controller, stability, wall_time, ...) and, with `arrays`, its numpy arrays and
 /// signals (without, a sweep that keeps only metrics converts no trajectory).
-fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64, arrays: bool) -> PyResult<Bound<'py, PyDict>> {
-    let names = cfg.plant.coordinate_names();
+/// `names` are the plant's coordinate names, `controller` the controller's name.
+fn result_to_dict<'py>(
+    py: Python<'py>,
+    names: &[String],
+    controller: &str,
+    r: ClosedLoopResult,
+    wall_time: f64,
+    arrays: bool,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = if arrays {
         let out = result_common(py, names, r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
         let m = out.get_item("t")?.map_or(Ok(0), |t| t.len())?;
@@ -74,7 +81,7 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
             out.set_item("stability", d)?;
         }
     }
-    out.set_item("controller", cfg.controller.name())?;
+    out.set_item("controller", controller)?;
     out.set_item("message", r.message)?;
     out.set_item("ndof", r.ndof)?;
     out.set_item("wall_time", wall_time)?;
@@ -109,9 +116,9 @@ fn simulate_scenario<'py>(
         return Err(to_py(e));
     }
     match (r, raised) {
-        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall, true)?)),
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r, wall, true)?)),
         (_, Some(e)) => Err(e),
-        (r, None) => result_to_dict(py, &cfg, r.py_err()?, wall, true),
+        (r, None) => result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r.py_err()?, wall, true),
     }
 }
 
@@ -127,23 +134,25 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
     Ok(d)
 }
 
-/// One scenario of a batch after its pool thread: why it could not be built, or its
-/// configuration, run (or why the run failed), integration time [s] and metric values.
+/// One scenario of a batch after its pool thread: why it could not be built, or the
+/// plant's coordinate names and the controller's name, the run (or why it failed), its
+/// integration time [s] and metric values. The configuration and the parsed scenario
+/// are dropped on the pool, not while the GIL is held.
 enum BatchRun {
     Invalid(FlexError),
-    Ran(Box<(ClosedLoopConfig, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
+    Ran(Box<(Vec<String>, String, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
 }
 
 /// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
 /// (NaN unless the run ended "ok").
-fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
+fn build_and_run(s: Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
     match s.build() {
         Err(e) => BatchRun::Invalid(e),
         Ok(mut cfg) => {
             cfg.record = rec.clone();
             let (r, wall) = timed_run(&cfg);
-            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
-            BatchRun::Ran(Box::new((cfg, r)), wall, values)
+            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(&s, r)).collect()).unwrap_or_default();
+            BatchRun::Ran(Box::new((cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string(), r)), wall, values)
         }
     }
 }
@@ -179,29 +188,39 @@ fn simulate_scenarios<'py>(
         }
     };
     let rec = record_from(record.as_ref())?;
-    let names = metrics.unwrap_or_default();
-    let wanted: Vec<RunMetric> = names.iter().map(|n| RunMetric::parse("metrics", n)).collect::<Result<_, _>>().py_err()?;
+    let metric_names = metrics.unwrap_or_default();
+    let wanted: Vec<RunMetric> = metric_names.iter().map(|n| RunMetric::parse("metrics", n)).collect::<Result<_, _>>().py_err()?;
     let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    let parsed: Vec<PyResult<Scenario>> = items.iter().map(scenario_from_py).collect();
-    let valid: Vec<&Scenario> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
+    // parse errors by position; the parsed scenarios move to the pool
+    let mut parse_errors: Vec<Option<PyErr>> = Vec::with_capacity(items.len());
+    let mut valid: Vec<Scenario> = Vec::with_capacity(items.len());
+    for item in &items {
+        match scenario_from_py(item) {
+            Ok(s) => {
+                valid.push(s);
+                parse_errors.push(None);
+            }
+            Err(e) => parse_errors.push(Some(e)),
+        }
+    }
     let (runs, raised) = guard::run(py, || {
         guard::with_threads(threads, || {
-            valid.par_iter().map(interrupt::inherit(|s: &&Scenario| build_and_run(s, &rec, &wanted))).collect::<Vec<_>>()
+            valid.into_par_iter().map(interrupt::inherit(|s: Scenario| build_and_run(s, &rec, &wanted))).collect::<Vec<_>>()
         })
     });
     let mut runs = runs.py_err()?.into_iter();
     let out = PyList::empty(py);
-    for (i, p) in parsed.into_iter().enumerate() {
-        let entry = match p.map(|_| runs.next().expect("one run per parsed scenario")) {
+    for (i, p) in parse_errors.into_iter().enumerate() {
+        let entry = match p.map_or_else(|| Ok(runs.next().expect("one run per parsed scenario")), Err) {
             Err(e) => error_entry(py, i, "invalid", e)?,
             Ok(BatchRun::Invalid(e)) => error_entry(py, i, "invalid", to_py(e))?,
             Ok(BatchRun::Ran(run, wall, values)) => match *run {
-                (_, Err(e)) => error_entry(py, i, "error", to_py(e))?,
-                (cfg, Ok(r)) => {
-                    let d = result_to_dict(py, &cfg, r, wall, arrays)?;
-                    if !names.is_empty() {
+                (_, _, Err(e)) => error_entry(py, i, "error", to_py(e))?,
+                (names, controller, Ok(r)) => {
+                    let d = result_to_dict(py, &names, &controller, r, wall, arrays)?;
+                    if !metric_names.is_empty() {
                         let m = PyDict::new(py);
-                        for (name, v) in names.iter().zip(values) {
+                        for (name, v) in metric_names.iter().zip(values) {
                             m.set_item(name, v)?;
                         }
                         d.set_item("metrics", m)?;
