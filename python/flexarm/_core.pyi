@@ -167,6 +167,7 @@ def simulate_open_loop(
 def simulate_scenario(
     scenario: dict[str, Any], controller: Optional[dict[str, Any]] = None, record: Any = None
 ) -> dict[str, Any]: ...
+def run_metrics() -> list[tuple[str, str]]: ...
 def simulate_scenarios(
     scenarios: Sequence[dict[str, Any]],
     threads: Optional[int] = None,

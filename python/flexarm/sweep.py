@@ -121,7 +121,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from . import _progress
+from . import _core, _progress
 from .closed_loop import failed_result
 from .scenarios import Scenario
 
@@ -331,29 +331,9 @@ def monte_carlo(base: Scenario, distributions: Mapping[str, Any], n: int, seed: 
 # metrics
 
 
-def _perf_docs() -> dict:
-    """Descriptions of the performance metrics; their values come from the core
-    (``flexarm_core::run_metrics``), computed inside the parallel run."""
-    docs = {}
-    for j in (0, 1):
-        k = j + 1
-        docs[f"overshoot_{k}"] = f"percent overshoot of θ{k} past reference.target[{j}] (start θ{k}(0))"
-        docs[f"rise_time_{k}"] = f"10-90 % rise time of θ{k} [s]"
-        docs[f"settling_time_{k}"] = f"2 % settling time of θ{k} [s] (NaN: not settled in the record)"
-        docs[f"steady_state_error_{k}"] = f"mean |θ{k} − target| over the last 1 s [rad]"
-        docs[f"final_error_{k}"] = f"|θ{k}(t_end) − target| [rad]"
-        docs[f"peak_torque_{k}"] = f"max |τ{k}| [N m]"
-    docs["itae"] = "Σ_joints ∫ t |θ − θ_r| dt"
-    docs["ise"] = "Σ_joints ∫ (θ − θ_r)² dt"
-    docs["control_energy"] = "∫ Σ τ² dt"
-    docs["peak_torque"] = "max over joints and time of |τ| [N m]"
-    docs["residual_vibration"] = ("half peak-to-peak of the tip's deviation from the rigid-arm tip [m], max of x/y, "
-                                  "after the reference stops (quintic) or over the second half of the record")
-    docs["max_tip_deflection"] = "max |tip − rigid tip| over the record [m]"
-    return docs
-
-
-_PERF = _perf_docs()
+#: Performance metrics → description; their values come from the core
+#: (``flexarm_core::run_metrics``), computed inside the parallel run.
+_PERF = dict(_core.run_metrics())
 
 _INFO = {
     "t_fail": (lambda r: r.t_fail if r.t_fail is not None else math.nan, "time the run stopped early [s] (NaN: ok)"),

@@ -48,30 +48,34 @@ pub enum RunMetric {
 /// A per-joint [`RunMetric`] variant from its joint index.
 type PerJoint = fn(usize) -> RunMetric;
 
-/// The names of every [`RunMetric`], in [`RunMetric::parse`]'s spelling.
-pub const RUN_METRIC_NAMES: [&str; 18] = [
-    "overshoot_1",
-    "overshoot_2",
-    "rise_time_1",
-    "rise_time_2",
-    "settling_time_1",
-    "settling_time_2",
-    "steady_state_error_1",
-    "steady_state_error_2",
-    "final_error_1",
-    "final_error_2",
-    "peak_torque_1",
-    "peak_torque_2",
-    "itae",
-    "ise",
-    "control_energy",
-    "peak_torque",
-    "residual_vibration",
-    "max_tip_deflection",
+/// Every [`RunMetric`]: its name (in [`RunMetric::parse`]'s spelling) and what it is.
+pub const RUN_METRICS: [(&str, &str); 18] = [
+    ("overshoot_1", "percent overshoot of θ1 past reference.target[0] (start θ1(0))"),
+    ("overshoot_2", "percent overshoot of θ2 past reference.target[1] (start θ2(0))"),
+    ("rise_time_1", "10-90 % rise time of θ1 [s]"),
+    ("rise_time_2", "10-90 % rise time of θ2 [s]"),
+    ("settling_time_1", "2 % settling time of θ1 [s] (NaN: not settled in the record)"),
+    ("settling_time_2", "2 % settling time of θ2 [s] (NaN: not settled in the record)"),
+    ("steady_state_error_1", "mean |θ1 − target| over the last 1 s [rad]"),
+    ("steady_state_error_2", "mean |θ2 − target| over the last 1 s [rad]"),
+    ("final_error_1", "|θ1(t_end) − target| [rad]"),
+    ("final_error_2", "|θ2(t_end) − target| [rad]"),
+    ("peak_torque_1", "max |τ1| [N m]"),
+    ("peak_torque_2", "max |τ2| [N m]"),
+    ("itae", "Σ_joints ∫ t |θ − θ_r| dt"),
+    ("ise", "Σ_joints ∫ (θ − θ_r)² dt"),
+    ("control_energy", "∫ Σ τ² dt"),
+    ("peak_torque", "max over joints and time of |τ| [N m]"),
+    (
+        "residual_vibration",
+        "half peak-to-peak of the tip's deviation from the rigid-arm tip [m], max of x/y, after the reference stops \
+         (quintic) or over the second half of the record",
+    ),
+    ("max_tip_deflection", "max |tip − rigid tip| over the record [m]"),
 ];
 
 impl RunMetric {
-    /// The metric called `name` (one of [`RUN_METRIC_NAMES`]); `field` names the
+    /// The metric called `name` (one of [`RUN_METRICS`]); `field` names the
     /// argument in the error.
     pub fn parse(field: &str, name: &str) -> Result<Self> {
         let joint = |stem: &str| match name.strip_prefix(stem) {
@@ -97,7 +101,10 @@ impl RunMetric {
             "peak_torque" => RunMetric::PeakTorqueAll,
             "residual_vibration" => RunMetric::ResidualVibration,
             "max_tip_deflection" => RunMetric::MaxTipDeflection,
-            _ => return Err(FlexError::param(field, format!("{name:?}"), format!("must be one of {}", RUN_METRIC_NAMES.join(", ")))),
+            _ => {
+                let names: Vec<&str> = RUN_METRICS.iter().map(|m| m.0).collect();
+                return Err(FlexError::param(field, format!("{name:?}"), format!("must be one of {}", names.join(", "))));
+            }
         })
     }
 
@@ -214,7 +221,7 @@ mod tests {
 
     #[test]
     fn every_name_parses_to_a_distinct_metric_and_unknown_names_are_refused() {
-        let all: Vec<RunMetric> = RUN_METRIC_NAMES.iter().map(|n| RunMetric::parse("metrics", n).unwrap()).collect();
+        let all: Vec<RunMetric> = RUN_METRICS.iter().map(|(n, _)| RunMetric::parse("metrics", n).unwrap()).collect();
         for (i, a) in all.iter().enumerate() {
             assert!(all[i + 1..].iter().all(|b| b != a), "{a:?} twice");
         }

@@ -238,7 +238,14 @@ fn simulate_scenarios<'py>(
     }
 }
 
+/// The run metrics `simulate_scenarios` computes: (name, description) pairs.
+#[pyfunction]
+fn run_metrics() -> Vec<(&'static str, &'static str)> {
+    flexarm_core::run_metrics::RUN_METRICS.to_vec()
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenarios, m)?)?;
     Ok(())
