@@ -18,7 +18,8 @@ threads; the rest, P, is the rayon pool: building and integrating the runs and t
 metrics) and the runs' own integration time (``wall_time`` column) summed over the
 sweep, whose 2-thread/1-thread ratio shows how much slower each run gets when two run
 at once (1 = the cores scale perfectly; 2 = the second thread found no free core), and
-the cores that other processes kept busy during the 2-thread runs (/proc/stat). The pool
+the cores that other processes kept busy during the runs (/proc/stat; each
+timed run waits up to 30 s for the other processes to leave the cores idle). The pool
 CPU of the 2-thread runs against the 1-thread ones shows what running both cores at
 once costs each run (shared caches and memory), which time-sharing with other
 processes does not change.
@@ -71,9 +72,22 @@ def busy_seconds() -> float:
     return (sum(fields) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
 
 
+def wait_until_idle(limit: float = 30.0, window: float = 0.5) -> None:
+    """On a shared machine: waits (at most ``limit`` s) until the other processes keep
+    less than 0.15 cores busy over ``window`` s, so that a timed run starts on free
+    cores (what happens during it is measured, see ``others``)."""
+    t_end = time.perf_counter() + limit
+    while time.perf_counter() < t_end:
+        b0 = busy_seconds()
+        time.sleep(window)
+        if busy_seconds() - b0 < 0.15 * window:
+            return
+
+
 def measure(ss: sweep.ScenarioSet, threads: int) -> dict:
     """One timed ``run()``: wall [s]; calling-thread CPU, process CPU and the summed run
     integration times per scenario [ms]; the cores other processes kept busy meanwhile."""
+    wait_until_idle()
     b0, c0, p0, t0 = busy_seconds(), time.thread_time(), time.process_time(), time.perf_counter()
     res = sweep.run(ss, threads=threads, metrics=METRICS, progress=False)
     wall, c1, p1, b1 = time.perf_counter() - t0, time.thread_time(), time.process_time(), busy_seconds()
@@ -92,6 +106,7 @@ def core_batch(ss: sweep.ScenarioSet, threads: int) -> float:
 
     dicts = _wire_dicts(ss.scenarios)
     names = list(sweep._core_metrics(sweep._resolve_metrics(METRICS)))
+    wait_until_idle()
     t0 = time.perf_counter()
     _core.simulate_scenarios(dicts, threads=threads, record=["light", "tip"], metrics=names, arrays=False)
     return time.perf_counter() - t0
@@ -127,14 +142,15 @@ def main() -> None:
         f"{date.today()}, {cpu_model()}, {os.cpu_count()} cores; `python benchmarks/sweep_scaling.py "
         f"--repeats {a.repeats}` (medians; repeats interleaved over sizes and thread counts). "
         f"Load average before {load_before[0]:.2f}, after {load_after[0]:.2f}: **the machine was shared** "
-        "(other engineers' builds and benchmarks on the same 2 cores), so the 2-thread walls are pessimistic; "
-        "the CPU columns do not depend on that load.",
+        "(other engineers' builds and benchmarks on the same 2 cores; each timed run first waited up to 30 s "
+        "for idle cores, the last column shows the load that came during the runs), so the walls are "
+        "uncertain where it is not 0; the CPU columns hardly depend on that load.",
         "Scenarios: `nonadaptive_smooth()`, constant payload linspace(0.1, 2, N), t_end 0.3 s, dt_out 0.01 s, "
         "default metrics + wall_time.",
         "",
         "| N | wall, 1 thread [s] | per scenario [ms] | wall, 2 threads [s] | per scenario [ms] | speed-up "
         "| GIL-side CPU S [ms] | pool CPU P [ms] | P, 2 thr / 1 thr | run time 2 thr / 1 thr "
-        "| others' load, 2-thr runs [cores] |",
+        "| others' load, 1 / 2 thr [cores] |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for i, size in enumerate(SIZES):
@@ -144,7 +160,7 @@ def main() -> None:
         inflation = med(size, 2, "run") / med(size, 1, "run")
         lines.append(f"| {size} | {w1:.2f} | {1e3 * w1 / size:.3f} | {w2:.2f} | {1e3 * w2 / size:.3f} | {w1 / w2:.2f} "
                      f"| {gil:.3f} | {cpu - gil:.3f} | {pool2 / (cpu - gil):.3f} | {inflation:.2f} "
-                     f"| {med(size, 2, 'others'):.2f} |")
+                     f"| {med(size, 1, 'others'):.2f} / {med(size, 2, 'others'):.2f} |")
     lines += [""]
     for t in THREADS:
         b, c = fit[t]
