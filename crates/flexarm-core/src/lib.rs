@@ -18,6 +18,7 @@ pub mod interrupt;
 pub mod kinematics;
 pub mod mass_border;
 pub mod metrics;
+pub mod run_metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;

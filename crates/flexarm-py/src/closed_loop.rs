@@ -5,7 +5,9 @@
 
 use std::time::Instant;
 
-use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult};
+use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
+use flexarm_core::run_metrics::RunMetric;
+use flexarm_core::schema::Scenario;
 use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
@@ -15,7 +17,7 @@ use rayon::prelude::*;
 use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::model::{result_common, rows_to_py, vec_to_py};
+use crate::model::{result_common, rows_to_py, run_summary, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
 
 /// Parses and validates a scenario dict into the run's configuration. Missing keys
@@ -24,30 +26,50 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfi
     scenario_from_py(s)?.build().py_err()
 }
 
-/// The result of one run as a dict of numpy arrays.
-fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopResult, wall_time: f64) -> PyResult<Bound<'py, PyDict>> {
-    let n = r.ndof;
-    let m = r.t.len();
-    let out = result_common(py, cfg.plant.coordinate_names(), r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
-    out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
-    out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
-    out.set_item("tau_net", rows_to_py(py, r.tau_net, 2)?)?;
-    out.set_item("tau_d", rows_to_py(py, r.tau_d, 2)?)?;
-    out.set_item("sigma", vec_to_py(py, r.sigma))?;
-    out.set_item("payload", vec_to_py(py, r.payload))?;
-    out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
-    if r.n_controller == 0 {
-        // A controller without states has an (M, 0) state array.
-        out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+/// The result of one run as a dict: its summary (status, stats, validity, names,
+/// controller, stability, wall_time, ...) and, with `arrays`, its numpy arrays and
+/// signals (without, a sweep that keeps only metrics converts no trajectory).
+/// `names` are the plant's coordinate names, `controller` the controller's name.
+fn result_to_dict<'py>(
+    py: Python<'py>,
+    names: &[String],
+    controller: &str,
+    r: ClosedLoopResult,
+    wall_time: f64,
+    arrays: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = if arrays {
+        let out = result_common(py, names, r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
+        let m = out.get_item("t")?.map_or(Ok(0), |t| t.len())?;
+        out.set_item("theta_ref", rows_to_py(py, r.theta_ref, 2)?)?;
+        out.set_item("tau", rows_to_py(py, r.tau, 2)?)?;
+        out.set_item("tau_net", rows_to_py(py, r.tau_net, 2)?)?;
+        out.set_item("tau_d", rows_to_py(py, r.tau_d, 2)?)?;
+        out.set_item("sigma", vec_to_py(py, r.sigma))?;
+        out.set_item("payload", vec_to_py(py, r.payload))?;
+        out.set_item("theta_ddot", rows_to_py(py, r.theta_ddot, 2)?)?;
+        if r.n_controller == 0 {
+            // A controller without states has an (M, 0) state array.
+            out.set_item("controller_state", numpy::PyArray2::<f64>::zeros(py, [m, 0], false))?;
+        } else {
+            out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
+        }
+        if r.adapted_frequency.is_empty() {
+            out.set_item("adapted_frequency", py.None())?;
+        } else {
+            out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
+        }
+        let signals = PyDict::new(py);
+        let k = r.signal_names.len();
+        for (j, name) in r.signal_names.iter().enumerate() {
+            signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
+        }
+        out.set_item("signals", signals)?;
+        out
     } else {
-        out.set_item("controller_state", rows_to_py(py, r.controller_state, r.n_controller)?)?;
-    }
+        run_summary(py, names, r.plant, r.status, r.stats, r.validity)?
+    };
     out.set_item("controller_state_names", PyList::new(py, &r.controller_state_names)?)?;
-    if r.adapted_frequency.is_empty() {
-        out.set_item("adapted_frequency", py.None())?;
-    } else {
-        out.set_item("adapted_frequency", rows_to_py(py, r.adapted_frequency, 4)?)?;
-    }
     match r.stability {
         None => out.set_item("stability", py.None())?,
         Some(st) => {
@@ -59,15 +81,9 @@ fn result_to_dict<'py>(py: Python<'py>, cfg: &ClosedLoopConfig, r: ClosedLoopRes
             out.set_item("stability", d)?;
         }
     }
-    out.set_item("controller", cfg.controller.name())?;
+    out.set_item("controller", controller)?;
     out.set_item("message", r.message)?;
-    let signals = PyDict::new(py);
-    let k = r.signal_names.len();
-    for (j, name) in r.signal_names.iter().enumerate() {
-        signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
-    }
-    out.set_item("signals", signals)?;
-    out.set_item("ndof", n)?;
+    out.set_item("ndof", r.ndof)?;
     out.set_item("wall_time", wall_time)?;
     Ok(out)
 }
@@ -100,9 +116,9 @@ fn simulate_scenario<'py>(
         return Err(to_py(e));
     }
     match (r, raised) {
-        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, &cfg, r, wall)?)),
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r, wall, true)?)),
         (_, Some(e)) => Err(e),
-        (r, None) => result_to_dict(py, &cfg, r.py_err()?, wall),
+        (r, None) => result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r.py_err()?, wall, true),
     }
 }
 
@@ -118,20 +134,49 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
     Ok(d)
 }
 
+/// One scenario of a batch after its pool thread: why it could not be built, or the
+/// plant's coordinate names and the controller's name, the run (or why it failed), its
+/// integration time [s] and metric values. The configuration and the parsed scenario
+/// are dropped on the pool, not while the GIL is held.
+enum BatchRun {
+    Invalid(FlexError),
+    Ran(Box<(Vec<String>, String, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
+}
+
+/// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
+/// (NaN unless the run ended "ok").
+fn build_and_run(s: Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
+    match s.build() {
+        Err(e) => BatchRun::Invalid(e),
+        Ok(mut cfg) => {
+            cfg.record = rec.clone();
+            let (r, wall) = timed_run(&cfg);
+            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(&s, r)).collect()).unwrap_or_default();
+            BatchRun::Ran(Box::new((cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string(), r)), wall, values)
+        }
+    }
+}
+
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores, at
-/// most 1024), with the GIL released. Returns one outcome per scenario, in input order:
-/// the result dict of `simulate_scenario`, or for a scenario that could not run an
-/// error entry (`status` "invalid" or "error", `error_type`, `message`, `index`); the
-/// other scenarios still run. A run that fails numerically returns its status.
-/// Each scenario's own controller runs (a linear one as its `controller.statespace`
-/// section); `record` as `simulate_scenario`.
+/// most 1024). The dicts are read with the GIL held; building each run (models,
+/// bases, controller), integrating it and computing its `metrics` (names of
+/// `flexarm_core::run_metrics`) happen on the pool with the GIL released. Returns one
+/// outcome per scenario, in input order: the result dict of `simulate_scenario` (with
+/// `metrics`, a dict name → value, when metrics are asked for), or for a scenario that
+/// could not run an error entry (`status` "invalid" or "error", `error_type`,
+/// `message`, `index`); the other scenarios still run. A run that fails numerically
+/// returns its status. Each scenario's own controller runs (a linear one as its
+/// `controller.statespace` section); `record` as `simulate_scenario`; `arrays=False`
+/// leaves the arrays and signals out of the result dicts.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, record=None))]
+#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None, arrays=true))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<Bound<'py, PyAny>>,
     record: Option<Bound<'py, PyAny>>,
+    metrics: Option<Vec<String>>,
+    arrays: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
         None => None,
@@ -143,27 +188,45 @@ fn simulate_scenarios<'py>(
         }
     };
     let rec = record_from(record.as_ref())?;
+    let metric_names = metrics.unwrap_or_default();
+    let wanted: Vec<RunMetric> = metric_names.iter().map(|n| RunMetric::parse("metrics", n)).collect::<Result<_, _>>().py_err()?;
     let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    let parsed: Vec<PyResult<ClosedLoopConfig>> = items
-        .iter()
-        .map(|s| {
-            let mut cfg = config_from_dict(s)?;
-            cfg.record = rec.clone();
-            Ok(cfg)
-        })
-        .collect();
-    let valid: Vec<&ClosedLoopConfig> = parsed.iter().filter_map(|p| p.as_ref().ok()).collect();
+    // parse errors by position; the parsed scenarios move to the pool
+    let mut parse_errors: Vec<Option<PyErr>> = Vec::with_capacity(items.len());
+    let mut valid: Vec<Scenario> = Vec::with_capacity(items.len());
+    for item in &items {
+        match scenario_from_py(item) {
+            Ok(s) => {
+                valid.push(s);
+                parse_errors.push(None);
+            }
+            Err(e) => parse_errors.push(Some(e)),
+        }
+    }
     let (runs, raised) = guard::run(py, || {
-        guard::with_threads(threads, || valid.par_iter().map(interrupt::inherit(|cfg: &&ClosedLoopConfig| timed_run(cfg))).collect::<Vec<_>>())
+        guard::with_threads(threads, || {
+            valid.into_par_iter().map(interrupt::inherit(|s: Scenario| build_and_run(s, &rec, &wanted))).collect::<Vec<_>>()
+        })
     });
     let mut runs = runs.py_err()?.into_iter();
     let out = PyList::empty(py);
-    for (i, p) in parsed.into_iter().enumerate() {
-        let entry = match p {
+    for (i, p) in parse_errors.into_iter().enumerate() {
+        let entry = match p.map_or_else(|| Ok(runs.next().expect("one run per parsed scenario")), Err) {
             Err(e) => error_entry(py, i, "invalid", e)?,
-            Ok(cfg) => match runs.next().expect("one run per valid scenario") {
-                (Ok(r), wall) => result_to_dict(py, &cfg, r, wall)?,
-                (Err(e), _) => error_entry(py, i, "error", to_py(e))?,
+            Ok(BatchRun::Invalid(e)) => error_entry(py, i, "invalid", to_py(e))?,
+            Ok(BatchRun::Ran(run, wall, values)) => match *run {
+                (_, _, Err(e)) => error_entry(py, i, "error", to_py(e))?,
+                (names, controller, Ok(r)) => {
+                    let d = result_to_dict(py, &names, &controller, r, wall, arrays)?;
+                    if !metric_names.is_empty() {
+                        let m = PyDict::new(py);
+                        for (name, v) in metric_names.iter().zip(values) {
+                            m.set_item(name, v)?;
+                        }
+                        d.set_item("metrics", m)?;
+                    }
+                    d
+                }
             },
         };
         out.append(entry)?;
@@ -175,7 +238,14 @@ fn simulate_scenarios<'py>(
     }
 }
 
+/// The run metrics `simulate_scenarios` computes: (name, description) pairs.
+#[pyfunction]
+fn run_metrics() -> Vec<(&'static str, &'static str)> {
+    flexarm_core::run_metrics::RUN_METRICS.to_vec()
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenarios, m)?)?;
     Ok(())
