@@ -135,9 +135,9 @@ def main() -> None:
 
     head = ["# Integrator benchmark (issue 11, goals 2-3)", "",
             f"CPU: {cpu_model()}, {os.cpu_count()} threads. {time.strftime('%Y-%m-%d')}. Medians (repeats in the script).",
-            f"Load average before/after: {load_before[0]:.1f} / {load_after[0]:.1f} — the machine was shared with other "
-            "engineers' builds and tests, so wall times are pessimistic (often 2-3x a quiet machine); steps and RHS "
-            "evaluations do not depend on load.", "",
+            f"Load average (1 min) before/after: {load_before[0]:.1f} / {load_after[0]:.1f} (this benchmark itself "
+            "keeps one core busy; above ~1.2 other work shared the machine and wall times are pessimistic). Steps and "
+            "RHS evaluations do not depend on load.", "",
             "Command: `python benchmarks/integrators.py`.", ""]
     OUT.write_text("\n".join(head + lines) + "\n")
     print(f"wrote {OUT}")

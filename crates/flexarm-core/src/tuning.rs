@@ -50,10 +50,10 @@
 //! [`tune`] runs BB-BC ([`crate::bbbc::minimize_batch_with`]) over gains the
 //! controller declares ([`Controller::gains`], so user state-space controllers are
 //! tuned like the built-ins): every iteration's population becomes one configuration
-//! per candidate (the base configuration with [`Controller::with_gains`]), the batch runs
-//! in parallel with [`simulate_many`] (rayon, results in order) and each result is
-//! mapped through [`cost`]. Each simulation is deterministic and the optimiser's
-//! reductions are serial, so the outcome is bit-identical for any number of threads.
+//! per candidate (the base configuration with [`Controller::with_gains`]), each run in its
+//! own rayon task and scored there by [`cost`] (results in order). Each simulation is
+//! deterministic and the optimiser's reductions are serial, so the outcome is
+//! bit-identical for any number of threads.
 
 use std::cell::Cell;
 use std::ops::ControlFlow;
@@ -61,7 +61,9 @@ use std::ops::ControlFlow;
 use crate::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord};
 use std::sync::Arc;
 
-use crate::closed_loop::{simulate_closed_loop, simulate_many, ClosedLoopConfig, ClosedLoopResult, Controller, Record};
+use rayon::prelude::*;
+
+use crate::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Controller, Record};
 use crate::error::{check_nonneg, check_positive};
 use crate::metrics;
 use crate::{FlexError, Result};
@@ -289,18 +291,19 @@ where
     let failed = Cell::new(0usize);
     let eval = |points: &[Vec<f64>]| -> Vec<f64> {
         let specs: Vec<Result<Arc<dyn Controller>>> = points.iter().map(|x| with_gains(spec.as_ref(), names, x)).collect();
-        let cfgs: Vec<ClosedLoopConfig> = specs.iter().filter_map(|s| s.as_ref().ok()).map(config).collect();
-        let mut runs = simulate_many(&cfgs).into_iter();
-        specs
-            .iter()
-            .map(|s| {
-                let c = match s {
-                    Err(_) => None,
-                    Ok(_) => match runs.next() {
-                        Some(Ok(r)) => Some(cost_terms(&r, weights)),
-                        _ => None,
-                    },
-                };
+        // Each candidate is built, run and scored in its own rayon task (a thread that
+        // finishes early takes single runs; the results never cross the pool).
+        let terms: Vec<Option<CostTerms>> = specs
+            .par_iter()
+            .with_max_len(1)
+            .map(crate::interrupt::inherit(|s: &Result<Arc<dyn Controller>>| {
+                let c = s.as_ref().ok()?;
+                simulate_closed_loop(&config(c)).ok().map(|r| cost_terms(&r, weights))
+            }))
+            .collect();
+        terms
+            .into_iter()
+            .map(|c| {
                 match c {
                     Some(t) if t.failed_at.is_none() => t.total,
                     Some(t) => {
