@@ -136,15 +136,16 @@ def main() -> None:
     wall = {t: [med(n, t, "wall") for n in SIZES] for t in THREADS}
     n = np.array(SIZES, dtype=float)
     fit = {t: np.polyfit(n, wall[t], 1, w=1.0 / np.asarray(wall[t])) for t in THREADS}  # slope b, intercept a
+    others = max(med(size, t, "others") for size in SIZES for t in THREADS)
     lines = [
         "# Sweep scaling: 100 to 10,000 scenarios (embedded)",
         "",
         f"{date.today()}, {cpu_model()}, {os.cpu_count()} cores; `python benchmarks/sweep_scaling.py "
         f"--repeats {a.repeats}` (medians; repeats interleaved over sizes and thread counts). "
-        f"Load average before {load_before[0]:.2f}, after {load_after[0]:.2f}: **the machine was shared** "
-        "(other engineers' builds and benchmarks on the same 2 cores; each timed run first waited up to 30 s "
-        "for idle cores, the last column shows the load that came during the runs), so the walls are "
-        "uncertain where it is not 0; the CPU columns hardly depend on that load.",
+        f"Load average before {load_before[0]:.2f}, after {load_after[0]:.2f}. Each timed run first waited up to "
+        "30 s for idle cores; the last column shows the cores other processes kept busy during the runs "
+        + ("(**the machine was shared**: the walls are uncertain where it is not 0; the CPU columns hardly depend "
+           "on that load)." if others > 0.05 else f"(at most {others:.2f}: a quiet machine)."),
         "Scenarios: `nonadaptive_smooth()`, constant payload linspace(0.1, 2, N), t_end 0.3 s, dt_out 0.01 s, "
         "default metrics + wall_time.",
         "",
