@@ -96,9 +96,10 @@ def main():
         "# Controller cost (benchmarks/controllers.py)",
         "",
         f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average {load0[0]:.2f} before, "
-        f"{load1[0]:.2f} after (other engineers' builds and tests were running: the machine was "
-        "loaded, ratios are more trustworthy than absolute times). Release build; medians of "
-        f"{args.repeats} runs after a warm-up.",
+        f"{load1[0]:.2f} after"
+        + (" (the machine was loaded: ratios are more trustworthy than absolute times)" if max(load0[0], load1[0]) > 1.2
+           else " (quiet: this benchmark keeps one core busy)")
+        + f". Release build; medians of {args.repeats} runs after a warm-up.",
         "",
         "| run | wall time (median) | status | steps | ratio |",
         "|---|---|---|---|---|",
