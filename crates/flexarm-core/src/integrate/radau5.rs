@@ -10,7 +10,7 @@
 //! * J is reused across steps while Newton contracts fast (rate ≤ 0.1) and the LU
 //!   factors while h is unchanged; after an accepted step h is kept (and with it the
 //!   LU factors) when the controller proposes a change by a factor in [1, 1.2]
-//!   (Hairer–Wanner's QUOT1/QUOT2 rule), or in [0.99, 4] for large systems
+//!   (Hairer–Wanner's QUOT1/QUOT2 rule), or in [0.99, 3] for large systems
 //!   ([`LARGE_SYSTEM`]);
 //! * second-order structure (Hairer–Wanner's M1 = M2 option, detected here from J):
 //!   when the first m components satisfy ẋ_i = x_{i+m} — rows i < m of J are
@@ -39,12 +39,15 @@ const NIT: usize = 7;
 /// Safety factor of the step-size controller.
 const SAFE: f64 = 0.9;
 /// Condensed size from which an accepted step keeps h (and the LU factors) for
-/// h_new/h in [0.99, 4] instead of Hairer–Wanner's default [1, 1.2] (RADAU5's
-/// documentation suggests [0.99, 2] for large full systems; [0.99, 4] measured better
-/// here): there the two LUs of size n − m cost more than the extra steps. Measured
-/// (benchmarks/results/integrators.md): the full model's E1 at rtol 1e-9 (42
-/// unknowns) goes from 59,923 to 869 factorisations and 6.5 s to 4.7 s; the paper
-/// model's PD + Coulomb run (5 unknowns) would go from 19 to 28 ms.
+/// h_new/h in [0.99, 3] instead of Hairer–Wanner's default [1, 1.2] (RADAU5's
+/// documentation suggests [0.99, 2] for large full systems): there the two LUs of size
+/// n − m cost more than most of the extra steps a kept h takes. Measured on the full
+/// model (42 unknowns; `benchmarks/results/integrators.md`, `cargo bench --bench rhs`),
+/// upper end 1.2 / 2 / 3 / 4: E1 at rtol 1e-9 5.8 / 4.7 / 4.1 / 4.1 s (57,642 → 4,372
+/// factorisations at 3), E1 at rtol 1e-6 0.91 / 0.66 / 0.64 / 0.71 s; the rhs bench's
+/// free-vibration run at rtol 1e-6 loses: 1.10 s at 1.2, 1.24 s at 3 (a kept h grows
+/// only when the controller asks for more than the upper end). The paper model's PD +
+/// Coulomb run (5 unknowns) would go from 19 to 28 ms with [0.99, 4].
 const LARGE_SYSTEM: usize = 24;
 /// Bounds of h_new/h.
 const QUOT_MIN: f64 = 0.2;
@@ -529,7 +532,7 @@ impl Radau5 {
     /// The h_new/h for which an accepted step keeps h ([`LARGE_SYSTEM`]).
     fn keep_h_window(&self) -> std::ops::RangeInclusive<f64> {
         if self.n - self.m2 >= LARGE_SYSTEM {
-            0.99..=4.0
+            0.99..=3.0
         } else {
             1.0..=1.2
         }
