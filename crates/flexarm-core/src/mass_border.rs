@@ -92,15 +92,16 @@ impl MassBorder {
     }
 
     /// Solves M x = b in place (b ← x) and, if given, M X = G for the n × 2 `g`
-    /// (G ← X), with M the full symmetric matrix `m` (both triangles) at payload mass
-    /// `payload`. Allocation-free. False when M (or M[C, C]) is not positive definite.
+    /// (G ← X), with the symmetric M given by the upper triangle of `m` (the lower one
+    /// is not read) at payload mass `payload`. Allocation-free. False when M (or
+    /// M[C, C]) is not positive definite.
     pub fn solve(&self, w: &mut BorderData, m: &DMatrix<f64>, payload: f64, b: &mut DVector<f64>, g: Option<&mut DMatrix<f64>>) -> bool {
         let (c, v) = (&self.c, &self.v);
         let (nc, nv) = (c.len(), v.len());
         if w.factor_payload.to_bits() != payload.to_bits() {
             for (j, &cj) in c.iter().enumerate() {
                 for (i, &ci) in c.iter().enumerate().skip(j) {
-                    w.factor[i + j * nc] = m[(ci, cj)];
+                    w.factor[i + j * nc] = m[(cj, ci)];
                 }
             }
             if !band_factor(&mut w.factor, nc, self.band) {
@@ -120,7 +121,7 @@ impl MassBorder {
         for (i, &ci) in c.iter().enumerate() {
             let (row, mc) = (&mut w.x[i * width..(i + 1) * width], &mut w.mcv[i * nv..(i + 1) * nv]);
             for ((x, mcv), &vk) in row.iter_mut().zip(mc.iter_mut()).zip(v) {
-                *mcv = ms[ci + vk * n];
+                *mcv = ms[ci.min(vk) + ci.max(vk) * n];
                 *x = *mcv;
             }
             row[nv] = b[ci];
@@ -156,7 +157,7 @@ impl MassBorder {
         for (a, &va) in v.iter().enumerate() {
             let acc_a = &acc[a * width..(a + 1) * width];
             for b2 in 0..=a {
-                w.schur[a + b2 * nv] = ms[va + v[b2] * n] - acc_a[b2];
+                w.schur[a + b2 * nv] = ms[v[b2] + va * n] - acc_a[b2];
             }
             for col in 0..k {
                 w.r[a + col * nv] = rhs(col, va) - acc_a[nv + col];

@@ -139,8 +139,9 @@ pub struct ArmModel {
 /// Dimensions: n = `model.ndof()`.
 #[derive(Debug, Clone)]
 pub struct ArmData {
-    /// M(q), n × n (both triangles; the dense solve of [`ArmModel::accel_into`]
-    /// overwrites it with its Cholesky factor).
+    /// M(q), n × n (both triangles after [`ArmModel::compute_dynamics`]; after
+    /// [`ArmModel::accel_into`] its Cholesky factor on the dense path, a stale lower
+    /// triangle on the bordered one).
     pub mass: DMatrix<f64>,
     /// h(q, q̇), n.
     pub bias: DVector<f64>,
@@ -504,7 +505,13 @@ impl ArmModel {
     /// Fills `d.mass` = M(q) and `d.bias` = h(q, q̇) (SPEC 1.4). Allocation-free.
     /// Moment form without geometric stiffening, point by point with it (module doc).
     pub fn compute_dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
-        let n = self.ndof();
+        self.dynamics_upper(d, q, qd);
+        small_n!(self.ndof(), mirror_upper, d.mass.as_mut_slice());
+    }
+
+    /// [`Self::compute_dynamics`] without mirroring: M(q) on the upper triangle of
+    /// `d.mass` only (what the bordered solve reads; the lower triangle is stale).
+    fn dynamics_upper(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let base = if self.params.geometric_stiffening { &self.rotary_mass } else { &self.moment_base };
         d.mass.as_mut_slice().copy_from_slice(base.as_slice());
         d.bias.as_mut_slice().fill(0.0);
@@ -513,7 +520,6 @@ impl ArmModel {
         } else {
             self.dynamics_moments(d, q, qd);
         }
-        small_n!(n, mirror_upper, d.mass.as_mut_slice());
     }
 
     /// Moment form of the beam, motor and payload terms (no geometric stiffening):
@@ -810,7 +816,12 @@ impl ArmModel {
     /// SPEC 1.4 is subtracted here), written to `d.rhs`. Allocation-free.
     /// Returns an error if M(q) is not positive definite (a diverging state).
     pub fn accel_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2]) -> Result<()> {
-        self.compute_dynamics(d, q, qd);
+        if self.border.is_some() {
+            // The bordered solve reads the upper triangle only.
+            self.dynamics_upper(d, q, qd);
+        } else {
+            self.compute_dynamics(d, q, qd);
+        }
         self.accel_from_dynamics(d, q, qd, tau, true)
     }
 
@@ -1412,8 +1423,11 @@ mod tests {
             for payload in [0.2, 1.2, 1.2, 0.5, 0.0] {
                 d.payload_mass = payload;
                 let (q, qd) = random_state(&m, &mut rng);
+                m.accel_into(&mut d, &q, &qd, [0.3, -0.2]).unwrap();
+                let x_upper = d.rhs.clone();
                 m.accel_and_input_gain_into(&mut d, &q, &qd, [0.3, -0.2], true).unwrap();
                 let (x, xg) = (d.rhs.clone(), d.input_gain.clone());
+                assert_eq!(x_upper, x, "{red} {elements:?}: accel_into (upper triangle only) = the mirrored M's solve");
                 m.compute_dynamics(&mut d, &q, &qd);
                 m.generalized_force_into(&mut d, &q, &qd, [0.3, -0.2], true);
                 let scale = d.mass.norm();
