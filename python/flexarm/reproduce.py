@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import base64
+import concurrent.futures
 import dataclasses
 import html
 import math
@@ -229,20 +230,8 @@ def _env(r):
 def _tune(scenario, bounds, population, iterations, seed, threads, progress):
     from . import optimize
 
-    if hasattr(optimize, "tune"):
-        return optimize.tune(scenario, ("kc1", "kc2"), bounds, population=population, iterations=iterations,
-                             seed=seed, threads=threads, progress=progress)
-    from types import SimpleNamespace
-    from . import _core
-
-    raw = _core.tune_scenario(scenario.to_dict(), ["kc1", "kc2"], [b[0] for b in bounds], [b[1] for b in bounds],
-                              population=population, iterations=iterations, seed=seed, threads=threads)
-    gains = {k: float(v) for k, v in raw["gains"].items()}
-    h = raw["history"]
-    return SimpleNamespace(gains=gains, cost=float(raw["best_f"]), nfev=int(raw["evaluations"]),
-                           nfail=int(raw["failed"]), history=SimpleNamespace(**{k: h[k] for k in h}),
-                           baseline_cost=float(raw["baseline_cost"]), weights=raw.get("weights", {}),
-                           scenario=scenario.with_values({f"controller.{k}": v for k, v in gains.items()}))
+    return optimize.tune(scenario, ("kc1", "kc2"), bounds, population=population, iterations=iterations,
+                         seed=seed, threads=threads, progress=progress)
 
 
 # --------------------------------------------------------------------------------------
@@ -523,17 +512,32 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     # ---------------------------------------------------------------- 2 tuning
     log.stage(f"BB-BC tuning of Kc1, Kc2 (population {budget['population']}, {budget['iterations']} iterations, "
               f"box {budget['tune_bounds']})")
-    progress = None if sys.stdout.isatty() else False
-    tuned = {}
-    for key, name in (("case1", "adaptive-case1"), ("case2", "adaptive-case2")):
+    # The two cases are independent. Without a --jobs limit they are tuned side by side on
+    # the one shared rayon pool (the core releases the GIL), so that each BB-BC iteration's
+    # wait for its last run is filled with the other case's runs; the results do not
+    # depend on it (every run is deterministic).
+    cases = {"case1": "adaptive-case1", "case2": "adaptive-case2"}
+    side_by_side = threads is None
+    progress = None if sys.stdout.isatty() and not side_by_side else False
+
+    def tune_case(name):
         t0 = time.perf_counter()
         tr = _tune(S.get(name), budget["tune_bounds"], budget["population"], budget["iterations"], seed, threads,
                    progress)
+        return tr, time.perf_counter() - t0
+
+    if side_by_side:
+        with concurrent.futures.ThreadPoolExecutor(len(cases)) as ex:
+            outcomes = list(ex.map(tune_case, cases.values()))
+    else:
+        outcomes = [tune_case(name) for name in cases.values()]
+    tuned = {}
+    for (key, name), (tr, dt) in zip(cases.items(), outcomes):
         tuned[key] = tr
         hb = np.asarray(tr.history.best_f)
         log.info(f"{name}: Kc1 = {tr.gains['kc1']:.4f}, Kc2 = {tr.gains['kc2']:.4f}, cost {tr.cost:.4g} "
                  f"(untuned 50/10: {tr.baseline_cost:.4g}), {tr.nfev} runs, {tr.nfail} failed, "
-                 f"best per iteration {' → '.join(f'{v:.3g}' for v in hb)} ({time.perf_counter() - t0:.1f} s)")
+                 f"best per iteration {' → '.join(f'{v:.3g}' for v in hb)} ({dt:.1f} s)")
 
     # ---------------------------------------------------------------- 3 runs
     log.stage("closed-loop runs")
