@@ -45,9 +45,10 @@ const SAFE: f64 = 0.9;
 /// model (42 unknowns; `benchmarks/results/integrators.md`, `cargo bench --bench rhs`),
 /// upper end 1.2 / 2 / 3 / 4: E1 at rtol 1e-9 5.8 / 4.7 / 4.1 / 4.1 s (57,642 → 4,372
 /// factorisations at 3), E1 at rtol 1e-6 0.91 / 0.66 / 0.64 / 0.71 s; the rhs bench's
-/// free-vibration run at rtol 1e-6 loses: 1.10 s at 1.2, 1.24 s at 3 (a kept h grows
-/// only when the controller asks for more than the upper end). The paper model's PD +
-/// Coulomb run (5 unknowns) would go from 19 to 28 ms with [0.99, 4].
+/// free-vibration run at rtol 1e-6 loses: 1.10 s at 1.2, 1.24 s at 3 (1.13 s after the
+/// later cheaper right-hand side; a kept h grows only when the controller asks for more
+/// than the upper end). The paper model's PD + Coulomb run (5 unknowns) would go from
+/// 19 to 28 ms with [0.99, 4].
 const LARGE_SYSTEM: usize = 24;
 /// Bounds of h_new/h.
 const QUOT_MIN: f64 = 0.2;
