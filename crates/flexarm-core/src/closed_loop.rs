@@ -597,12 +597,12 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         // q̈ = x0 + Y(τ_d + τ − τ0), x0 = M⁻¹F(τ0), Y = M⁻¹B; with τ = τ0 + Aθ̈
         // the joint rows give (I − Y_r A) θ̈ = x0_r + Y_r τ_d. Without A and τ_d,
         // q̈ = x0 and Y is not needed.
-        if !self.needs_input_gain(&a) {
-            self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], shared_links(&self.inner, model_fresh), false).map_err(rhs_failure)?;
+        let with_gain = self.needs_input_gain(&a);
+        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], shared_links(&self.inner, model_fresh), with_gain).map_err(rhs_failure)?;
+        if !with_gain {
             let rhs = self.plant_data.rhs();
             return Ok((Vector2::new(rhs[0], rhs[1]), Vector2::zeros()));
         }
-        self.plant.accel_and_input_gain(&mut self.plant_data, q, qd, [tau0[0], tau0[1]], shared_links(&self.inner, model_fresh), true).map_err(rhs_failure)?;
         let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         let y_r = Matrix2::new(gain[(0, 0)], gain[(0, 1)], gain[(1, 0)], gain[(1, 1)]);
         let tau_d = match (&self.cfg.exosystem, self.cfg.disturbance_entry) {
@@ -631,31 +631,17 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
 
     /// Full right-hand side; also stores the algebraic outputs in `self.last`.
     fn eval(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> std::result::Result<(), Failure> {
-        let cmd = self.command(t, x)?;
-        self.eval_command(t, x, dx, cmd)
-    }
-
-    /// Measures the state x at t and returns the controller's command (held between
-    /// samples of a sampled-data controller).
-    fn command(&mut self, t: f64, x: &[f64]) -> std::result::Result<Command, Failure> {
-        let n = self.n();
-        let (q, rest) = x.split_at(n);
-        let (qd, rest) = rest.split_at(n);
-        self.measure(t, q, qd);
-        match self.held {
-            Some(held) => Ok(held),
-            None if self.sampled => Ok(Command::torque([0.0; 2])),
-            None => self.controller_output(&rest[..self.nc_states()]),
-        }
-    }
-
-    /// [`Self::eval`] after [`Self::command`].
-    fn eval_command(&mut self, t: f64, x: &[f64], dx: &mut [f64], cmd: Command) -> std::result::Result<(), Failure> {
         let n = self.n();
         let nc = self.nc_states();
         let (q, rest) = x.split_at(n);
         let (qd, rest) = rest.split_at(n);
         let (xc, w) = rest.split_at(nc);
+        self.measure(t, q, qd);
+        let cmd = match self.held {
+            Some(held) => held,
+            None if self.sampled => Command::torque([0.0; 2]),
+            None => self.controller_output(xc)?,
+        };
         let aff = self.torque(&cmd)?;
         let (theta_ddot, tau_d) = self.solve_plant(q, qd, w, aff)?;
         let aff = aff.0;
@@ -688,20 +674,6 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
             theta_ddot: [theta_ddot[0], theta_ddot[1]],
             reference: self.meas.reference.pos,
         };
-        Ok(())
-    }
-
-    /// τ and θ_r at (t, x) for the light record: the controller alone when τ does not
-    /// depend on θ̈ (the plant solve only serves θ̈, τ_d and q̈, which the light set
-    /// does not keep), else the full [`Self::eval`] (`dx` its scratch).
-    fn torque_at(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> std::result::Result<(), Failure> {
-        let cmd = self.command(t, x)?;
-        if cmd.g != [[0.0; 2]; 2] {
-            return self.eval_command(t, x, dx, cmd);
-        }
-        let (aff, _) = self.torque(&cmd)?;
-        self.last.tau = [aff.tau0[0], aff.tau0[1]];
-        self.last.reference = self.meas.reference.pos;
         Ok(())
     }
 
@@ -894,8 +866,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     let mut dx = vec![0.0; x0.len()];
     let (status, stats) = integrate(&mut sys, t_out[0], &x0, t_out, &times, &cfg.integrator, |s, t, x| {
         // Re-evaluate the algebraic outputs at the sample (right-continuous at events).
-        let evaluated = if full || !record_signals.is_empty() { s.eval(t, x, &mut dx) } else { s.torque_at(t, x, &mut dx) };
-        if let Err(f) = evaluated {
+        if let Err(f) = s.eval(t, x, &mut dx) {
             s.fail(f);
         }
         let o = s.last;
