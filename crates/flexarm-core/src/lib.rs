@@ -22,6 +22,7 @@ pub mod run_metrics;
 
 pub use error::{FlexError, Result};
 pub mod basis;
+pub mod batch;
 pub mod blocks;
 pub mod closed_loop;
 pub mod bbbc;

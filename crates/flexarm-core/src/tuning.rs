@@ -51,7 +51,8 @@
 //! controller declares ([`Controller::gains`], so user state-space controllers are
 //! tuned like the built-ins): every iteration's population becomes one configuration
 //! per candidate (the base configuration with [`Controller::with_gains`]), each run in its
-//! own rayon task and scored there by [`cost`] (results in order). Each simulation is
+//! own job on the rayon pool and scored there by [`cost`] (results in order); the jobs
+//! start costliest first, as predicted from the earlier candidates ([`run_in_order`]). Each simulation is
 //! deterministic and the optimiser's reductions are serial, so the outcome is
 //! bit-identical for any number of threads.
 
@@ -61,8 +62,7 @@ use std::ops::ControlFlow;
 use crate::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord};
 use std::sync::Arc;
 
-use rayon::prelude::*;
-
+use crate::batch::run_in_order;
 use crate::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Controller, Record};
 use crate::error::{check_nonneg, check_positive};
 use crate::metrics;
@@ -218,7 +218,7 @@ pub struct TuneOutcome {
     pub best_cost: f64,
     /// The controller with `best_gains`.
     pub best_controller: Arc<dyn Controller>,
-    /// Cost of the input `spec`'s own gains (one extra run).
+    /// Cost of the input `spec`'s own gains (one extra run, a job of the first batch).
     pub baseline_cost: f64,
     /// Candidate runs that failed (not `Ok`, non-finite, or a configuration error);
     /// each got the penalised cost.
@@ -232,6 +232,27 @@ pub struct TuneOutcome {
 fn with_gains(controller: &dyn Controller, names: &[&str], x: &[f64]) -> Result<Arc<dyn Controller>> {
     let values: Vec<(&str, f64)> = names.iter().copied().zip(x.iter().copied()).collect();
     controller.with_gains(&values)
+}
+
+/// `x` mapped to the unit box: (x − lower)/(upper − lower) per gain (0 for a zero width).
+fn to_unit_box(x: &[f64], lower: &[f64], upper: &[f64]) -> Vec<f64> {
+    x.iter().zip(lower.iter().zip(upper)).map(|(&v, (&lo, &hi))| if hi > lo { (v - lo) / (hi - lo) } else { 0.0 }).collect()
+}
+
+/// Start order of a batch for [`run_in_order`]: by decreasing predicted work, the work
+/// of the nearest earlier candidate (Euclidean, in the unit box); index order while
+/// nothing has run. A run's cost is a deterministic function of its gains, so the
+/// neighbours of the previous iterations predict it; only the schedule depends on
+/// this, never a result.
+fn longest_first(unit: &[Vec<f64>], done: &[(Vec<f64>, usize)]) -> Vec<usize> {
+    let dist2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum::<f64>();
+    let predicted: Vec<usize> = unit
+        .iter()
+        .map(|u| done.iter().min_by(|a, b| dist2(u, &a.0).total_cmp(&dist2(u, &b.0))).map_or(0, |d| d.1))
+        .collect();
+    let mut order: Vec<usize> = (0..unit.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(predicted[i]));
+    order
 }
 
 /// Tunes the gains `names` of `base.controller` over the box `[lower, upper]` with
@@ -283,38 +304,33 @@ where
     let record = if weights.adaptation > 0.0 { Record::default() } else { Record::light() };
     let light = ClosedLoopConfig { record, ..base.clone() };
     let config = |c: &Arc<dyn Controller>| ClosedLoopConfig { controller: c.clone(), ..light.clone() };
-    let baseline_cost = match simulate_closed_loop(&config(spec)) {
-        Ok(r) => cost(&r, weights),
-        Err(_) => weights.diverged_penalty * 2.0,
-    };
+    let score = |c: &Arc<dyn Controller>| simulate_closed_loop(&config(c)).ok().map(|r| (cost_terms(&r, weights), r.stats.rhs_evals));
+    let penalised = |c: Option<(CostTerms, usize)>| c.map_or(weights.diverged_penalty * 2.0, |(t, _)| t.total);
 
     let failed = Cell::new(0usize);
+    // The input gains' cost, run as one more job of the first batch.
+    let mut baseline_cost = None;
+    // (box-normalised gains, RHS evaluations) of every candidate run so far.
+    let mut done: Vec<(Vec<f64>, usize)> = Vec::new();
     let eval = |points: &[Vec<f64>]| -> Vec<f64> {
-        let specs: Vec<Result<Arc<dyn Controller>>> = points.iter().map(|x| with_gains(spec.as_ref(), names, x)).collect();
-        // Each candidate is built, run and scored in its own rayon task (a thread that
-        // finishes early takes single runs; the results never cross the pool).
-        let terms: Vec<Option<CostTerms>> = specs
-            .par_iter()
-            .with_max_len(1)
-            .map(crate::interrupt::inherit(|s: &Result<Arc<dyn Controller>>| {
-                let c = s.as_ref().ok()?;
-                simulate_closed_loop(&config(c)).ok().map(|r| cost_terms(&r, weights))
-            }))
-            .collect();
-        terms
-            .into_iter()
+        let n = points.len();
+        let unit: Vec<Vec<f64>> = points.iter().map(|x| to_unit_box(x, lower, upper)).collect();
+        let mut order = longest_first(&unit, &done);
+        if baseline_cost.is_none() {
+            order.insert(0, n);
+        }
+        // Each candidate is built, run and scored in its own job, the costliest first.
+        let mut runs = run_in_order(&order, |i| if i == n { score(spec) } else { score(&with_gains(spec.as_ref(), names, &points[i]).ok()?) });
+        if runs.len() > n {
+            baseline_cost = runs.pop().map(penalised);
+        }
+        done.extend(unit.into_iter().zip(runs.iter().map(|r| r.map_or(0, |(_, w)| w))));
+        runs.into_iter()
             .map(|c| {
-                match c {
-                    Some(t) if t.failed_at.is_none() => t.total,
-                    Some(t) => {
-                        failed.set(failed.get() + 1);
-                        t.total
-                    }
-                    None => {
-                        failed.set(failed.get() + 1);
-                        weights.diverged_penalty * 2.0
-                    }
+                if c.is_none_or(|(t, _)| t.failed_at.is_some()) {
+                    failed.set(failed.get() + 1);
                 }
+                penalised(c)
             })
             .collect()
     };
@@ -326,6 +342,7 @@ where
         on_iteration(&rec)
     };
     let mut res = minimize_batch_with(eval, lower, upper, opts, cb)?;
+    let baseline_cost = baseline_cost.unwrap_or_else(|| penalised(score(spec)));
     for (h, f) in res.history.iter_mut().zip(&failed_per_iteration) {
         h.failed_evaluations = *f;
     }
