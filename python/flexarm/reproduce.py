@@ -12,11 +12,13 @@ Stages (each printed with its elapsed time):
    the most favourable adaptation variant, controller-vs-plant reduction spillover, the
    literal step and adaptive case 1 on the geometrically exact plant (issue 13) and a
    step-amplitude study of the difference between the exact and the `paper` plant;
-4. Figs. 3-13 as PNG; 5. extra figures, payload sweep, basin-of-attraction map, GIF;
-6. ``REPORT.md`` and a self-contained ``report.html`` with the claims table of SPEC 6,
+   Figs. 3-13 as PNG, the GIF and the other figures of the literal step and the tuned
+   cases are drawn alongside, while the other runs compute;
+4. the other extra figures: payload sweep, basin-of-attraction map, comparisons;
+5. ``REPORT.md`` and a self-contained ``report.html`` with the claims table of SPEC 6,
    every number and verdict computed from this invocation's runs (claim 9 is read from
    ``benchmarks/results/bbbc_benchmark.md``, if present);
-7. a summary table on stdout.
+6. a summary table on stdout.
 
 Everything is deterministic for a given ``--seed``. ``--quick`` uses the same
 figures with smaller budgets (tuning, sweeps, animation frames).
@@ -35,6 +37,7 @@ import json
 import logging
 import re
 import sys
+import threading
 import time
 from typing import Optional
 
@@ -475,18 +478,85 @@ def _benchmark_claim9(root: Optional[pathlib.Path]):
 # the run
 
 
+def _lead_figures(res: dict, tuned: dict, out: pathlib.Path, budget: dict, log: _Log) -> list:
+    """The figures of the literal step and the tuned cases (Figs. 3-13, their flexible
+    coordinates and adapted frequency, BB-BC convergence, the GIF and its frame), one
+    callable per file, for :func:`_alongside`."""
+    from . import plots
+    from .animate import animate, draw_frame
+
+    def paper_figure(fname, cap, kind, key, joint):
+        r = res[key]
+        fig = (plots.payload_schedule(r, title=cap) if kind == "payload" else
+               plots.joint_angle(r, joint, title=cap) if kind == "angle" else plots.control_torque(r, joint, title=cap))
+        fig.savefig(out / fname, dpi=110)
+
+    def gif():
+        t0 = time.perf_counter()
+        rc1 = res["case1"]
+        title = "adaptive case 1 (BB-BC)"
+        if budget.get("anim_every"):
+            animate(rc1, out / "animation_case1.gif", fps=10, every=budget["anim_every"], title=title)
+        else:
+            animate(rc1, out / "animation_case1.gif", fps=4, max_frames=budget["anim_frames"], title=title)
+        i_frame = int(np.argmax(np.abs(plots.tip_deflection(rc1)[:, 1])))
+        draw_frame(rc1, i_frame, out / "animation_frame.png",
+                   title=f"adaptive case 1: t = {rc1.t[i_frame]:.2f} s (largest tip deflection)")
+        log.info(f"animation in {time.perf_counter() - t0:.1f} s (beside the batch)")
+
+    def save(make, name):
+        return lambda: make().savefig(out / name, dpi=110)
+
+    jobs = [lambda f=f, spec=spec: paper_figure(f, *spec) for f, spec in FIGURES.items()]
+    jobs.append(lambda: log.info(f"{len(FIGURES)} paper figures written"))
+    jobs += [
+        save(lambda: plots.flexible_coordinates(res["nonadaptive"], title="Flexible coordinates – non-adaptive case (step)"),
+             "flex_nonadaptive.png"),
+        save(lambda: plots.flexible_coordinates(res["case1"], title="Flexible coordinates – adaptive case 1 (BB-BC gains)"),
+             "flex_case1.png"),
+        save(lambda: plots.adapted_frequency(res["case1"], title="Adapted frequency vs σ – adaptive case 1 (paper's K = "
+                                             "0.001, γ = 1)"), "adapted_frequency_case1.png"),
+        save(lambda: plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}), "bbbc_convergence.png"),
+        gif,
+    ]
+    return jobs
+
+
+def _alongside(work, jobs: list):
+    """``work()`` in this thread (a Rust batch: the GIL released, Ctrl-C reaches it)
+    while a helper thread runs ``jobs`` in order (figures: Python). Returns what
+    ``work`` returned once both are done; an error in either is raised, and a failed or
+    interrupted ``work`` stops the jobs after the current one."""
+    stop = threading.Event()
+
+    def run_jobs():
+        for job in jobs:
+            if stop.is_set():
+                return
+            job()
+
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="flexarm-figures") as ex:
+        drawn = ex.submit(run_jobs)
+        try:
+            result = work()
+        except BaseException:
+            stop.set()
+            raise
+        drawn.result()
+    return result
+
+
 def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> dict:
     """Runs every stage (see the module docstring) and writes the files into ``out``.
     ``repo_root``: the flexarm checkout whose ``benchmarks/results/bbbc_benchmark.md``
     feeds claim 9 (default: searched from the working directory and the package
     location). Returns a dict with the results, tuning results, claims and elapsed time."""
     from . import plots
-    from .animate import animate, draw_frame
 
     budget = BUDGETS["quick" if quick else "full"]
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log = _log = _Log(7)
+    log = _log = _Log(6)
     threads = jobs
     logger.info("flexarm reproduction (%s mode, seed %d, jobs %s) → %s", "quick" if quick else "full", seed,
                 jobs or "all", out)
@@ -540,7 +610,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
                  f"best per iteration {' → '.join(f'{v:.3g}' for v in hb)} ({dt:.1f} s)")
 
     # ---------------------------------------------------------------- 3 runs
-    log.stage("closed-loop runs")
+    log.stage("closed-loop runs; Figs. 3-13, the GIF and the tuned cases' figures alongside")
     g1 = tuned["case1"].gains
     case1_t = tuned["case1"].scenario.with_values({"name": "adaptive-case1 (BB-BC)"})
     case2_t = tuned["case2"].scenario.with_values({"name": "adaptive-case2 (BB-BC)"})
@@ -596,19 +666,28 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     exact_plant = {"reduction": "exact", **(budget["exact"] or {})}
     plants = [(ex if ex != "exact" else exact_plant, small) for ex, small in AMPLITUDE_PAIRS.values()]
     amp_scen = [_amplitude_scen(a, pl) for pair in plants for pl in pair for a in amps]
-    # One batch for every independent run, the costly ones (exact plant, long horizons)
-    # first, so that no thread is left with a long run at the end.
-    batch = list(runs_spec.values()) + amp_scen + sweep_scen + basin_scen
+    # Figs. 3-13, the GIF and a few extras show only the literal step and the tuned
+    # cases: those three runs go first; the figures are then drawn in a helper thread
+    # (Python, holding the GIL) while this thread runs one batch of every other run in
+    # Rust (GIL released), the costly ones (exact plant, long horizons) first, so that
+    # no thread is left with a long run at the end.
+    lead = ("nonadaptive", "case1", "case2")
+    res_lead = dict(zip(lead, simulate_many([runs_spec[k] for k in lead], threads=threads)))
+    others = [k for k in runs_spec if k not in lead]
+    batch = [runs_spec[k] for k in others] + amp_scen + sweep_scen + basin_scen
     order = sorted(range(len(batch)), key=lambda i: (batch[i].plant.reduction != "exact", -batch[i].t_end))
     t0 = time.perf_counter()
+    ran = _alongside(lambda: simulate_many([batch[i] for i in order], threads=threads),
+                     _lead_figures(res_lead, tuned, out, budget, log))
     out_all = [None] * len(batch)
-    for i, r in zip(order, simulate_many([batch[i] for i in order], threads=threads)):
+    for i, r in zip(order, ran):
         out_all[i] = r
-    log.info(f"{len(batch)} runs ({len(runs_spec)} closed-loop runs, {len(amp_scen)} of the step-amplitude study, "
-             f"{len(sweep_scen)} of the payload sweep, {len(basin_scen)} of the basin map) in "
-             f"{time.perf_counter() - t0:.1f} s")
-    n1, n2, n3 = len(runs_spec), len(runs_spec) + len(amp_scen), len(runs_spec) + len(amp_scen) + len(sweep_scen)
-    res = dict(zip(runs_spec, out_all[:n1]))
+    log.info(f"{len(batch) + len(lead)} runs ({len(runs_spec)} closed-loop runs, {len(amp_scen)} of the step-amplitude "
+             f"study, {len(sweep_scen)} of the payload sweep, {len(basin_scen)} of the basin map); the batch after the "
+             f"first {len(lead)} took {time.perf_counter() - t0:.1f} s with the figures alongside")
+    n1, n2, n3 = len(others), len(others) + len(amp_scen), len(others) + len(amp_scen) + len(sweep_scen)
+    rest = iter(out_all[:n1])
+    res = {k: res_lead[k] if k in res_lead else next(rest) for k in runs_spec}
     amp_res, sweep_res, basin_res = out_all[n1:n2], out_all[n2:n3], out_all[n3:]
     for r in res.values():
         log.info(f"{r.scenario.name:<48} {r.status:<20} final max|e| {_fmt(_final_err(r))} rad, "
@@ -621,28 +700,8 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         amp["status"][lab] = [e.status if e.status == b.status else f"{e.status}/{b.status}" for e, b in zip(ex, small)]
         amp["runs"][lab] = (ex[0].reduction, small[0].reduction)
 
-    # ---------------------------------------------------------------- 4 paper figures
-    log.stage("Figs. 3-13")
-    key_of = {"nonadaptive": "nonadaptive", "case1": "case1", "case2": "case2"}
-    for fname, (cap, kind, key, joint) in FIGURES.items():
-        r = res[key_of[key]]
-        if kind == "payload":
-            fig = plots.payload_schedule(r, title=cap)
-        elif kind == "angle":
-            fig = plots.joint_angle(r, joint, title=cap)
-        else:
-            fig = plots.control_torque(r, joint, title=cap)
-        fig.savefig(out / fname, dpi=110)
-    log.info(f"{len(FIGURES)} figures written")
-
-    # ---------------------------------------------------------------- 5 extras
-    log.stage("extra figures, sweeps and animation")
-    plots.flexible_coordinates(res["nonadaptive"], title="Flexible coordinates – non-adaptive case (step)") \
-        .savefig(out / "flex_nonadaptive.png", dpi=110)
-    plots.flexible_coordinates(res["case1"], title="Flexible coordinates – adaptive case 1 (BB-BC gains)") \
-        .savefig(out / "flex_case1.png", dpi=110)
-    plots.adapted_frequency(res["case1"], title="Adapted frequency vs σ – adaptive case 1 (paper's K = 0.001, γ = 1)") \
-        .savefig(out / "adapted_frequency_case1.png", dpi=110)
+    # ---------------------------------------------------------------- 4 extras
+    log.stage("extra figures of the batch: sweeps, basin map, comparisons")
     plots.adapted_frequency(res["variant-D"], title="Adapted frequency vs σ – most favourable set D (K = 1, γ = 1e5)") \
         .savefig(out / "adapted_frequency_variant.png", dpi=110)
     plots.adapted_frequency(res["sim-case1"], title="Adapted frequency vs σ – SIM structure, case 1 (g = 50)") \
@@ -651,9 +710,6 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
         .savefig(out / "adapted_frequency_sim_case2.png", dpi=110)
     _identifiability_figure(res["sim-harmonic"], res["sim-harmonic-a0"]) \
         .savefig(out / "identifiability_sim_harmonic.png", dpi=110)
-    plots.bbbc_convergence({"case 1": tuned["case1"], "case 2": tuned["case2"]}) \
-        .savefig(out / "bbbc_convergence.png", dpi=110)
-
     ov = {lab: np.array([_overshoot(r) for r in sweep_res[i * masses.size:(i + 1) * masses.size]])
           for i, lab in enumerate(sweep_bases)}
     st = {lab: np.array([_settling(r) for r in sweep_res[i * masses.size:(i + 1) * masses.size]])
@@ -700,19 +756,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
                            title="Joint PD, step × a: geometrically exact vs small-deflection plants") \
         .savefig(out / "exact_plant_amplitude.png", dpi=110)
 
-    t0 = time.perf_counter()
-    rc1 = res["case1"]
-    if budget.get("anim_every"):
-        animate(rc1, out / "animation_case1.gif", fps=10, every=budget["anim_every"], title="adaptive case 1 (BB-BC)")
-    else:
-        animate(rc1, out / "animation_case1.gif", fps=4, max_frames=budget["anim_frames"],
-                title="adaptive case 1 (BB-BC)")
-    i_frame = int(np.argmax(np.abs(plots.tip_deflection(rc1)[:, 1])))
-    draw_frame(rc1, i_frame, out / "animation_frame.png",
-               title=f"adaptive case 1: t = {rc1.t[i_frame]:.2f} s (largest tip deflection)")
-    log.info(f"animation in {time.perf_counter() - t0:.1f} s")
-
-    # ---------------------------------------------------------------- 6 report
+    # ---------------------------------------------------------------- 5 report
     log.stage("claims, REPORT.md and report.html")
     ctx = dict(res=res, tuned=tuned, fem=fem, exact=exact, amp=amp, masses=masses, ov=ov, st=st, sweep_status=sweep_status,
                sweep_res=sweep_res, A_grid=A_grid, converged=converged, basin_metric=basin_metric,
@@ -722,7 +766,7 @@ def run(out="reproduce-out", quick=False, seed=0, jobs=None, repo_root=None) -> 
     (out / "REPORT.md").write_text(rep.markdown(), encoding="utf-8")
     (out / "report.html").write_text(rep.html(out), encoding="utf-8")
 
-    # ---------------------------------------------------------------- 7 summary
+    # ---------------------------------------------------------------- 6 summary
     log.stage("summary")
     logger.debug(f"  {'run':<50} {'status':<20} {'final max|e| [rad]':<22} {'peak |τ| [N m]':<20} envelope")
     for r in res.values():
