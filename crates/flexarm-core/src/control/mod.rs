@@ -78,30 +78,26 @@ pub const fn psi_offset(joint: usize) -> usize {
     joint * ADAPTIVE_STATES_PER_JOINT + OBSERVER_STATES + 4
 }
 
-/// Per-joint view of the adaptive controller state.
+/// Per-joint view of the adaptive controller state (ζ and Ψ̂ borrowed from the state
+/// vector, not copied).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AdaptiveJointState {
+pub struct AdaptiveJointState<'a> {
     /// Raw (unsaturated) observer state [ê, ė̂].
     pub xhat: [f64; 2],
     /// ζ.
-    pub zeta: [f64; 4],
+    pub zeta: &'a [f64; 4],
     /// Ψ̂.
-    pub psi: [f64; 4],
+    pub psi: &'a [f64; 4],
 }
 
-impl AdaptiveJointState {
-    /// Reads joint `joint` (0 or 1) from a 20-state slice (no bounds check beyond
-    /// slice indexing; use [`AdaptiveController::check_len`] once).
+impl<'a> AdaptiveJointState<'a> {
+    /// Reads joint `joint` (0 or 1) from a 20-state slice (panics on a shorter one; use
+    /// [`AdaptiveController::check_len`] once).
     #[inline]
-    pub fn read(x: &[f64], joint: usize) -> Self {
+    pub fn read(x: &'a [f64], joint: usize) -> Self {
         let o = observer_offset(joint);
-        let z = zeta_offset(joint);
-        let p = psi_offset(joint);
-        Self {
-            xhat: [x[o], x[o + 1]],
-            zeta: [x[z], x[z + 1], x[z + 2], x[z + 3]],
-            psi: [x[p], x[p + 1], x[p + 2], x[p + 3]],
-        }
+        let block = |at: usize| -> &'a [f64; 4] { x[at..at + 4].try_into().expect("4 states") };
+        Self { xhat: [x[o], x[o + 1]], zeta: block(zeta_offset(joint)), psi: block(psi_offset(joint)) }
     }
 }
 
@@ -163,7 +159,7 @@ impl AdaptiveController {
             let o = observer_offset(j);
             dx[o..o + 2].copy_from_slice(&self.observer.rhs(s.xhat, ej));
             let th = self.theta_hat(s.xhat);
-            let (dz, dp) = self.internal_model.rhs(&s.zeta, &s.psi, th, adapting);
+            let (dz, dp) = self.internal_model.rhs(s.zeta, s.psi, th, adapting);
             dx[zeta_offset(j)..zeta_offset(j) + 4].copy_from_slice(&dz);
             dx[psi_offset(j)..psi_offset(j) + 4].copy_from_slice(&dp);
         }
@@ -177,7 +173,7 @@ impl AdaptiveController {
         let mut nu0 = [0.0; 2];
         for (j, n) in nu0.iter_mut().enumerate() {
             let s = AdaptiveJointState::read(x, j);
-            let u_im = InternalModel::output(&s.zeta, &s.psi);
+            let u_im = InternalModel::output(s.zeta, s.psi);
             *n = self.gains.known_part_joint(u_im, self.observer.saturated(s.xhat), r_acc[j]);
         }
         Ok(nu0)
@@ -220,7 +216,7 @@ impl AdaptiveController {
     /// Adapted-frequency diagnostic per joint (see [`InternalModel::adapted_frequencies`]).
     pub fn adapted_frequencies(&self, x: &[f64]) -> Result<[[f64; 2]; 2]> {
         Self::check_len("x", x)?;
-        Ok([0, 1].map(|j| self.internal_model.adapted_frequencies(&AdaptiveJointState::read(x, j).psi)))
+        Ok([0, 1].map(|j| self.internal_model.adapted_frequencies(AdaptiveJointState::read(x, j).psi)))
     }
 }
 
@@ -253,14 +249,14 @@ mod tests {
             assert_eq!(&dx[o..o + 2], &c.observer.rhs(s.xhat, ej));
             let sat = c.observer.saturated(s.xhat);
             let th = sat[1] + 0.5 * sat[0];
-            let (dz, dp) = c.internal_model.rhs(&s.zeta, &s.psi, th, true);
+            let (dz, dp) = c.internal_model.rhs(s.zeta, s.psi, th, true);
             assert_eq!(&dx[o + 2..o + 6], &dz);
             assert_eq!(&dx[o + 6..o + 10], &dp);
         }
         // joint 2's ė̂ = 250 is saturated at 100 in ϑ̂ and in ν0
         let nu0 = c.known_part(&x, [0.0, 0.0]).unwrap();
         let s = AdaptiveJointState::read(&x, 1);
-        let want = InternalModel::output(&s.zeta, &s.psi) - c.gains.kc1 * -0.2 - c.gains.kc2 * 100.0;
+        let want = InternalModel::output(s.zeta, s.psi) - c.gains.kc1 * -0.2 - c.gains.kc2 * 100.0;
         assert!((nu0[1] - want).abs() < 1e-12);
         // not adapting → Ψ̂ frozen
         c.rhs(&x, e, false, &mut dx).unwrap();
