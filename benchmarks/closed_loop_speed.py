@@ -4,8 +4,10 @@ Issue 11 goal 1. The E3-type run (non-adaptive loop, quintic reference over 1.5 
 payload schedule 0.2/1.2/0.5 kg, Coulomb + viscous friction, 4 s, rtol 1e-8) through
 ``flexarm.simulate`` and through ``benchmarks/scipy_reference.py`` (the same model in
 numpy, RK45 of ``solve_ivp``), plus adaptive case 1 at its defaults, each with the
-default record and with ``record="light"``. Medians of repeated runs; the SciPy loop
-runs fewer times (it takes seconds). The two trajectories are compared on the 1 ms
+default record and with ``record="light"``. Medians of repeated runs, interleaved: each
+round runs every flexarm configuration once, and the SciPy loop (seconds a run) runs
+between evenly spaced rounds, so that a slow phase of the (virtual) machine falls on all
+of them alike. The two trajectories are compared on the 1 ms
 output grid. Accuracy against the implementation before the speed work: E3 and
 adaptive case 1 at rtol 1e-10 / atol 1e-12 against ``closed_loop_reference.npz``
 (main at 200f1c7, every 10th sample of the 1 ms grid).
@@ -34,13 +36,19 @@ OUT = Path(__file__).parent / "results" / "closed_loop_speed.md"
 REFERENCE = Path(__file__).parent / "results" / "closed_loop_reference.npz"
 
 
-def timed(fn, repeat):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+def interleaved(fns: dict, repeat: int, slow, slow_repeat: int):
+    """Median wall time and last output of every function in ``fns`` over ``repeat``
+    rounds (each round calls each once, in turn) and of ``slow`` over ``slow_repeat``
+    calls spread evenly between the rounds."""
+    times = {k: [] for k in (*fns, "slow")}
+    out = {}
+    slow_after = {round((i + 1) * repeat / slow_repeat) - 1 for i in range(slow_repeat)}
+    for rnd in range(repeat):
+        for k, fn in (*fns.items(), *((("slow", slow),) if rnd in slow_after else ())):
+            t0 = time.perf_counter()
+            out[k] = fn()
+            times[k].append(time.perf_counter() - t0)
+    return {k: (statistics.median(v), out[k]) for k, v in times.items()}
 
 
 def e3_scenario():
@@ -55,15 +63,15 @@ def main(argv=None):
 
     model_gap = check_against_flexarm()
     s = e3_scenario()
-    t_fa, r = timed(lambda: fa.simulate(s), args.repeat)
-    t_sp, (t, x, nfev) = timed(scipy_run, args.scipy_repeat)
+    case1 = fa.scenarios.adaptive_case1()
+    m = interleaved({"e3": lambda: fa.simulate(s), "e3_light": lambda: fa.simulate(s, record="light"),
+                     "c1": lambda: fa.simulate(case1), "c1_light": lambda: fa.simulate(case1, record="light")},
+                    args.repeat, scipy_run, args.scipy_repeat)
+    (t_fa, r), (t_fa_light, _), (t_c1, r1), (t_c1_light, _) = m["e3"], m["e3_light"], m["c1"], m["c1_light"]
+    t_sp, (t, x, nfev) = m["slow"]
     if r.t.shape != t.shape or np.max(np.abs(r.t - t)) > 1e-12:
         raise SystemExit("output grids differ")
     gap = float(np.max(np.abs(r.theta - x[:, :2])))
-    t_fa_light, _ = timed(lambda: fa.simulate(s, record="light"), args.repeat)
-    case1 = fa.scenarios.adaptive_case1()
-    t_c1, r1 = timed(lambda: fa.simulate(case1), args.repeat)
-    t_c1_light, _ = timed(lambda: fa.simulate(case1, record="light"), args.repeat)
     z = np.load(REFERENCE)
     tight = {"rtol": 1e-10, "atol": 1e-12}
     e3_tight = fa.simulate(s.replace(**tight)).q[::10]
@@ -73,7 +81,8 @@ def main(argv=None):
         "# Closed-loop speed: flexarm vs a numpy + SciPy loop",
         "",
         f"{date.today()}, {cpu_model()}, {os.cpu_count()} cores; "
-        f"`python benchmarks/closed_loop_speed.py --repeat {args.repeat} --scipy-repeat {args.scipy_repeat}`; medians.",
+        f"`python benchmarks/closed_loop_speed.py --repeat {args.repeat} --scipy-repeat {args.scipy_repeat}`; medians "
+        "of interleaved rounds.",
         "",
         f"The numpy model equals flexarm's: max relative difference of M(q), h(q, q̇), K over random states {model_gap:.1e}.",
         "",
