@@ -664,8 +664,12 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
             let dw = exosystem::rhs(sigma, [w[0], w[1]]);
             dx[2 * n + nc..2 * n + nc + 2].copy_from_slice(&dw);
         }
-        if let Some(i) = dx.iter().position(|v| !v.is_finite()) {
-            return Err(rhs_failure(FlexError::Numerical { context: "closed-loop right-hand side".into(), detail: format!("component {i} is not finite at t = {t}") }));
+        // A NaN or ±∞ anywhere makes the sum non-finite (so can an overflow of finite
+        // terms): the components are searched only then.
+        if !dx.iter().sum::<f64>().is_finite() {
+            if let Some(i) = dx.iter().position(|v| !v.is_finite()) {
+                return Err(rhs_failure(FlexError::Numerical { context: "closed-loop right-hand side".into(), detail: format!("component {i} is not finite at t = {t}") }));
+            }
         }
         let tau = [aff.tau0[0] + dtau[0], aff.tau0[1] + dtau[1]];
         self.last = Outputs {

@@ -94,8 +94,11 @@ impl Exosystem {
     #[inline]
     pub fn disturbance(&self, w: [f64; 2]) -> [f64; 2] {
         let (n, a) = self.harmonic;
+        if a == 0.0 {
+            return w;
+        }
         let r = w[0].hypot(w[1]);
-        if a == 0.0 || r == 0.0 {
+        if r == 0.0 {
             return w;
         }
         w.map(|wi| wi + a * r * chebyshev(n, (wi / r).clamp(-1.0, 1.0)))

@@ -83,10 +83,16 @@ impl Dop853 {
         }
     }
 
-    /// y = x + h·Σ a_j k_j over row `i` of A.
+    /// y = x + h·Σ a_j k_j over row `i` of A (every row starts with j = 0, fused with
+    /// the copy of x).
     fn stage_point(&mut self, x: &[f64], h: f64, i: usize) {
-        self.y.copy_from_slice(x);
-        for &(j, a) in A[i] {
+        let ((j0, a0), rest) = A[i].split_first().expect("rows 1..16 of A are not empty");
+        debug_assert_eq!(*j0, 0);
+        let ha0 = h * a0;
+        for ((y, &xi), k0) in self.y.iter_mut().zip(x).zip(&self.k[0]) {
+            *y = xi + ha0 * k0;
+        }
+        for &(j, a) in rest {
             for (y, kj) in self.y.iter_mut().zip(&self.k[j]) {
                 *y += h * a * kj;
             }
