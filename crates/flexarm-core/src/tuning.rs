@@ -503,6 +503,16 @@ mod tests {
     }
 
     #[test]
+    fn batches_start_with_the_candidates_whose_nearest_predecessor_cost_most() {
+        assert_eq!(to_unit_box(&[3.0, 5.0], &[1.0, 5.0], &[5.0, 5.0]), vec![0.5, 0.0]);
+        // Nothing has run: index order.
+        assert_eq!(longest_first(&[vec![0.2], vec![0.8]], &[]), vec![0, 1]);
+        // 0.9 is nearest to the cheap run at 1.0, 0.1 and 0.45 to the costly one at 0.0.
+        let done = [(vec![0.0], 100), (vec![1.0], 10)];
+        assert_eq!(longest_first(&[vec![0.9], vec![0.1], vec![0.45]], &done), vec![1, 2, 0]);
+    }
+
+    #[test]
     fn bad_names_and_bounds_are_errors_naming_them() {
         let base = ClosedLoopConfig { controller: Arc::new(NonAdaptive::default()), ..quintic_config() };
         let opts = BbbcOptions { population: 2, max_iterations: 1, ..Default::default() };
