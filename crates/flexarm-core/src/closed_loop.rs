@@ -26,7 +26,6 @@
 use std::sync::Arc;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
-use rayon::prelude::*;
 
 pub use crate::blocks::{
     Adaptive, Command, Controller, Gain, InnerLoop, JointPd, Measurement, NonAdaptive, ObserverInit, OutputKind, Signal, StateSpace,
@@ -919,8 +918,10 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     Ok(out)
 }
 
-/// Runs many configurations in parallel (rayon), results in input order. Each
+/// Runs many configurations in parallel on the rayon pool, started in input order
+/// ([`crate::batch::run_in_order`]: put the costly ones first) and returned in it. Each
 /// entry is the run's own `Result`, so one bad configuration does not lose the batch.
 pub fn simulate_many(cfgs: &[ClosedLoopConfig]) -> Vec<Result<ClosedLoopResult>> {
-    cfgs.par_iter().with_max_len(1).map(crate::interrupt::inherit(simulate_closed_loop)).collect()
+    let order: Vec<usize> = (0..cfgs.len()).collect();
+    crate::batch::run_in_order(&order, |i| simulate_closed_loop(&cfgs[i]))
 }

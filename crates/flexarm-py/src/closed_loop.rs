@@ -8,11 +8,10 @@ use std::time::Instant;
 use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
 use flexarm_core::run_metrics::RunMetric;
 use flexarm_core::schema::Scenario;
-use flexarm_core::interrupt;
+use flexarm_core::batch;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 
 use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
@@ -136,8 +135,8 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
 
 /// One scenario of a batch after its pool thread: why it could not be built, or the
 /// plant's coordinate names and the controller's name, the run (or why it failed), its
-/// integration time [s] and metric values. The configuration and the parsed scenario
-/// are dropped on the pool, not while the GIL is held.
+/// integration time [s] and metric values. The configuration is dropped on the pool
+/// and the parsed scenarios after the batch, neither while the GIL is held.
 enum BatchRun {
     Invalid(FlexError),
     Ran(Box<(Vec<String>, String, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
@@ -145,13 +144,13 @@ enum BatchRun {
 
 /// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
 /// (NaN unless the run ended "ok").
-fn build_and_run(s: Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
+fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
     match s.build() {
         Err(e) => BatchRun::Invalid(e),
         Ok(mut cfg) => {
             cfg.record = rec.clone();
             let (r, wall) = timed_run(&cfg);
-            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(&s, r)).collect()).unwrap_or_default();
+            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
             BatchRun::Ran(Box::new((cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string(), r)), wall, values)
         }
     }
@@ -160,7 +159,8 @@ fn build_and_run(s: Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores, at
 /// most 1024). The dicts are read with the GIL held; building each run (models,
 /// bases, controller), integrating it and computing its `metrics` (names of
-/// `flexarm_core::run_metrics`) happen on the pool with the GIL released. Returns one
+/// `flexarm_core::run_metrics`) happen on the pool with the GIL released, started in
+/// input order (`flexarm_core::batch::run_in_order`: put the costly ones first). Returns one
 /// outcome per scenario, in input order: the result dict of `simulate_scenario` (with
 /// `metrics`, a dict name → value, when metrics are asked for), or for a scenario that
 /// could not run an error entry (`status` "invalid" or "error", `error_type`,
@@ -205,7 +205,8 @@ fn simulate_scenarios<'py>(
     }
     let (runs, raised) = guard::run(py, || {
         guard::with_threads(threads, || {
-            valid.into_par_iter().map(interrupt::inherit(|s: Scenario| build_and_run(s, &rec, &wanted))).collect::<Vec<_>>()
+            let order: Vec<usize> = (0..valid.len()).collect();
+            batch::run_in_order(&order, |i| build_and_run(&valid[i], &rec, &wanted))
         })
     });
     let mut runs = runs.py_err()?.into_iter();
