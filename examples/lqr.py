@@ -15,7 +15,7 @@ its vibration grows from about 2.3 s (heavier LQR weights lose it sooner). A des
 on a richer model, or filtering of the fed-back rates, is the remedy the example leaves
 to the reader.
 
-    python examples/lqr.py [out.png]
+    python examples/lqr.py [out.png]      (python-control: pip install ".[control]")
 """
 
 import sys

@@ -6,7 +6,7 @@ keeps its 20 / 2 gains and the added rate feedback damps the link vibration that
 PD (and the structure, which has no damping) leaves ringing. The PD commands torques
 without friction compensation, so Radau resolves the Coulomb friction's ε ramp.
 
-    python examples/pd_vibration.py [out.png]
+    python examples/pd_vibration.py [out.png]      (python-control: pip install ".[control]")
 """
 
 import sys
