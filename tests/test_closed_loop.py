@@ -194,6 +194,31 @@ def test_simulate_many_is_ordered_and_bit_identical():
     assert flexarm.simulate_many([]) == []
 
 
+def test_derived_outputs_are_computed_on_first_access():
+    """Tip, energy and adapted frequencies come from the recorded states when read
+    (issue 11): the same values as the run's plant gives sample by sample, kept once
+    computed, and computed before pickling (a Dask worker's result)."""
+    import pickle
+
+    s = _exact(sc.adaptive_case1()).replace(t_end=0.3)
+    r = flexarm.simulate(s)
+    assert isinstance(r.__dict__["_energy"], flexarm.closed_loop._Deferred)
+    model = flexarm.ArmModel(flexarm.ArmParams(**{k: v for k, v in s.to_dict()["plant"].items()
+                                                  if k in flexarm.ArmParams().to_dict()}), "paper")
+    for i in (0, 150, 300):
+        assert r.energy[i] == model.energy(r.q[i], r.qd[i])
+        np.testing.assert_array_equal(r.tip[i], model.tip_position(r.q[i]))
+    assert r.energy is r.energy and r.adapted_frequency.shape == (len(r.t), 4)
+    np.testing.assert_allclose(r.adapted_frequency[0], [1.0, 10.0, 1.0, 10.0], rtol=1e-9)  # Φ(σ0 = 1) at the start
+    back = pickle.loads(pickle.dumps(flexarm.simulate(s)))
+    assert not isinstance(back.__dict__["_tip"], flexarm.closed_loop._Deferred) and back == r
+    derived = flexarm._core.simulate_scenario(s.to_dict())["derived"]
+    with pytest.raises(flexarm.ShapeError, match="payload"):
+        derived.energy(r.q, r.qd, r.payload[:-1])
+    with pytest.raises(flexarm.ShapeError, match="q"):
+        derived.tip(r.q.T)
+
+
 def test_save_load_round_trip_and_dataframe(tmp_path):
     r = flexarm.simulate(sc.adaptive_case1().replace(t_end=0.5))
     path = tmp_path / "run.npz"

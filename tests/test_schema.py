@@ -63,6 +63,9 @@ def test_partial_dict_is_the_same_scenario_in_python_and_in_the_binding():
                "disturbance": {"kind": "exosystem"}, "t_end": 0.3}
     via_python = flexarm.simulate(sc.Scenario.from_dict(partial))
     direct = _core.simulate_scenario(partial)
+    d = direct.pop("derived")  # the outputs computed from the record when asked
+    direct |= {"tip": d.tip(direct["q"]), "energy": d.energy(direct["q"], direct["qd"], direct["payload"]),
+               "adapted_frequency": d.adapted_frequency(direct["controller_state"])}
     for key in flexarm.closed_loop.ARRAYS:
         np.testing.assert_array_equal(getattr(via_python, key), direct[key], err_msg=key)
     assert via_python.stats == direct["stats"]

@@ -240,3 +240,9 @@ def metric_settling_time(t: ArrayLike, y: ArrayLike, target: ArrayLike, start: A
 def metric_steady_state_error(t: ArrayLike, y: ArrayLike, target: ArrayLike, window: float) -> list[float]: ...
 
 def scenario_defaults() -> dict[str, Any]: ...  # the complete default scenario as a nested dict
+
+
+class DerivedOutputs:  # a run's plant and controller, in its result dict as "derived" (not constructible)
+    def adapted_frequency(self, controller_state: ArrayLike) -> Optional[np.ndarray]: ...  # (M, 4), None without internal model
+    def energy(self, q: ArrayLike, qd: ArrayLike, payload: ArrayLike) -> np.ndarray: ...  # (M,)
+    def tip(self, q: ArrayLike) -> np.ndarray: ...  # (M, 2)

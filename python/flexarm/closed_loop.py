@@ -46,11 +46,43 @@ ARRAYS = {
 }
 
 
+class _Deferred:
+    """A derived array not computed yet: ``fn(*args)`` on first access."""
+
+    __slots__ = ("fn", "args")
+
+    def __init__(self, fn, *args):
+        self.fn, self.args = fn, args
+
+
+class _Derived:
+    """A field of :class:`Result` derived from the recorded states (tip, energy,
+    adapted frequencies): the core computes it on first access, not while the run
+    integrates, and keeps it (issue 11: a run pays only for what is read). A field
+    without a default for the dataclass (class access raises AttributeError)."""
+
+    def __set_name__(self, owner, name):
+        self.name, self.slot = name, "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError(self.name)
+        v = obj.__dict__[self.slot]
+        if isinstance(v, _Deferred):
+            v = obj.__dict__[self.slot] = v.fn(*v.args)
+        return v
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.slot] = value
+
+
 @dataclass
 class Result:
     """One closed-loop run on its output grid (M rows; M < the grid if it ended early).
 
-    Every entry of :data:`ARRAYS` is an attribute; ``status`` is one of
+    Every entry of :data:`ARRAYS` is an attribute (``tip``, ``energy`` and
+    ``adapted_frequency`` of a run are computed from its recorded states on first
+    access, not while it integrates; pickling computes them); ``status`` is one of
     :data:`STATUSES` (``t_fail`` the time it stopped; ``message`` the error text of
     "rhs_failed" and "controller_error"); ``stats`` the integrator counters;
     ``validity`` the small-deflection monitor of SPEC 1.7; ``signals`` the extra
@@ -66,8 +98,8 @@ class Result:
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
-    tip: np.ndarray
-    energy: np.ndarray
+    tip: np.ndarray = _Derived()
+    energy: np.ndarray = _Derived()
     theta_ref: np.ndarray
     tau: np.ndarray
     tau_net: np.ndarray
@@ -76,7 +108,7 @@ class Result:
     payload: np.ndarray
     theta_ddot: np.ndarray
     controller_state: np.ndarray
-    adapted_frequency: Optional[np.ndarray]
+    adapted_frequency: Optional[np.ndarray] = _Derived()
     status: str
     t_fail: Optional[float]
     stats: dict
@@ -110,6 +142,10 @@ class Result:
         return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self) if f.name != "wall_time")
 
     __hash__ = None  # mutable, compared by value
+
+    def __getstate__(self) -> dict:
+        """Pickled (e.g. from a Dask worker) with the derived arrays computed."""
+        return {k: getattr(self, k[1:]) if isinstance(v, _Deferred) else v for k, v in self.__dict__.items()}
 
     @property
     def ok(self) -> bool:
@@ -249,6 +285,11 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
     # summary without arrays (simulate_scenarios(..., arrays=False)) has them all None.
     m = len(d["t"]) if "t" in d else 0
     arrays = {k: (None if d.get(k) is not None and m and len(d[k]) == 0 else d.get(k)) for k in ARRAYS}
+    derived = d.get("derived")
+    if derived is not None:
+        arrays["tip"] = _Deferred(derived.tip, d["q"])
+        arrays["energy"] = _Deferred(derived.energy, d["q"], d["qd"], d["payload"])
+        arrays["adapted_frequency"] = _Deferred(derived.adapted_frequency, d["controller_state"])
     return Result(
         scenario=scenario,
         **arrays,

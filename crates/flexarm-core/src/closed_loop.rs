@@ -32,6 +32,7 @@ pub use crate::blocks::{
     SimAdaptive, TorqueAffine, ZeroTorque,
 };
 use crate::control::{exosystem, PiecewiseConstant, Reference, StabilityCheck};
+use crate::derived;
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
@@ -313,6 +314,10 @@ pub struct Record {
     /// tuning and sweeps (those arrays stay empty; the validity monitor is not run and
     /// `within_envelope` is false).
     pub full: bool,
+    /// With `full`: compute the outputs derived from the recorded states (tip, energy,
+    /// adapted frequencies) when the run ends (default). `false` leaves those arrays
+    /// empty for [`crate::derived::DerivedOutputs`] to compute when asked.
+    pub derived: bool,
     /// Extra named signals ([`Signal`] names of the controller model, groups allowed),
     /// recorded as columns of [`ClosedLoopResult::signals`].
     pub signals: Vec<String>,
@@ -320,14 +325,14 @@ pub struct Record {
 
 impl Default for Record {
     fn default() -> Self {
-        Record { full: true, signals: vec![] }
+        Record { full: true, derived: true, signals: vec![] }
     }
 }
 
 impl Record {
     /// The light set (t, q, q̇, θ_r, τ): what the tuning cost reads.
     pub fn light() -> Self {
-        Record { full: false, signals: vec![] }
+        Record { full: false, derived: false, signals: vec![] }
     }
 }
 
@@ -835,8 +840,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     let cap = t_out.len();
     let full = cfg.record.full;
     let mut rec = Recorder::new(plant, cfg.envelope, cap)?;
-    let mut energy_data = plant.data();
-    let has_im = full && cfg.controller.adapted_frequencies(&x0[2 * n..2 * n + nc]).is_some();
+    let mut rec_data = plant.data();
     let fcap = if full { cap } else { 0 };
     let ns = record_signals.len();
     let mut out = ClosedLoopResult {
@@ -857,7 +861,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         theta_ddot: Vec::with_capacity(2 * fcap),
         controller_state: Vec::with_capacity(nc * fcap),
         controller_state_names: cfg.controller.state_names(),
-        adapted_frequency: Vec::with_capacity(if has_im { 4 * cap } else { 0 }),
+        adapted_frequency: vec![],
         stability: cfg.controller.linear_stability(cfg.exosystem.as_ref().map_or(&[][..], |e| e.sigma.values())),
         signals: Vec::with_capacity(ns * cap),
         signal_names: record_signals.iter().map(|s| s.name(&cfg.controller_model)).collect(),
@@ -885,21 +889,15 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
             out.qd.extend_from_slice(&x[n..2 * n]);
             return;
         }
-        let payload = *s.plant_data.payload_mass_mut();
-        *energy_data.payload_mass_mut() = payload;
-        rec.push(plant, &mut energy_data, t, &x[..n], &x[n..2 * n]);
+        rec.push_state(plant, &mut rec_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
         let (pp, qd) = (plant.params(), &x[n..n + 2]);
         out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));
-        out.payload.push(payload);
-        let xc = &x[2 * n..2 * n + nc];
-        out.controller_state.extend_from_slice(xc);
-        if let Some(f) = cfg.controller.adapted_frequencies(xc) {
-            out.adapted_frequency.extend_from_slice(&[f[0][0], f[0][1], f[1][0], f[1][1]]);
-        }
+        out.payload.push(*s.plant_data.payload_mass_mut());
+        out.controller_state.extend_from_slice(&x[2 * n..2 * n + nc]);
     })?;
     if matches!(status, Status::RhsFailed { .. } | Status::ControllerError { .. }) {
         out.message = sys.message.take();
@@ -909,9 +907,12 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         out.t = tr.t;
         out.q = tr.q;
         out.qd = tr.qd;
-        out.tip = tr.tip;
-        out.energy = tr.energy;
         out.validity = tr.validity;
+        if cfg.record.derived {
+            out.tip = derived::tips(plant, &out.q);
+            out.energy = derived::energies(plant, &out.q, &out.qd, &out.payload);
+            out.adapted_frequency = derived::adapted_frequencies(&*cfg.controller, &out.controller_state).unwrap_or_default();
+        }
     }
     out.status = status;
     out.stats = stats;

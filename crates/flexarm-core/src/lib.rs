@@ -25,6 +25,7 @@ pub mod basis;
 pub mod batch;
 pub mod blocks;
 pub mod closed_loop;
+pub mod derived;
 pub mod bbbc;
 pub mod control;
 pub mod schema;

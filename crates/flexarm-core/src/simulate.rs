@@ -349,15 +349,22 @@ impl Recorder {
         })
     }
 
-    /// Records one sample (q, q̇ at time t) computed with the plant workspace `data`.
+    /// Records one sample (q, q̇ at time t) with its tip and energy, computed with the
+    /// plant workspace `data`.
     pub fn push<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
+        let (_, tip) = model.joint_and_tip(data, q);
+        self.traj.tip.extend_from_slice(&tip);
+        self.traj.energy.push(model.energy(data, q, qd));
+        self.push_state(model, data, t, q, qd);
+    }
+
+    /// Records one sample's t, q, q̇ and updates the validity monitor (no tip, no
+    /// energy: [`crate::derived`] computes those from the record).
+    pub fn push_state<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
         let tr = &mut self.traj;
         tr.t.push(t);
         tr.q.extend_from_slice(q);
         tr.qd.extend_from_slice(qd);
-        let (_, tip) = model.joint_and_tip(data, q);
-        tr.tip.extend_from_slice(&tip);
-        tr.energy.push(model.energy(data, q, qd));
         let d = model.deflection(data, q);
         let v = &mut tr.validity;
         for k in 0..2 {

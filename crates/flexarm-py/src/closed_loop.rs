@@ -6,17 +6,19 @@
 use std::time::Instant;
 
 use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
+use flexarm_core::derived::DerivedOutputs;
 use flexarm_core::run_metrics::RunMetric;
 use flexarm_core::schema::Scenario;
 use flexarm_core::batch;
 use flexarm_core::FlexError;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::model::{result_common, rows_to_py, run_summary, vec_to_py};
+use crate::model::{as_array, result_common, rows_to_py, run_summary, shape_str, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
 
 /// Parses and validates a scenario dict into the run's configuration. Missing keys
@@ -25,10 +27,61 @@ pub(crate) fn config_from_dict(s: &Bound<'_, PyAny>) -> PyResult<ClosedLoopConfi
     scenario_from_py(s)?.build().py_err()
 }
 
+/// The plant and controller of a run, which compute the outputs derived from its
+/// record (tip, energy, adapted frequencies; `flexarm_core::derived`) when asked:
+/// `flexarm.Result` does so on first access instead of during the run. Each call
+/// releases the GIL.
+#[pyclass(name = "DerivedOutputs", module = "flexarm._core", frozen)]
+pub struct PyDerivedOutputs {
+    inner: DerivedOutputs,
+}
+
+/// The values of `obj` as a C-contiguous float64 array of shape (M, `cols`), or (M,)
+/// for `cols` None (ShapeError naming `name` otherwise).
+fn rows_arg(obj: &Bound<'_, PyAny>, name: &str, cols: Option<usize>) -> PyResult<Vec<f64>> {
+    let arr = as_array(obj, name)?;
+    let ok = match (cols, arr.shape()) {
+        (Some(c), [_, k]) => *k == c,
+        (None, [_]) => true,
+        _ => false,
+    };
+    if !ok {
+        let want = cols.map_or("(M,)".to_string(), |c| format!("(M, {c})"));
+        return Err(to_py(FlexError::shape(name, shape_str(arr.shape()), want)));
+    }
+    Ok(arr.readonly().as_slice()?.to_vec())
+}
+
+#[pymethods]
+impl PyDerivedOutputs {
+    /// Tip positions (M, 2) [m] of the rows of `q` (M, n).
+    fn tip<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = rows_arg(q, "q", Some(self.inner.ndof()))?;
+        rows_to_py(py, py.detach(|| self.inner.tip(&q)).py_err()?, 2)
+    }
+
+    /// Energy T + V (M,) [J] of the rows of `q`, `qd` (M, n) with the payload masses
+    /// `payload` (M,) [kg].
+    fn energy<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, payload: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.inner.ndof();
+        let (q, qd, payload) = (rows_arg(q, "q", Some(n))?, rows_arg(qd, "qd", Some(n))?, rows_arg(payload, "payload", None)?);
+        Ok(vec_to_py(py, py.detach(|| self.inner.energy(&q, &qd, &payload)).py_err()?))
+    }
+
+    /// Adapted frequencies (M, 4) [rad/s] of the rows of `controller_state` (M, n_c),
+    /// or None for a controller without an internal model.
+    fn adapted_frequency<'py>(&self, py: Python<'py>, controller_state: &Bound<'py, PyAny>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let xc = rows_arg(controller_state, "controller_state", Some(self.inner.n_controller()))?;
+        py.detach(|| self.inner.adapted_frequency(&xc)).py_err()?.map(|f| rows_to_py(py, f, 4)).transpose()
+    }
+}
+
 /// The result of one run as a dict: its summary (status, stats, validity, names,
 /// controller, stability, wall_time, ...) and, with `arrays`, its numpy arrays and
 /// signals (without, a sweep that keeps only metrics converts no trajectory).
-/// `names` are the plant's coordinate names, `controller` the controller's name.
+/// `names` are the plant's coordinate names, `controller` the controller's name;
+/// `derived` (a full record that left them out) computes tip, energy and adapted
+/// frequencies when asked: the entry "derived" instead of those three.
 fn result_to_dict<'py>(
     py: Python<'py>,
     names: &[String],
@@ -36,6 +89,7 @@ fn result_to_dict<'py>(
     r: ClosedLoopResult,
     wall_time: f64,
     arrays: bool,
+    derived: Option<DerivedOutputs>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = if arrays {
         let out = result_common(py, names, r.plant, r.t, r.q, r.qd, r.tip, r.energy, r.status, r.stats, r.validity)?;
@@ -64,6 +118,12 @@ fn result_to_dict<'py>(
             signals.set_item(name, vec_to_py(py, r.signals.iter().skip(j).step_by(k).copied().collect()))?;
         }
         out.set_item("signals", signals)?;
+        if let Some(inner) = derived {
+            for key in ["tip", "energy", "adapted_frequency"] {
+                out.del_item(key)?;
+            }
+            out.set_item("derived", Bound::new(py, PyDerivedOutputs { inner })?)?;
+        }
         out
     } else {
         run_summary(py, names, r.plant, r.status, r.stats, r.validity)?
@@ -85,6 +145,13 @@ fn result_to_dict<'py>(
     out.set_item("ndof", r.ndof)?;
     out.set_item("wall_time", wall_time)?;
     Ok(out)
+}
+
+/// Whether the outputs derived from a full record are left to [`PyDerivedOutputs`]:
+/// for a result whose arrays go to Python (`arrays`); `record.derived` is cleared then.
+fn deferred(record: &mut Record, arrays: bool) -> bool {
+    record.derived &= !(record.full && arrays);
+    record.full && arrays
 }
 
 /// Runs `cfg`, timing the integration [s].
@@ -110,14 +177,15 @@ fn simulate_scenario<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
     cfg.record = record_from(record.as_ref())?;
+    let derived = deferred(&mut cfg.record, true).then(|| DerivedOutputs::new(&cfg));
     let ((r, wall), raised) = guard::run(py, || timed_run(&cfg));
     if let Some(e) = py_ctrl.and_then(|c| c.take_fatal()) {
         return Err(to_py(e));
     }
     match (r, raised) {
-        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r, wall, true)?)),
+        (Ok(r), Some(e)) => Err(guard::attach_partial(py, e, result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r, wall, true, derived)?)),
         (_, Some(e)) => Err(e),
-        (r, None) => result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r.py_err()?, wall, true),
+        (r, None) => result_to_dict(py, cfg.plant.coordinate_names(), cfg.controller.name(), r.py_err()?, wall, true, derived),
     }
 }
 
@@ -133,25 +201,39 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
     Ok(d)
 }
 
-/// One scenario of a batch after its pool thread: why it could not be built, or the
-/// plant's coordinate names and the controller's name, the run (or why it failed), its
-/// integration time [s] and metric values. The configuration is dropped on the pool
-/// and the parsed scenarios after the batch, neither while the GIL is held.
+/// One scenario of a batch after its pool thread: why it could not be built, or its
+/// run. The configuration is dropped on the pool and the parsed scenarios after the
+/// batch, neither while the GIL is held.
 enum BatchRun {
     Invalid(FlexError),
-    Ran(Box<(Vec<String>, String, Result<ClosedLoopResult, FlexError>)>, f64, Vec<f64>),
+    Ran(Box<Ran>),
+}
+
+/// A built scenario's run: the plant's coordinate names, the controller's name, the
+/// result (or why it failed), the outputs left to compute when asked, its integration
+/// time [s] and metric values.
+struct Ran {
+    names: Vec<String>,
+    controller: String,
+    result: Result<ClosedLoopResult, FlexError>,
+    derived: Option<DerivedOutputs>,
+    wall: f64,
+    metrics: Vec<f64>,
 }
 
 /// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
-/// (NaN unless the run ended "ok").
-fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric]) -> BatchRun {
+/// (NaN unless the run ended "ok"; with metrics, the derived outputs are computed in
+/// the run, where they may read them).
+fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool) -> BatchRun {
     match s.build() {
         Err(e) => BatchRun::Invalid(e),
         Ok(mut cfg) => {
             cfg.record = rec.clone();
-            let (r, wall) = timed_run(&cfg);
-            let values = r.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
-            BatchRun::Ran(Box::new((cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string(), r)), wall, values)
+            let derived = deferred(&mut cfg.record, arrays && metrics.is_empty()).then(|| DerivedOutputs::new(&cfg));
+            let (result, wall) = timed_run(&cfg);
+            let metrics = result.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
+            let (names, controller) = (cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string());
+            BatchRun::Ran(Box::new(Ran { names, controller, result, derived, wall, metrics }))
         }
     }
 }
@@ -206,7 +288,7 @@ fn simulate_scenarios<'py>(
     let (runs, raised) = guard::run(py, || {
         guard::with_threads(threads, || {
             let order: Vec<usize> = (0..valid.len()).collect();
-            batch::run_in_order(&order, |i| build_and_run(&valid[i], &rec, &wanted))
+            batch::run_in_order(&order, |i| build_and_run(&valid[i], &rec, &wanted, arrays))
         })
     });
     let mut runs = runs.py_err()?.into_iter();
@@ -215,13 +297,13 @@ fn simulate_scenarios<'py>(
         let entry = match p.map_or_else(|| Ok(runs.next().expect("one run per parsed scenario")), Err) {
             Err(e) => error_entry(py, i, "invalid", e)?,
             Ok(BatchRun::Invalid(e)) => error_entry(py, i, "invalid", to_py(e))?,
-            Ok(BatchRun::Ran(run, wall, values)) => match *run {
-                (_, _, Err(e)) => error_entry(py, i, "error", to_py(e))?,
-                (names, controller, Ok(r)) => {
-                    let d = result_to_dict(py, &names, &controller, r, wall, arrays)?;
+            Ok(BatchRun::Ran(run)) => match *run {
+                Ran { result: Err(e), .. } => error_entry(py, i, "error", to_py(e))?,
+                Ran { names, controller, result: Ok(r), derived, wall, metrics } => {
+                    let d = result_to_dict(py, &names, &controller, r, wall, arrays, derived)?;
                     if !metric_names.is_empty() {
                         let m = PyDict::new(py);
-                        for (name, v) in metric_names.iter().zip(values) {
+                        for (name, v) in metric_names.iter().zip(metrics) {
                             m.set_item(name, v)?;
                         }
                         d.set_item("metrics", m)?;
@@ -246,6 +328,7 @@ fn run_metrics() -> Vec<(&'static str, &'static str)> {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDerivedOutputs>()?;
     m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_scenarios, m)?)?;

@@ -234,7 +234,7 @@ pub(crate) fn record_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Record> {
         Err(_) => obj.extract().map_err(|_| PyTypeError::new_err("`record` must be \"full\", \"light\" or a list of signal names"))?,
     };
     let full = !names.iter().any(|n| n == "light");
-    Ok(Record { full, signals: names.into_iter().filter(|n| n != "light" && n != "full").collect() })
+    Ok(Record { full, derived: full, signals: names.into_iter().filter(|n| n != "light" && n != "full").collect() })
 }
 
 /// The declared gains of a scenario's controller: a list of dicts `name`, `value`,
