@@ -910,14 +910,21 @@ impl ArmModel {
         for k in 0..2 {
             let t = &self.bases[k].t;
             let eta = &q[self.off[k]..self.off[k] + self.r[k]];
-            for row in 0..t.nrows() {
-                let val: f64 = (0..self.r[k]).map(|c| t[(row, c)] * eta[c]).sum::<f64>().abs();
-                if row % 2 == 0 {
-                    out.max_deflection_ratio[k] = out.max_deflection_ratio[k].max(val / self.params.link_lengths[k]);
-                } else {
-                    out.max_slope[k] = out.max_slope[k].max(val);
+            // T is column-major: row i of T η is Σ_c T[c·rows + i] η_c; the (w, w') pairs
+            // of the nodes are rows (2j, 2j + 1).
+            let (rows, ts) = (t.nrows(), t.as_slice());
+            let (mut w, mut slope) = (0.0f64, 0.0f64);
+            for j in 0..rows / 2 {
+                let (mut a, mut b) = (0.0, 0.0);
+                for (c, e) in eta.iter().enumerate() {
+                    a += ts[c * rows + 2 * j] * e;
+                    b += ts[c * rows + 2 * j + 1] * e;
                 }
+                w = w.max(a.abs());
+                slope = slope.max(b.abs());
             }
+            out.max_deflection_ratio[k] = w / self.params.link_lengths[k];
+            out.max_slope[k] = slope;
         }
         out
     }
