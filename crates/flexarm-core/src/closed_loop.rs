@@ -36,7 +36,7 @@ use crate::derived;
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
-use crate::model::{ArmData, ArmModel, PayloadRows};
+use crate::model::{ArmData, ArmModel, PayloadSolve};
 use crate::params::{joint_friction, ArmParams};
 use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
 
@@ -107,15 +107,12 @@ impl Plant {
 /// The controller model evaluated by the inner loop at the current state
 /// ([`InnerLoop::links`], [`InnerLoop::accel_and_input_gain`]).
 pub struct Links<'a> {
-    /// M̂ and ĥ (before factorisation) and the payload mass they include.
-    pub mass: &'a DMatrix<f64>,
-    pub bias: &'a nalgebra::DVector<f64>,
-    pub payload: f64,
-    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B.
-    pub accel: &'a nalgebra::DVector<f64>,
-    pub input_gain: &'a DMatrix<f64>,
-    /// The payload point's rows at this state (for the payload difference).
-    pub payload_rows: &'a PayloadRows,
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇), D̂ = M̂⁻¹B, the factor of M̂, the payload point's
+    /// rows and the payload mass m̂ they include.
+    pub solve: PayloadSolve<'a>,
+    /// M̂ and ĥ before factorisation, kept only when the model's solve keeps no factor
+    /// (a bordered model, [`ArmModel::mass_factor`]).
+    pub dynamics: Option<(&'a DMatrix<f64>, &'a nalgebra::DVector<f64>)>,
 }
 
 /// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
@@ -142,13 +139,13 @@ pub trait LoopPlant: PlantModel {
 /// The controller model's links at this state when the inner loop just evaluated
 /// them (`model_fresh`) and the plant shares them.
 fn shared_links(inner: &InnerLoop, model_fresh: bool) -> Option<Links<'_>> {
-    match (model_fresh, inner.links()) {
-        (true, Some((mass, bias, payload))) => {
-            let (accel, input_gain) = inner.accel_and_input_gain();
-            Some(Links { mass, bias, payload, accel, input_gain, payload_rows: inner.payload_rows() })
-        }
-        _ => None,
+    if !(model_fresh && inner.keeps_links()) {
+        return None;
     }
+    let (accel, input_gain) = inner.accel_and_input_gain();
+    let (factor, payload) = inner.mass_factor();
+    let solve = PayloadSolve { payload, accel, input_gain, factor, rows: inner.payload_rows() };
+    Some(Links { solve, dynamics: inner.dynamics() })
 }
 
 /// dst = P src (P dense).
@@ -204,7 +201,7 @@ impl LoopPlant for ArmModel {
     }
     fn accel_and_input_gain(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau0: [f64; 2], links: Option<Links<'_>>, gain: bool) -> Result<()> {
         match links {
-            Some(l) if l.payload == d.payload_mass => {
+            Some(Links { solve: l, .. }) if l.payload == d.payload_mass => {
                 // The controller's model is the plant's (payload included) up to
                 // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
                 let p = self.params();
@@ -215,13 +212,15 @@ impl LoopPlant for ArmModel {
                 }
                 Ok(())
             }
-            Some(l) => {
-                // M and h from the controller's (same coordinates): copy, then add the
-                // payload difference ([`ArmModel::add_payload_mass`]).
-                d.mass.as_mut_slice().copy_from_slice(l.mass.as_slice());
-                d.bias.as_mut_slice().copy_from_slice(l.bias.as_slice());
-                d.payload_rows.copy_from(l.payload_rows);
-                let dm = d.payload_mass - l.payload;
+            // The payload difference by the Woodbury identity: no factorisation.
+            Some(Links { solve, dynamics: None }) => self.accel_after_payload_change(d, &solve, qd, tau0, gain),
+            Some(Links { solve, dynamics: Some((mass, bias)) }) => {
+                // A bordered model (no factor kept): M and h from the controller's (same
+                // coordinates), then the payload difference ([`ArmModel::add_payload_mass`]).
+                d.mass.as_mut_slice().copy_from_slice(mass.as_slice());
+                d.bias.as_mut_slice().copy_from_slice(bias.as_slice());
+                d.payload_rows.copy_from(solve.rows);
+                let dm = d.payload_mass - solve.payload;
                 self.add_payload_mass(d, dm);
                 if gain {
                     self.accel_and_input_gain_from_dynamics(d, q, qd, tau0, true)

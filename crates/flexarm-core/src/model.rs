@@ -149,6 +149,8 @@ pub struct ArmData {
     pub rhs: DVector<f64>,
     /// Input gain M⁻¹B, n × 2 (filled by [`ArmModel::accel_and_input_gain_into`]).
     pub input_gain: DMatrix<f64>,
+    /// W = M̂⁻¹[J_xᵀ J_yᵀ], n × 2, of [`ArmModel::accel_after_payload_change`].
+    payload_gain: Vec<f64>,
     /// Current payload mass m_P [kg] (the payload schedule changes it between segments).
     pub payload_mass: f64,
     /// Workspace of the bordered mass solve (models with a [`MassBorder`]).
@@ -442,6 +444,7 @@ impl ArmModel {
             bias: DVector::zeros(n),
             rhs: DVector::zeros(n),
             input_gain: DMatrix::zeros(n, 2),
+            payload_gain: vec![0.0; 2 * n],
             payload_mass: self.params.payload_mass,
             border: self.border.as_ref().map(MassBorder::data),
             payload_rows: PayloadRows { jx: vec![0.0; n], jy: vec![0.0; n], a: [0.0; 2] },
@@ -832,6 +835,52 @@ impl ArmModel {
         self.solve_mass(d, false)
     }
 
+    /// The Cholesky factor of M that the last successful solve left in `d.mass` (L below
+    /// the diagonal, 1/L_kk on it); None for a model with a [`MassBorder`], whose solve
+    /// keeps no such factor.
+    pub fn mass_factor<'d>(&self, d: &'d ArmData) -> Option<&'d DMatrix<f64>> {
+        self.border.is_none().then_some(&d.mass)
+    }
+
+    /// q̈ = M⁻¹F(τ) into `d.rhs` and, with `gain`, M⁻¹B into `d.input_gain` at the
+    /// payload `d.payload_mass`, from this model's solve at the same state and the
+    /// payload m̂ of `from` (its â = M̂⁻¹(−ĥ − Kq − Cq̇), D̂ = M̂⁻¹B, the factor of M̂
+    /// and the payload point's rows), without a factorisation. M and h are affine in
+    /// m_P (SPEC 1.4): M = M̂ + Δm UUᵀ, h = ĥ + Δm U a with U = [J_xᵀ J_yᵀ], so by the
+    /// Woodbury identity, with W = M̂⁻¹U and S = I + Δm UᵀW,
+    ///
+    ///   M⁻¹ = M̂⁻¹ − Δm W S⁻¹ Wᵀ,   M̂⁻¹F(τ) = â + D̂(τ − f(θ̇)) − Δm W a:
+    ///
+    /// two triangular solves for W and a 2 × 2 system. Errors when det S ≤ 0 (M is
+    /// then not positive definite). Allocation-free.
+    pub fn accel_after_payload_change(&self, d: &mut ArmData, from: &PayloadSolve<'_>, qd: &[f64], tau: [f64; 2], gain: bool) -> Result<()> {
+        let n = self.ndof();
+        let dm = d.payload_mass - from.payload;
+        let tau = [tau[0] - joint_friction(&self.params, qd[0]), tau[1] - joint_friction(&self.params, qd[1])];
+        let ArmData { rhs, input_gain, payload_gain: w, .. } = d;
+        let rows = from.rows;
+        let ok = small_n!(
+            n,
+            payload_update,
+            from.factor.as_slice(),
+            &rows.jx,
+            &rows.jy,
+            rows.a,
+            from.accel.as_slice(),
+            from.input_gain.as_slice(),
+            tau,
+            dm,
+            w,
+            rhs.as_mut_slice(),
+            gain.then_some(input_gain.as_mut_slice())
+        );
+        if ok {
+            Ok(())
+        } else {
+            Err(not_positive_definite())
+        }
+    }
+
     /// d.rhs ← M⁻¹ d.rhs and, with `gain`, d.input_gain ← M⁻¹ d.input_gain, for M in
     /// `d.mass` (both triangles; destroyed by the dense path): bordered when the model
     /// has a [`MassBorder`], else [`solve_spd`].
@@ -1070,6 +1119,79 @@ pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut 
     } else {
         a.fill(0.0);
         Err(not_positive_definite())
+    }
+}
+
+/// This model's solve at one payload, as [`ArmModel::accel_after_payload_change`]
+/// reads it.
+pub struct PayloadSolve<'a> {
+    /// m̂ [kg], the payload of the solve.
+    pub payload: f64,
+    /// â and D̂ (n, n × 2).
+    pub accel: &'a DVector<f64>,
+    pub input_gain: &'a DMatrix<f64>,
+    /// The Cholesky factor of M̂ ([`ArmModel::mass_factor`]).
+    pub factor: &'a DMatrix<f64>,
+    /// The payload point's rows at the state.
+    pub rows: &'a PayloadRows,
+}
+
+/// The kernel of [`ArmModel::accel_after_payload_change`] (inlined into each
+/// size-specialised arm): W into `w` (n × 2), then q̈ into `rhs` and M⁻¹B into
+/// `gain_out`. False when det S ≤ 0 or is not finite.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn payload_update(l: &[f64], jx: &[f64], jy: &[f64], a: [f64; 2], accel: &[f64], gain: &[f64], tau: [f64; 2], dm: f64, w: &mut [f64], rhs: &mut [f64], gain_out: Option<&mut [f64]>, n: usize) -> bool {
+    let (jx, jy, accel) = (&jx[..n], &jy[..n], &accel[..n]);
+    let (w0, w1) = w[..2 * n].split_at_mut(n);
+    w0.copy_from_slice(jx);
+    w1.copy_from_slice(jy);
+    chol_solve_indexed(l, w0, n);
+    chol_solve_indexed(l, w1, n);
+    let (w0, w1) = (&*w0, &*w1);
+    let (s00, s01, s10, s11) = (1.0 + dm * dot_n(jx, w0, n), dm * dot_n(jx, w1, n), dm * dot_n(jy, w0, n), 1.0 + dm * dot_n(jy, w1, n));
+    let det = s00 * s11 - s01 * s10;
+    if !(det > 0.0 && det.is_finite()) {
+        return false;
+    }
+    // x ← x − W c, c = Δm S⁻¹ Uᵀx, with Δm S⁻¹ = k [[s11, −s01], [−s10, s00]]
+    let k = dm / det;
+    let s = [k * s11, -k * s01, -k * s10, k * s00];
+    let (g0, g1) = gain[..2 * n].split_at(n);
+    let rhs = &mut rhs[..n];
+    for i in 0..n {
+        rhs[i] = accel[i] + g0[i] * tau[0] + g1[i] * tau[1] - dm * (w0[i] * a[0] + w1[i] * a[1]);
+    }
+    woodbury_update(rhs, jx, jy, w0, w1, s, n);
+    if let Some(out) = gain_out {
+        out[..2 * n].copy_from_slice(&gain[..2 * n]);
+        let (o0, o1) = out[..2 * n].split_at_mut(n);
+        woodbury_update(o0, jx, jy, w0, w1, s, n);
+        woodbury_update(o1, jx, jy, w0, w1, s, n);
+    }
+    true
+}
+
+/// Σ u_i v_i over the first n entries.
+#[inline(always)]
+fn dot_n(u: &[f64], v: &[f64], n: usize) -> f64 {
+    let (u, v) = (&u[..n], &v[..n]);
+    let mut acc = 0.0;
+    for i in 0..n {
+        acc += u[i] * v[i];
+    }
+    acc
+}
+
+/// x ← x − W c with c = s (Uᵀx), s row-major 2 × 2 (the Woodbury correction of
+/// [`payload_update`]).
+#[inline(always)]
+fn woodbury_update(x: &mut [f64], jx: &[f64], jy: &[f64], w0: &[f64], w1: &[f64], s: [f64; 4], n: usize) {
+    let (ux, uy) = (dot_n(jx, x, n), dot_n(jy, x, n));
+    let (c0, c1) = (s[0] * ux + s[1] * uy, s[2] * ux + s[3] * uy);
+    let (x, w0, w1) = (&mut x[..n], &w0[..n], &w1[..n]);
+    for i in 0..n {
+        x[i] -= w0[i] * c0 + w1[i] * c1;
     }
 }
 
@@ -1389,6 +1511,46 @@ mod tests {
         let mut p = ArmParams::default();
         f(&mut p);
         ArmModel::new(p, red.parse().unwrap()).unwrap()
+    }
+
+    /// The Woodbury payload update solves the equations of motion at the new payload:
+    /// the q̈ and M⁻¹B of `accel_after_payload_change` (from a solve at m̂) have
+    /// residuals ‖M x − F‖ ≤ 1e-13 ‖M‖‖x‖ with M, F assembled at m, for heavier and
+    /// lighter payloads, with Coulomb friction, on paper and cb(3,3) (whose M has a
+    /// condition number near 1e6: a fresh solve agrees only to ~1e-11 relative).
+    #[test]
+    fn payload_update_solves_the_equations_at_the_new_payload() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for red in ["paper", "cb(3,3)"] {
+            let m = model(red, |p| p.coulomb_friction = 0.07);
+            for (m_hat, m_new) in [(0.2, 1.2), (1.2, 0.5), (0.2, 0.0)] {
+                for _ in 0..5 {
+                    let (q, qd) = random_state(&m, &mut rng);
+                    let tau = [rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)];
+                    let mut hat = m.data();
+                    hat.payload_mass = m_hat;
+                    m.accel_and_input_gain_into(&mut hat, &q, &qd, [0.0; 2], false).unwrap();
+                    let solve = PayloadSolve { payload: m_hat, accel: &hat.rhs, input_gain: &hat.input_gain, factor: m.mass_factor(&hat).unwrap(), rows: &hat.payload_rows };
+                    let mut upd = m.data();
+                    upd.payload_mass = m_new;
+                    m.accel_after_payload_change(&mut upd, &solve, &qd, tau, true).unwrap();
+                    // M and F(τ) at m_new, assembled directly.
+                    let mut at = m.data();
+                    at.payload_mass = m_new;
+                    m.compute_dynamics(&mut at, &q, &qd);
+                    m.generalized_force_into(&mut at, &q, &qd, tau, true);
+                    let mass = at.mass.clone();
+                    let bound = |x: f64| 1e-13 * mass.amax() * x;
+                    let r = &mass * &upd.rhs - &at.rhs;
+                    assert!(r.amax() <= bound(upd.rhs.amax()), "{red} {m_hat} -> {m_new}: residual {} of q̈", r.amax());
+                    let mut b = DMatrix::zeros(m.ndof(), 2);
+                    b[(0, 0)] = 1.0;
+                    b[(1, 1)] = 1.0;
+                    let rb = &mass * &upd.input_gain - b;
+                    assert!(rb.amax() <= bound(upd.input_gain.amax()), "{red} {m_hat} -> {m_new}: residual {} of M⁻¹B", rb.amax());
+                }
+            }
+        }
     }
 
     /// A random configuration with moderate deflections (physical end deflections ~1 cm).

@@ -26,28 +26,45 @@ pub struct InnerLoop {
     data: ArmData,
     /// Add f̂(θ̇) of the controller model to the torque.
     pub friction_compensation: bool,
-    /// M̂ and ĥ (before factorisation) at the last ν command, kept when the plant
-    /// reuses them ([`InnerLoop::keep_links`]).
-    links: Option<(DMatrix<f64>, DVector<f64>)>,
+    /// Whether the plant reuses the model's evaluation ([`InnerLoop::keep_links`]).
+    keep: bool,
+    /// M̂ and ĥ (before factorisation) at the last ν command, kept for the plant when
+    /// the model's solve keeps no factor of M̂ (a bordered model).
+    dynamics: Option<(DMatrix<f64>, DVector<f64>)>,
 }
 
 impl InnerLoop {
     pub fn new(model: Arc<ArmModel>, friction_compensation: bool) -> Self {
         let data = model.data();
-        InnerLoop { model, data, friction_compensation, links: None }
+        InnerLoop { model, data, friction_compensation, keep: false, dynamics: None }
     }
 
-    /// Keep M̂ and ĥ of every ν command for [`Self::links`] (the plant's links are the
-    /// controller model's up to payload and friction).
+    /// Keep every ν command's model evaluation for the plant, whose links are the
+    /// controller model's up to payload and friction: the factor of M̂ or, for a
+    /// bordered model, copies of M̂ and ĥ ([`Self::dynamics`]).
     pub fn keep_links(&mut self) {
         let n = self.model.ndof();
-        self.links = Some((DMatrix::zeros(n, n), DVector::zeros(n)));
+        self.keep = true;
+        if self.model.mass_factor(&self.data).is_none() {
+            self.dynamics = Some((DMatrix::zeros(n, n), DVector::zeros(n)));
+        }
     }
 
-    /// M̂, ĥ and the payload mass of the last ν command (if kept), the payload term
-    /// included.
-    pub fn links(&self) -> Option<(&DMatrix<f64>, &DVector<f64>, f64)> {
-        self.links.as_ref().map(|(m, h)| (m, h, self.data.payload_mass))
+    pub fn keeps_links(&self) -> bool {
+        self.keep
+    }
+
+    /// M̂ and ĥ of the last ν command, the payload term included (kept for a bordered
+    /// model only).
+    pub fn dynamics(&self) -> Option<(&DMatrix<f64>, &DVector<f64>)> {
+        self.dynamics.as_ref().map(|(m, h)| (m, h))
+    }
+
+    /// The Cholesky factor of M̂ from the last ν command's solve (on a bordered model
+    /// a stale buffer, never read: [`Self::dynamics`] is kept instead) and the payload
+    /// mass m̂ of the model.
+    pub fn mass_factor(&self) -> (&DMatrix<f64>, f64) {
+        (&self.data.mass, self.data.payload_mass)
     }
 
     /// The payload point's rows of the last ν command's model evaluation.
@@ -70,7 +87,7 @@ impl InnerLoop {
             OutputKind::Torque => Ok((TorqueAffine { tau0: y0, a: g }, false)),
             OutputKind::Acceleration => {
                 self.model.compute_dynamics(&mut self.data, qc, qcd);
-                if let Some((m, h)) = &mut self.links {
+                if let Some((m, h)) = &mut self.dynamics {
                     m.as_mut_slice().copy_from_slice(self.data.mass.as_slice());
                     h.as_mut_slice().copy_from_slice(self.data.bias.as_slice());
                 }
