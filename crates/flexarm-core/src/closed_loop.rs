@@ -206,9 +206,11 @@ impl LoopPlant for ArmModel {
                 // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
                 let p = self.params();
                 let tau = [tau0[0] - joint_friction(p, qd[0]), tau0[1] - joint_friction(p, qd[1])];
-                d.input_gain.as_mut_slice().copy_from_slice(l.input_gain.as_slice());
-                for i in 0..q.len() {
-                    d.rhs[i] = l.accel[i] + l.input_gain[(i, 0)] * tau[0] + l.input_gain[(i, 1)] * tau[1];
+                let (g, a, n) = (l.input_gain.as_slice(), l.accel.as_slice(), q.len());
+                d.input_gain.as_mut_slice().copy_from_slice(g);
+                let (g0, g1) = g.split_at(n);
+                for (((r, a), g0), g1) in d.rhs.as_mut_slice().iter_mut().zip(a).zip(g0).zip(g1) {
+                    *r = a + g0 * tau[0] + g1 * tau[1];
                 }
                 Ok(())
             }
@@ -653,8 +655,9 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         let (rhs, gain) = (self.plant_data.rhs(), self.plant_data.input_gain());
         dx[..n].copy_from_slice(qd);
         if self.needs_input_gain(&aff.a) {
-            for i in 0..n {
-                dx[n + i] = rhs[i] + gain[(i, 0)] * push[0] + gain[(i, 1)] * push[1];
+            let (g0, g1) = gain.as_slice().split_at(n);
+            for (((v, r), a), b) in dx[n..2 * n].iter_mut().zip(rhs.as_slice()).zip(g0).zip(g1) {
+                *v = r + a * push[0] + b * push[1];
             }
         } else {
             dx[n..2 * n].copy_from_slice(rhs.as_slice());
