@@ -34,7 +34,11 @@ pub(crate) fn run<R: Send>(py: Python<'_>, work: impl FnOnce() -> R + Send) -> (
     std::thread::scope(|s| {
         let inner = token.clone();
         let handle = s.spawn(move || {
-            let r = inner.scope(work);
+            // The helper attaches to the interpreter once and detaches for the work:
+            // its thread state then persists, so a Python callback of the work (a
+            // controller sampled every millisecond, a cost function) re-takes the GIL
+            // instead of creating and destroying a thread state per call.
+            let r = Python::attach(|py| py.detach(|| inner.scope(work)));
             let _ = done_tx.send(());
             r
         });
