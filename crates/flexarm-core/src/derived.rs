@@ -1,8 +1,9 @@
-//! Outputs derived from a closed-loop record after the run (issue 11): the tip position
+//! Outputs derived from a run's record after the run (issue 11): the tip position
 //! (SPEC 1.3) and the energy T + V (SPEC 1.4) of every sample from its q, q̇ and the
 //! payload in force, and the adapted frequencies (SPEC 3.3) from the controller states.
 //! None of them feeds back into the run, so they need not be computed while it
-//! integrates: a full record computes them when the run ends ([`Record::derived`]), or
+//! integrates: an open-loop run and a full closed-loop record compute them when the
+//! run ends ([`Record::derived`]), or
 //! [`DerivedOutputs`] computes them when asked (the Python results do so on first
 //! access, so a run whose energy is never read does not pay for it). Either way each
 //! sample goes through the same per-sample functions as before, so the values are

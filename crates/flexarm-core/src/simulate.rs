@@ -349,18 +349,9 @@ impl Recorder {
         })
     }
 
-    /// Records one sample (q, q̇ at time t) with its tip and energy, computed with the
-    /// plant workspace `data`.
+    /// Records one sample's t, q, q̇ and updates the validity monitor (the tip and the
+    /// energy come from the record afterwards: [`crate::derived`]).
     pub fn push<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
-        let (_, tip) = model.joint_and_tip(data, q);
-        self.traj.tip.extend_from_slice(&tip);
-        self.traj.energy.push(model.energy(data, q, qd));
-        self.push_state(model, data, t, q, qd);
-    }
-
-    /// Records one sample's t, q, q̇ and updates the validity monitor (no tip, no
-    /// energy: [`crate::derived`] computes those from the record).
-    pub fn push_state<P: PlantModel>(&mut self, model: &P, data: &mut P::Data, t: f64, q: &[f64], qd: &[f64]) {
         let tr = &mut self.traj;
         tr.t.push(t);
         tr.q.extend_from_slice(q);
@@ -570,11 +561,16 @@ pub fn simulate_open_loop<P: PlantModel>(
     };
     let mut sys = OpenLoop::new(model, torques);
     let mut rec = Recorder::new(model, envelope, t.len())?;
-    let mut energy_data = model.data();
+    let mut rec_data = model.data();
     let (status, stats) = integrate(&mut sys, t[0], &x0, t, &events, opts, |_, ti, x| {
-        rec.push(model, &mut energy_data, ti, &x[..n], &x[n..]);
+        rec.push(model, &mut rec_data, ti, &x[..n], &x[n..]);
     })?;
-    Ok(rec.finish(status, stats))
+    let mut tr = rec.finish(status, stats);
+    // The payload of an open-loop run is the model's nominal one throughout.
+    tr.tip = crate::derived::tips(model, &tr.q);
+    let payload = vec![*rec_data.payload_mass_mut(); tr.t.len()];
+    tr.energy = crate::derived::energies(model, &tr.q, &tr.qd, &payload);
+    Ok(tr)
 }
 
 #[cfg(test)]
