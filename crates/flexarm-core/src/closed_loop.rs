@@ -36,7 +36,8 @@ use crate::derived;
 use crate::error::{FlexError, Result};
 use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Status};
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
-use crate::model::{ArmData, ArmModel, PayloadSolve};
+use crate::blocks::inner_loop::{Kept, Links};
+use crate::model::{ArmData, ArmModel};
 use crate::params::{joint_friction, ArmParams};
 use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
 
@@ -104,17 +105,6 @@ impl Plant {
     }
 }
 
-/// The controller model evaluated by the inner loop at the current state
-/// ([`InnerLoop::links`], [`InnerLoop::accel_and_input_gain`]).
-pub struct Links<'a> {
-    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇), D̂ = M̂⁻¹B, the factor of M̂, the payload point's
-    /// rows and the payload mass m̂ they include.
-    pub solve: PayloadSolve<'a>,
-    /// M̂ and ĥ before factorisation, kept only when the model's solve keeps no factor
-    /// (a bordered model, [`ArmModel::mass_factor`]).
-    pub dynamics: Option<(&'a DMatrix<f64>, &'a nalgebra::DVector<f64>)>,
-}
-
 /// What the closed loop needs of a plant beyond [`PlantModel`]: q̈ at a torque τ0
 /// with the input gain M⁻¹B (left in the workspace's `rhs` and `input_gain`), and the
 /// measurement map from the plant state onto the controller model's coordinates.
@@ -139,13 +129,7 @@ pub trait LoopPlant: PlantModel {
 /// The controller model's links at this state when the inner loop just evaluated
 /// them (`model_fresh`) and the plant shares them.
 fn shared_links(inner: &InnerLoop, model_fresh: bool) -> Option<Links<'_>> {
-    if !(model_fresh && inner.keeps_links()) {
-        return None;
-    }
-    let (accel, input_gain) = inner.accel_and_input_gain();
-    let (factor, payload) = inner.mass_factor();
-    let solve = PayloadSolve { payload, accel, input_gain, factor, rows: inner.payload_rows() };
-    Some(Links { solve, dynamics: inner.dynamics() })
+    inner.links().filter(|_| model_fresh)
 }
 
 /// dst = P src (P dense).
@@ -215,8 +199,8 @@ impl LoopPlant for ArmModel {
                 Ok(())
             }
             // The payload difference by the Woodbury identity: no factorisation.
-            Some(Links { solve, dynamics: None }) => self.accel_after_payload_change(d, &solve, qd, tau0, gain),
-            Some(Links { solve, dynamics: Some((mass, bias)) }) => {
+            Some(Links { solve, kept: Kept::Factor(factor) }) => self.accel_after_payload_change(d, &solve, factor, qd, tau0, gain),
+            Some(Links { solve, kept: Kept::Dynamics(mass, bias) }) => {
                 // A bordered model (no factor kept): M and h from the controller's (same
                 // coordinates), then the payload difference ([`ArmModel::add_payload_mass`]).
                 d.mass.as_mut_slice().copy_from_slice(mass.as_slice());
@@ -891,7 +875,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
             out.qd.extend_from_slice(&x[n..2 * n]);
             return;
         }
-        rec.push_state(plant, &mut rec_data, t, &x[..n], &x[n..2 * n]);
+        rec.push(plant, &mut rec_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
         let (pp, qd) = (plant.params(), &x[n..n + 2]);
         out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);

@@ -844,8 +844,9 @@ impl ArmModel {
 
     /// q̈ = M⁻¹F(τ) into `d.rhs` and, with `gain`, M⁻¹B into `d.input_gain` at the
     /// payload `d.payload_mass`, from this model's solve at the same state and the
-    /// payload m̂ of `from` (its â = M̂⁻¹(−ĥ − Kq − Cq̇), D̂ = M̂⁻¹B, the factor of M̂
-    /// and the payload point's rows), without a factorisation. M and h are affine in
+    /// payload m̂ of `from` (its â = M̂⁻¹(−ĥ − Kq − Cq̇), D̂ = M̂⁻¹B and the payload
+    /// point's rows) and the Cholesky factor of M̂ ([`Self::mass_factor`]), without a
+    /// factorisation. M and h are affine in
     /// m_P (SPEC 1.4): M = M̂ + Δm UUᵀ, h = ĥ + Δm U a with U = [J_xᵀ J_yᵀ], so by the
     /// Woodbury identity, with W = M̂⁻¹U and S = I + Δm UᵀW,
     ///
@@ -853,7 +854,7 @@ impl ArmModel {
     ///
     /// two triangular solves for W and a 2 × 2 system. Errors when det S ≤ 0 (M is
     /// then not positive definite). Allocation-free.
-    pub fn accel_after_payload_change(&self, d: &mut ArmData, from: &PayloadSolve<'_>, qd: &[f64], tau: [f64; 2], gain: bool) -> Result<()> {
+    pub fn accel_after_payload_change(&self, d: &mut ArmData, from: &PayloadSolve<'_>, factor: &DMatrix<f64>, qd: &[f64], tau: [f64; 2], gain: bool) -> Result<()> {
         let n = self.ndof();
         let dm = d.payload_mass - from.payload;
         let tau = [tau[0] - joint_friction(&self.params, qd[0]), tau[1] - joint_friction(&self.params, qd[1])];
@@ -862,7 +863,7 @@ impl ArmModel {
         let ok = small_n!(
             n,
             payload_update,
-            from.factor.as_slice(),
+            factor.as_slice(),
             &rows.jx,
             &rows.jy,
             rows.a,
@@ -1130,8 +1131,6 @@ pub struct PayloadSolve<'a> {
     /// â and D̂ (n, n × 2).
     pub accel: &'a DVector<f64>,
     pub input_gain: &'a DMatrix<f64>,
-    /// The Cholesky factor of M̂ ([`ArmModel::mass_factor`]).
-    pub factor: &'a DMatrix<f64>,
     /// The payload point's rows at the state.
     pub rows: &'a PayloadRows,
 }
@@ -1149,7 +1148,7 @@ fn payload_update(l: &[f64], jx: &[f64], jy: &[f64], a: [f64; 2], accel: &[f64],
     chol_solve_indexed(l, w0, n);
     chol_solve_indexed(l, w1, n);
     let (w0, w1) = (&*w0, &*w1);
-    let (s00, s01, s10, s11) = (1.0 + dm * dot_n(jx, w0, n), dm * dot_n(jx, w1, n), dm * dot_n(jy, w0, n), 1.0 + dm * dot_n(jy, w1, n));
+    let (s00, s01, s10, s11) = (1.0 + dm * dot(jx, w0), dm * dot(jx, w1), dm * dot(jy, w0), 1.0 + dm * dot(jy, w1));
     let det = s00 * s11 - s01 * s10;
     if !(det > 0.0 && det.is_finite()) {
         return false;
@@ -1172,24 +1171,13 @@ fn payload_update(l: &[f64], jx: &[f64], jy: &[f64], a: [f64; 2], accel: &[f64],
     true
 }
 
-/// Σ u_i v_i over the first n entries.
-#[inline(always)]
-fn dot_n(u: &[f64], v: &[f64], n: usize) -> f64 {
-    let (u, v) = (&u[..n], &v[..n]);
-    let mut acc = 0.0;
-    for i in 0..n {
-        acc += u[i] * v[i];
-    }
-    acc
-}
-
 /// x ← x − W c with c = s (Uᵀx), s row-major 2 × 2 (the Woodbury correction of
 /// [`payload_update`]).
 #[inline(always)]
 fn woodbury_update(x: &mut [f64], jx: &[f64], jy: &[f64], w0: &[f64], w1: &[f64], s: [f64; 4], n: usize) {
-    let (ux, uy) = (dot_n(jx, x, n), dot_n(jy, x, n));
+    let (x, jx, jy, w0, w1) = (&mut x[..n], &jx[..n], &jy[..n], &w0[..n], &w1[..n]);
+    let (ux, uy) = (dot(jx, x), dot(jy, x));
     let (c0, c1) = (s[0] * ux + s[1] * uy, s[2] * ux + s[3] * uy);
-    let (x, w0, w1) = (&mut x[..n], &w0[..n], &w1[..n]);
     for i in 0..n {
         x[i] -= w0[i] * c0 + w1[i] * c1;
     }
@@ -1530,10 +1518,10 @@ mod tests {
                     let mut hat = m.data();
                     hat.payload_mass = m_hat;
                     m.accel_and_input_gain_into(&mut hat, &q, &qd, [0.0; 2], false).unwrap();
-                    let solve = PayloadSolve { payload: m_hat, accel: &hat.rhs, input_gain: &hat.input_gain, factor: m.mass_factor(&hat).unwrap(), rows: &hat.payload_rows };
+                    let solve = PayloadSolve { payload: m_hat, accel: &hat.rhs, input_gain: &hat.input_gain, rows: &hat.payload_rows };
                     let mut upd = m.data();
                     upd.payload_mass = m_new;
-                    m.accel_after_payload_change(&mut upd, &solve, &qd, tau, true).unwrap();
+                    m.accel_after_payload_change(&mut upd, &solve, m.mass_factor(&hat).unwrap(), &qd, tau, true).unwrap();
                     // M and F(τ) at m_new, assembled directly.
                     let mut at = m.data();
                     at.payload_mass = m_new;

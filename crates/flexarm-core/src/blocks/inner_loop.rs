@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
-use crate::model::{ArmData, ArmModel, PayloadRows};
+use crate::model::{ArmData, ArmModel, PayloadSolve};
 use crate::params::joint_friction;
 
 /// Joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
@@ -18,6 +18,23 @@ use crate::params::joint_friction;
 pub struct TorqueAffine {
     pub tau0: Vector2<f64>,
     pub a: Matrix2<f64>,
+}
+
+/// The controller model as the inner loop evaluated it at the current state, for a
+/// plant whose links are the model's up to payload and friction ([`InnerLoop::links`]).
+pub struct Links<'a> {
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇), D̂ = M̂⁻¹B, the payload point's rows and the payload
+    /// mass m̂ they include.
+    pub solve: PayloadSolve<'a>,
+    pub kept: Kept<'a>,
+}
+
+/// What the inner loop keeps of M̂ for the plant.
+pub enum Kept<'a> {
+    /// The Cholesky factor of M̂ ([`ArmModel::mass_factor`]).
+    Factor(&'a DMatrix<f64>),
+    /// M̂ and ĥ before factorisation, for a bordered model (its solve keeps no factor).
+    Dynamics(&'a DMatrix<f64>, &'a DVector<f64>),
 }
 
 /// The inner loop with its preallocated model workspace.
@@ -41,7 +58,7 @@ impl InnerLoop {
 
     /// Keep every ν command's model evaluation for the plant, whose links are the
     /// controller model's up to payload and friction: the factor of M̂ or, for a
-    /// bordered model, copies of M̂ and ĥ ([`Self::dynamics`]).
+    /// bordered model, copies of M̂ and ĥ ([`Kept`]).
     pub fn keep_links(&mut self) {
         let n = self.model.ndof();
         self.keep = true;
@@ -50,32 +67,20 @@ impl InnerLoop {
         }
     }
 
-    pub fn keeps_links(&self) -> bool {
-        self.keep
-    }
-
-    /// M̂ and ĥ of the last ν command, the payload term included (kept for a bordered
-    /// model only).
-    pub fn dynamics(&self) -> Option<(&DMatrix<f64>, &DVector<f64>)> {
-        self.dynamics.as_ref().map(|(m, h)| (m, h))
-    }
-
-    /// The Cholesky factor of M̂ from the last ν command's solve (on a bordered model
-    /// a stale buffer, never read: [`Self::dynamics`] is kept instead) and the payload
-    /// mass m̂ of the model.
-    pub fn mass_factor(&self) -> (&DMatrix<f64>, f64) {
-        (&self.data.mass, self.data.payload_mass)
-    }
-
-    /// The payload point's rows of the last ν command's model evaluation.
-    pub fn payload_rows(&self) -> &PayloadRows {
-        &self.data.payload_rows
-    }
-
-    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇) and D̂ = M̂⁻¹B (all n rows) of the last ν command
-    /// (valid when [`Self::torque`] reported a fresh model evaluation).
-    pub fn accel_and_input_gain(&self) -> (&DVector<f64>, &DMatrix<f64>) {
-        (&self.data.rhs, &self.data.input_gain)
+    /// The last ν command's model evaluation, if kept ([`Self::keep_links`]); valid when
+    /// [`Self::torque`] reported a fresh model evaluation.
+    pub fn links(&self) -> Option<Links<'_>> {
+        if !self.keep {
+            return None;
+        }
+        let d = &self.data;
+        let solve = PayloadSolve { payload: d.payload_mass, accel: &d.rhs, input_gain: &d.input_gain, rows: &d.payload_rows };
+        let kept = match (&self.dynamics, self.model.mass_factor(d)) {
+            (Some((m, h)), _) => Kept::Dynamics(m, h),
+            (None, Some(factor)) => Kept::Factor(factor),
+            (None, None) => unreachable!("keep_links keeps M̂ and ĥ of a model without a factor"),
+        };
+        Some(Links { solve, kept })
     }
 
     /// τ(θ̈) for a command; `qc`, `qcd`: the controller-model state. The flag says
