@@ -11,14 +11,14 @@ use flexarm_core::run_metrics::RunMetric;
 use flexarm_core::schema::Scenario;
 use flexarm_core::batch;
 use flexarm_core::FlexError;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::controllers::{record_from, with_controller};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::model::{as_array, result_common, rows_to_py, run_summary, shape_str, vec_to_py};
+use crate::model::{result_common, rows_to_py, run_summary, table_arg, vec_to_py};
 use crate::scenario::{int_arg, scenario_from_py};
 
 /// Parses and validates a scenario dict into the run's configuration. Missing keys
@@ -39,17 +39,15 @@ pub struct PyDerivedOutputs {
 /// The values of `obj` as a C-contiguous float64 array of shape (M, `cols`), or (M,)
 /// for `cols` None (ShapeError naming `name` otherwise).
 fn rows_arg(obj: &Bound<'_, PyAny>, name: &str, cols: Option<usize>) -> PyResult<Vec<f64>> {
-    let arr = as_array(obj, name)?;
-    let ok = match (cols, arr.shape()) {
-        (Some(c), [_, k]) => *k == c,
-        (None, [_]) => true,
-        _ => false,
-    };
-    if !ok {
-        let want = cols.map_or("(M,)".to_string(), |c| format!("(M, {c})"));
-        return Err(to_py(FlexError::shape(name, shape_str(arr.shape()), want)));
+    let (v, rows, k, one_d) = table_arg(obj, name)?;
+    match cols {
+        Some(c) if !one_d && k == c => Ok(v),
+        None if one_d => Ok(v),
+        _ => {
+            let got = if one_d { format!("({rows},)") } else { format!("({rows}, {k})") };
+            Err(to_py(FlexError::shape(name, got, cols.map_or("(M,)".to_string(), |c| format!("(M, {c})")))))
+        }
     }
-    Ok(arr.readonly().as_slice()?.to_vec())
 }
 
 #[pymethods]
@@ -147,11 +145,13 @@ fn result_to_dict<'py>(
     Ok(out)
 }
 
-/// Whether the outputs derived from a full record are left to [`PyDerivedOutputs`]:
-/// for a result whose arrays go to Python (`arrays`); `record.derived` is cleared then.
-fn deferred(record: &mut Record, arrays: bool) -> bool {
-    record.derived &= !(record.full && arrays);
-    record.full && arrays
+/// For a full record whose arrays go to Python (`arrays`): the run leaves the derived
+/// outputs out (`record.derived` cleared) and this handle computes them when asked.
+fn defer_derived(cfg: &mut ClosedLoopConfig, arrays: bool) -> Option<DerivedOutputs> {
+    (cfg.record.full && arrays).then(|| {
+        cfg.record.derived = false;
+        DerivedOutputs::new(cfg)
+    })
 }
 
 /// Runs `cfg`, timing the integration [s].
@@ -177,7 +177,7 @@ fn simulate_scenario<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (mut cfg, py_ctrl) = with_controller(config_from_dict(scenario)?, controller.as_ref())?;
     cfg.record = record_from(record.as_ref())?;
-    let derived = deferred(&mut cfg.record, true).then(|| DerivedOutputs::new(&cfg));
+    let derived = defer_derived(&mut cfg, true);
     let ((r, wall), raised) = guard::run(py, || timed_run(&cfg));
     if let Some(e) = py_ctrl.and_then(|c| c.take_fatal()) {
         return Err(to_py(e));
@@ -229,7 +229,7 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool
         Err(e) => BatchRun::Invalid(e),
         Ok(mut cfg) => {
             cfg.record = rec.clone();
-            let derived = deferred(&mut cfg.record, arrays && metrics.is_empty()).then(|| DerivedOutputs::new(&cfg));
+            let derived = defer_derived(&mut cfg, arrays && metrics.is_empty());
             let (result, wall) = timed_run(&cfg);
             let metrics = result.as_ref().map(|r| metrics.iter().map(|m| m.of(s, r)).collect()).unwrap_or_default();
             let (names, controller) = (cfg.plant.coordinate_names().to_vec(), cfg.controller.name().to_string());

@@ -11,25 +11,13 @@ use flexarm_core::kinematics::{rigid_joint_positions as core_rigid, trajectory, 
 use flexarm_core::metrics;
 use flexarm_core::FlexError;
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{to_py, IntoPy};
 use crate::exact::PyExactArmModel;
-use crate::model::{as_array, shape_str, PyArmModel};
-
-/// A float64 array of rank 1 or 2 as (row-major values, rows, columns); rank 1 is one column.
-fn table_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, usize, usize, bool)> {
-    let arr = as_array(obj, name)?;
-    let shape = arr.shape().to_vec();
-    let (rows, cols, one_d) = match shape[..] {
-        [n] => (n, 1, true),
-        [n, k] => (n, k, false),
-        _ => return Err(to_py(FlexError::shape(name, shape_str(&shape), "(N,) or (N, k)"))),
-    };
-    Ok((arr.readonly().as_slice()?.to_vec(), rows, cols, one_d))
-}
+use crate::model::{table_arg, PyArmModel};
 
 /// A scalar or one value per column.
 fn columns_arg(obj: &Bound<'_, PyAny>, name: &str, k: usize) -> PyResult<Vec<f64>> {

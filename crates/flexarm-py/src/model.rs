@@ -143,6 +143,18 @@ fn check_finite(name: &str, v: &[f64]) -> PyResult<()> {
     Ok(())
 }
 
+/// A float64 array of rank 1 or 2 as (row-major values, rows, columns); rank 1 is one column.
+pub(crate) fn table_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, usize, usize, bool)> {
+    let arr = as_array(obj, name)?;
+    let shape = arr.shape().to_vec();
+    let (rows, cols, one_d) = match shape[..] {
+        [n] => (n, 1, true),
+        [n, k] => (n, k, false),
+        _ => return Err(to_py(FlexError::shape(name, shape_str(&shape), "(N,) or (N, k)"))),
+    };
+    Ok((arr.readonly().as_slice()?.to_vec(), rows, cols, one_d))
+}
+
 /// A finite float64 vector of length `n` (ShapeError / ParameterError naming `name`).
 pub(crate) fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
     let arr = as_array(obj, name)?;
