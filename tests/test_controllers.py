@@ -68,7 +68,10 @@ def test_sampled_python_pd_converges_at_first_order_in_the_period():
         errs.append(np.abs(r.theta - cont.theta).max())
     order = np.polyfit(np.log(periods), np.log(errs), 1)[0]
     assert abs(order - 1.0) < 0.05, (order, errs)
-    slow = flexarm.simulate(_pd_scenario(0.5), controller=PythonPD(dt=1e-3))
+    # Divergence is declared once max|x| passes state_bound; 1e4 (rad, rad/s) is far past
+    # any motion of this arm and reached long before the unstable loop's finite-time
+    # blow-up collapses the step (with the default 1e8 that collapse can come first).
+    slow = flexarm.simulate(_pd_scenario(0.5).replace(state_bound=1e4), controller=PythonPD(dt=1e-3))
     assert slow.status == "diverged"
 
 
