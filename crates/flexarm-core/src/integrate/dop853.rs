@@ -75,6 +75,36 @@ fn pi4020(err: f64, err_prev: f64) -> f64 {
     ratio.clamp(FAC_MIN, FAC_MAX)
 }
 
+/// out = x + Σ_m c_m v_m over the `M` (v_m, c_m) of `terms` (x = 0 when `None`), one
+/// component at a time and summed in the order of `terms`: every v_m is read once
+/// instead of out being re-read and re-written per term.
+fn combine<const M: usize>(out: &mut [f64], x: Option<&[f64]>, terms: [(&[f64], f64); M]) {
+    let n = out.len();
+    let v: [&[f64]; M] = terms.map(|(v, _)| &v[..n]);
+    let c: [f64; M] = terms.map(|(_, c)| c);
+    match x {
+        Some(x) => {
+            let x = &x[..n];
+            for i in 0..n {
+                let mut acc = x[i];
+                for m in 0..M {
+                    acc += c[m] * v[m][i];
+                }
+                out[i] = acc;
+            }
+        }
+        None => {
+            for i in 0..n {
+                let mut acc = 0.0;
+                for m in 0..M {
+                    acc += c[m] * v[m][i];
+                }
+                out[i] = acc;
+            }
+        }
+    }
+}
+
 /// DOP853 stepper: stages k_1..k_16 (k_13 = f at the step end), all preallocated.
 pub(super) struct Dop853 {
     k: [Vec<f64>; 16],
@@ -107,19 +137,23 @@ impl Dop853 {
         }
     }
 
-    /// y = x + h·Σ a_j k_j over row `i` of A (every row starts with j = 0, fused with
-    /// the copy of x).
+    /// y = x + h·Σ a_j k_j over row `i` of A, in one pass over the components (see
+    /// [`combine`]).
     fn stage_point(&mut self, x: &[f64], h: f64, i: usize) {
-        let ((j0, a0), rest) = A[i].split_first().expect("rows 1..16 of A are not empty");
-        debug_assert_eq!(*j0, 0);
-        let ha0 = h * a0;
-        for ((y, &xi), k0) in self.y.iter_mut().zip(x).zip(&self.k[0]) {
-            *y = xi + ha0 * k0;
-        }
-        for &(j, a) in rest {
-            for (y, kj) in self.y.iter_mut().zip(&self.k[j]) {
-                *y += h * a * kj;
-            }
+        let (k, row) = (&self.k, A[i]);
+        let term = |m: usize| (&k[row[m].0][..], h * row[m].1);
+        let y = &mut self.y;
+        match row.len() {
+            1 => combine::<1>(y, Some(x), std::array::from_fn(term)),
+            2 => combine::<2>(y, Some(x), std::array::from_fn(term)),
+            3 => combine::<3>(y, Some(x), std::array::from_fn(term)),
+            4 => combine::<4>(y, Some(x), std::array::from_fn(term)),
+            5 => combine::<5>(y, Some(x), std::array::from_fn(term)),
+            6 => combine::<6>(y, Some(x), std::array::from_fn(term)),
+            7 => combine::<7>(y, Some(x), std::array::from_fn(term)),
+            8 => combine::<8>(y, Some(x), std::array::from_fn(term)),
+            9 => combine::<9>(y, Some(x), std::array::from_fn(term)),
+            len => unreachable!("row {i} of A has {len} entries"),
         }
     }
 
@@ -206,16 +240,10 @@ impl Stepper for Dop853 {
             self.r[2][i] = bspl;
             self.r[3][i] = diff - h * self.k[12][i] - bspl;
         }
-        // r_{5..8} = h Σ_j d_mj k_j, accumulated stage by stage (contiguous, vectorisable).
-        for m in 0..4 {
-            let r = &mut self.r[4 + m];
-            r.fill(0.0);
-            for &(j, d) in D[m] {
-                let hd = h * d;
-                for (ri, kj) in r.iter_mut().zip(&self.k[j]) {
-                    *ri += hd * kj;
-                }
-            }
+        // r_{5..8} = h Σ_j d_mj k_j.
+        let k = &self.k;
+        for (r, d) in self.r[4..].iter_mut().zip(D) {
+            combine::<12>(r, None, std::array::from_fn(|m| (&k[d[m].0][..], h * d[m].1)));
         }
     }
 
