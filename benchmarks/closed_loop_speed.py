@@ -76,6 +76,7 @@ def main(argv=None):
     tight = {"rtol": 1e-10, "atol": 1e-12}
     e3_tight = fa.simulate(s.replace(**tight)).q[::10]
     c1_tight = fa.simulate(case1.replace(**tight))
+    c1_ref = fa.simulate(case1.replace(rtol=1e-12, atol=1e-14)).q[::10]
 
     lines = [
         "# Closed-loop speed: flexarm vs a numpy + SciPy loop",
@@ -101,10 +102,14 @@ def main(argv=None):
         "",
         f"Ratio SciPy / flexarm on E3: **{t_sp / t_fa:.0f}×**.",
         "",
-        f"Agreement with main at {z['commit']} (rtol 1e-10 / atol 1e-12, every 10th sample): E3 max |Δq| "
-        f"{np.max(np.abs(e3_tight - z['e3_q'])):.1e}; adaptive case 1 max |Δq| "
+        f"Agreement with main at {z['commit']} (rtol 1e-10 / atol 1e-12, every 10th sample): E3 max |Δθ| "
+        f"{np.max(np.abs(e3_tight - z['e3_q'])[:, :2]):.1e} rad, max |Δq| {np.max(np.abs(e3_tight - z['e3_q'])):.1e}; "
+        f"adaptive case 1 max |Δθ| {np.max(np.abs(c1_tight.q[::10] - z['case1_q'])[:, :2]):.1e} rad, max |Δq| "
         f"{np.max(np.abs(c1_tight.q[::10] - z['case1_q'])):.1e}, max |Δ adapted frequency| "
-        f"{np.max(np.abs(c1_tight.adapted_frequency[::10] - z['case1_af'])):.1e} rad/s.",
+        f"{np.max(np.abs(c1_tight.adapted_frequency[::10] - z['case1_af'])):.1e} rad/s. Against a reference at rtol "
+        f"1e-12 / atol 1e-14, case 1's max |Δq| is {np.max(np.abs(z['case1_q'] - c1_ref)):.1e} for {z['commit']} and "
+        f"{np.max(np.abs(c1_tight.q[::10] - c1_ref)):.1e} for this build: the flexible coordinates differ by the old "
+        "build's own integration error.",
         "",
     ]
     OUT.write_text("\n".join(lines))
