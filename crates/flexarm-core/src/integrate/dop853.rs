@@ -2,9 +2,9 @@
 //! II.5 and II.10): explicit 12-stage Runge–Kutta method of order 8, first-same-as-last,
 //! with the combined error estimate of a 5th- and a 3rd-order embedded solution,
 //! err = h·‖e5‖² / sqrt(n (‖e5‖² + 0.01‖e3‖²)), step-size control by Söderlind's PI4020
-//! filter on accepted steps (see [`pi4020`]) and h_new = h·max(0.85·err^(−1/8), 1/3) on
-//! rejected ones, Hairer's stiffness test (stages 12 and 13
-//! are both at t + h: h·|λ| ≈ h‖k13 − k12‖/‖x_new − y12‖ > 4.5 on 15 accepted steps),
+//! filter after accepted steps ([`pi4020`]) and h_new = h·max(0.85·err^(−1/8), 1/3) after
+//! rejected ones, Hairer's stiffness test (stages 12 and 13 are both at t + h:
+//! h·|λ| ≈ h‖k13 − k12‖/‖x_new − y12‖ > 4.5 on 15 accepted steps),
 //! and a continuous extension of order 7 that needs three more stages, evaluated only
 //! for steps that carry an output time. For tight tolerances (rtol ≲ 1e-7).
 
@@ -45,8 +45,8 @@ const D: [&[(usize, f64)]; 4] = [
 ];
 
 /// Safety factor: the controller aims at err = SAFE⁸ ≈ 0.27. 0.85 rather than Hairer's 0.9:
-/// with the PI filter it gave the fewest evaluations at equal or smaller global error on
-/// the closed loops of `benchmarks/step_control.py`.
+/// with the PI filter it gave the fewest evaluations, at global errors in the same range,
+/// on the closed loops of `benchmarks/step_control.py`.
 const SAFE: f64 = 0.85;
 /// Order of the error estimate (err ∝ h⁸), the k of the controller's exponents.
 const K: f64 = 8.0;
@@ -82,26 +82,13 @@ fn combine<const M: usize>(out: &mut [f64], x: Option<&[f64]>, terms: [(&[f64], 
     let n = out.len();
     let v: [&[f64]; M] = terms.map(|(v, _)| &v[..n]);
     let c: [f64; M] = terms.map(|(_, c)| c);
-    match x {
-        Some(x) => {
-            let x = &x[..n];
-            for i in 0..n {
-                let mut acc = x[i];
-                for m in 0..M {
-                    acc += c[m] * v[m][i];
-                }
-                out[i] = acc;
-            }
+    let x = x.map(|x| &x[..n]);
+    for i in 0..n {
+        let mut acc = x.map_or(0.0, |x| x[i]);
+        for m in 0..M {
+            acc += c[m] * v[m][i];
         }
-        None => {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for m in 0..M {
-                    acc += c[m] * v[m][i];
-                }
-                out[i] = acc;
-            }
-        }
+        out[i] = acc;
     }
 }
 
