@@ -2,7 +2,7 @@
 //! II.5 and II.10): explicit 12-stage Runge–Kutta method of order 8, first-same-as-last,
 //! with the combined error estimate of a 5th- and a 3rd-order embedded solution,
 //! err = h·‖e5‖² / sqrt(n (‖e5‖² + 0.01‖e3‖²)), step-size control by Söderlind's PI4020
-//! filter after accepted steps ([`pi4020`]) and h_new = h·max(0.85·err^(−1/8), 1/3) after
+//! filter after accepted steps ([`pi4020`]) and h_new = h·max(0.9·err^(−1/8), 1/3) after
 //! rejected ones, Hairer's stiffness test (stages 12 and 13 are both at t + h:
 //! h·|λ| ≈ h‖k13 − k12‖/‖x_new − y12‖ > 4.5 on 15 accepted steps),
 //! and a continuous extension of order 7 that needs three more stages, evaluated only
@@ -44,10 +44,11 @@ const D: [&[(usize, f64)]; 4] = [
     &[(0, -25.69393346270375), (5, -154.18974869023643), (6, -231.5293791760455), (7, 357.6391179106141), (8, 93.40532418362432), (9, -37.45832313645163), (10, 104.0996495089623), (11, 29.8402934266605), (12, -43.53345659001114), (13, 96.32455395918828), (14, -39.17726167561544), (15, -149.72683625798564)],
 ];
 
-/// Safety factor: the controller aims at err = SAFE⁸ ≈ 0.27. 0.85 rather than Hairer's 0.9:
-/// with the PI filter it gave the fewest evaluations, at global errors in the same range,
-/// on the closed loops of `benchmarks/step_control.py`.
-const SAFE: f64 = 0.85;
+/// Safety factor (Hairer's): the controller aims at err = SAFE⁸ ≈ 0.43. 0.85 saved another
+/// 2 % of the closed loops' evaluations, but on the `full` model's E1 run at rtol 1e-10 the
+/// stiffness test then no longer fired and `auto` stayed explicit, 2.9× slower
+/// (`benchmarks/results/step_control.md`).
+const SAFE: f64 = 0.9;
 /// Order of the error estimate (err ∝ h⁸), the k of the controller's exponents.
 const K: f64 = 8.0;
 /// Floor of the previous step's err in the filter (Hairer's `facold` floor): a tiny err
@@ -363,10 +364,10 @@ mod tests {
     fn global_error_follows_the_tolerance_on_lightly_damped_modes() {
         // Tolerance proportionality under the PI filter: the error at t = 2 s (≈ 73
         // periods of the fast mode) is below 2·rtol of each mode's amplitude and falls
-        // with rtol (×100 tighter: 30–300× smaller). Looser than 1e-8, the decayed fast
+        // with rtol (×10 tighter: 3–30× smaller). At 1e-8 and looser, the decayed fast
         // mode lets the step grow to the stability boundary and the stiffness test fires.
         let mut errs = vec![];
-        for rtol in [1e-8, 1e-10, 1e-12] {
+        for rtol in [1e-9, 1e-10, 1e-11, 1e-12] {
             let o = IntegratorOptions { method: Method::Dop853, rtol, atol: rtol * 1e-3, ..Default::default() };
             let mut err = f64::NAN;
             let x0 = [MODES[0].1, 0.0, MODES[1].1, 0.0];
@@ -380,7 +381,7 @@ mod tests {
             errs.push(err);
         }
         for w in errs.windows(2) {
-            assert!((30.0..300.0).contains(&(w[0] / w[1])), "errors {errs:?}");
+            assert!((3.0..30.0).contains(&(w[0] / w[1])), "errors {errs:?}");
         }
     }
 
