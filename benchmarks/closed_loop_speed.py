@@ -108,8 +108,8 @@ def main(argv=None):
         f"{np.max(np.abs(c1_tight.q[::10] - z['case1_q'])):.1e}, max |Δ adapted frequency| "
         f"{np.max(np.abs(c1_tight.adapted_frequency[::10] - z['case1_af'])):.1e} rad/s. Against a reference at rtol "
         f"1e-12 / atol 1e-14, case 1's max |Δq| is {np.max(np.abs(z['case1_q'] - c1_ref)):.1e} for {z['commit']} and "
-        f"{np.max(np.abs(c1_tight.q[::10] - c1_ref)):.1e} for this build: the flexible coordinates differ by the old "
-        "build's own integration error.",
+        f"{np.max(np.abs(c1_tight.q[::10] - c1_ref)):.1e} for this build: the flexible coordinates differ by the two "
+        "builds' integration errors.",
         "",
     ]
     OUT.write_text("\n".join(lines))

@@ -1,10 +1,10 @@
 //! Dormand–Prince 8(5,3) (Hairer's DOP853; Hairer, Nørsett & Wanner, Solving ODEs I,
 //! II.5 and II.10): explicit 12-stage Runge–Kutta method of order 8, first-same-as-last,
 //! with the combined error estimate of a 5th- and a 3rd-order embedded solution,
-//! err = h·‖e5‖² / sqrt(n (‖e5‖² + 0.01‖e3‖²)), step-size control by Söderlind's PI4020
-//! filter after accepted steps ([`pi4020`]) and h_new = h·max(0.9·err^(−1/8), 1/3) after
-//! rejected ones, Hairer's stiffness test (stages 12 and 13 are both at t + h:
-//! h·|λ| ≈ h‖k13 − k12‖/‖x_new − y12‖ > 4.5 on 15 accepted steps),
+//! err = h·‖e5‖² / sqrt(n (‖e5‖² + 0.01‖e3‖²)), step-size control
+//! h_new = h·clamp(0.9·err^(−1/8), 1/3, 6) (Söderlind's PI4020 filter was measured and not
+//! adopted: `benchmarks/results/step_control.md`), Hairer's stiffness test (stages 12 and
+//! 13 are both at t + h: h·|λ| ≈ h‖k13 − k12‖/‖x_new − y12‖ > 4.5 on 15 accepted steps),
 //! and a continuous extension of order 7 that needs three more stages, evaluated only
 //! for steps that carry an output time. For tight tolerances (rtol ≲ 1e-7).
 
@@ -44,16 +44,7 @@ const D: [&[(usize, f64)]; 4] = [
     &[(0, -25.69393346270375), (5, -154.18974869023643), (6, -231.5293791760455), (7, 357.6391179106141), (8, 93.40532418362432), (9, -37.45832313645163), (10, 104.0996495089623), (11, 29.8402934266605), (12, -43.53345659001114), (13, 96.32455395918828), (14, -39.17726167561544), (15, -149.72683625798564)],
 ];
 
-/// Safety factor (Hairer's): the controller aims at err = SAFE⁸ ≈ 0.43. 0.85 saved another
-/// 2 % of the closed loops' evaluations, but on the `full` model's E1 run at rtol 1e-10 the
-/// stiffness test then no longer fired and `auto` stayed explicit, 2.9× slower
-/// (`benchmarks/results/step_control.md`).
 const SAFE: f64 = 0.9;
-/// Order of the error estimate (err ∝ h⁸), the k of the controller's exponents.
-const K: f64 = 8.0;
-/// Floor of the previous step's err in the filter (Hairer's `facold` floor): a tiny err
-/// after an event restart or a smooth stretch must not hold the next step back.
-const ERR_PREV_MIN: f64 = 1e-4;
 /// Bounds of h_new/h.
 const FAC_MIN: f64 = 1.0 / 3.0;
 const FAC_MAX: f64 = 6.0;
@@ -63,18 +54,6 @@ const FAC_MAX: f64 = 6.0;
 /// h·λ ≈ 5 on a stiff linear problem (tests below), so Hairer's 6.1 would never fire
 /// there: 4.5 (70 % of the real boundary) does.
 const STIFF_HLAMBDA: f64 = 4.5;
-
-/// Step ratio h_{n+1}/h_n after an accepted step: Söderlind's PI4020 digital filter
-/// (ACM TOMS 29, 2003), (ε/err_n)^{3/(5k)} (ε/err_{n−1})^{−1/(5k)} with ε = SAFE^k, k = 8,
-/// clamped to [FAC_MIN, FAC_MAX]. On the closed loops the error estimate swings several-fold
-/// from step to step with the phase of a lightly damped mode; the elementary controller
-/// (ε/err_n)^{1/k} follows each swing and had about a quarter of its attempts rejected,
-/// the filter's second factor damps the swings.
-fn pi4020(err: f64, err_prev: f64) -> f64 {
-    let eps = SAFE.powf(K);
-    let ratio = (eps / err.max(f64::MIN_POSITIVE)).powf(0.6 / K) * (eps / err_prev).powf(-0.2 / K);
-    ratio.clamp(FAC_MIN, FAC_MAX)
-}
 
 /// out = x + Σ_m c_m v_m over the `M` (v_m, c_m) of `terms` (x = 0 when `None`), one
 /// component at a time and summed in the order of `terms`: every v_m is read once
@@ -106,8 +85,6 @@ pub(super) struct Dop853 {
     atol: Vec<f64>,
     rtol: f64,
     last_rejected: bool,
-    /// err of the previous accepted step (the filter's memory; 1 after a restart).
-    err_prev: f64,
 }
 
 impl Dop853 {
@@ -121,7 +98,6 @@ impl Dop853 {
             atol: atol.to_vec(),
             rtol: opts.rtol,
             last_rejected: false,
-            err_prev: 1.0,
         }
     }
 
@@ -166,7 +142,6 @@ impl Stepper for Dop853 {
     fn restart<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &[f64], stats: &mut Stats) {
         eval(sys, stats, t, x, &mut self.k[0]);
         self.last_rejected = false;
-        self.err_prev = 1.0;
         self.stiffness = StiffnessTest::new(STIFF_HLAMBDA);
     }
 
@@ -195,14 +170,15 @@ impl Stepper for Dop853 {
         let deno = e5 + 0.01 * e3;
         let err = if deno > 0.0 { h * e5 / (n as f64 * deno).sqrt() } else { 0.0 };
         let err = if err.is_finite() { err } else { f64::INFINITY };
+        let fac11 = err.powf(1.0 / 8.0);
         if err <= 1.0 {
             let mut k12 = std::mem::take(&mut self.k[12]);
             eval(sys, stats, t + h, x_new, &mut k12);
             self.k[12] = k12;
             let (num, den) = stiffness_ratio_terms(&self.k[12], &self.k[11], x_new, &self.y12);
             self.stiffness.update(h, num, den);
-            let mut h_next = h * pi4020(err, self.err_prev);
-            self.err_prev = err.max(ERR_PREV_MIN);
+            let fac = (fac11 / SAFE).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+            let mut h_next = h / fac;
             if self.last_rejected {
                 h_next = h_next.min(h);
             }
@@ -210,7 +186,7 @@ impl Stepper for Dop853 {
             Attempt::Accepted { h_next }
         } else {
             self.last_rejected = true;
-            Attempt::Rejected { h_next: h * (SAFE * err.powf(-1.0 / K)).max(FAC_MIN) }
+            Attempt::Rejected { h_next: h / (fac11 / SAFE).min(1.0 / FAC_MIN) }
         }
     }
 
@@ -362,10 +338,10 @@ mod tests {
 
     #[test]
     fn global_error_follows_the_tolerance_on_lightly_damped_modes() {
-        // Tolerance proportionality under the PI filter: the error at t = 2 s (≈ 73
-        // periods of the fast mode) is below 2·rtol of each mode's amplitude and falls
-        // with rtol (×10 tighter: 3–30× smaller). At 1e-8 and looser, the decayed fast
-        // mode lets the step grow to the stability boundary and the stiffness test fires.
+        // Tolerance proportionality: the error at t = 2 s (≈ 73 periods of the fast mode)
+        // is below 2·rtol of each mode's amplitude and falls with rtol (×10 tighter: 3–30×
+        // smaller). Much looser, the decayed fast mode lets the step grow to the stability
+        // boundary and the stiffness test fires.
         let mut errs = vec![];
         for rtol in [1e-9, 1e-10, 1e-11, 1e-12] {
             let o = IntegratorOptions { method: Method::Dop853, rtol, atol: rtol * 1e-3, ..Default::default() };
