@@ -38,7 +38,7 @@ use crate::integrate::{integrate, Halt, IntegratorOptions, OdeSystem, Stats, Sta
 use crate::exact::{ClampedSampler, ExactArmModel, ExactData};
 use crate::blocks::inner_loop::{Kept, Links};
 use crate::model::{ArmData, ArmModel};
-use crate::params::{joint_friction, ArmParams};
+use crate::params::{net_joint_torque, ArmParams};
 use crate::simulate::{check_stiffness, initial_state, PlantModel, Recorder, ValidityEnvelope, ValidityMonitor, Workspace};
 
 /// The plant block: the small-deflection [`ArmModel`] (any reduction) or the
@@ -188,8 +188,7 @@ impl LoopPlant for ArmModel {
             Some(Links { solve: l, .. }) if l.payload == d.payload_mass => {
                 // The controller's model is the plant's (payload included) up to
                 // friction: q̈ = â + D̂(τ0 − f(θ̇)) with the inner loop's â, D̂ — no solve.
-                let p = self.params();
-                let tau = [tau0[0] - joint_friction(p, qd[0]), tau0[1] - joint_friction(p, qd[1])];
+                let tau = net_joint_torque(self.params(), tau0, qd);
                 let (g, a, n) = (l.input_gain.as_slice(), l.accel.as_slice(), q.len());
                 d.input_gain.as_mut_slice().copy_from_slice(g);
                 let (g0, g1) = g.split_at(n);
@@ -877,8 +876,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         }
         rec.push(plant, &mut rec_data, t, &x[..n], &x[n..2 * n]);
         // τ − f(θ̇) only at the samples (the RHS does not need it).
-        let (pp, qd) = (plant.params(), &x[n..n + 2]);
-        out.tau_net.extend_from_slice(&[o.tau[0] - joint_friction(pp, qd[0]), o.tau[1] - joint_friction(pp, qd[1])]);
+        out.tau_net.extend_from_slice(&net_joint_torque(plant.params(), o.tau, &x[n..n + 2]));
         out.tau_d.extend_from_slice(&o.tau_d);
         out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));
@@ -896,7 +894,7 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         out.validity = tr.validity;
         if cfg.record.derived {
             out.tip = derived::tips(plant, &out.q);
-            out.energy = derived::energies(plant, &out.q, &out.qd, &out.payload);
+            out.energy = derived::energies(plant, &out.q, &out.qd, out.payload.iter().copied());
             out.adapted_frequency = derived::adapted_frequencies(&*cfg.controller, &out.controller_state).unwrap_or_default();
         }
     }

@@ -24,14 +24,15 @@ pub fn tips<P: PlantModel>(plant: &P, q: &[f64]) -> Vec<f64> {
     q.chunks_exact(plant.ndof()).flat_map(|qi| plant.joint_and_tip(&mut d, qi).1).collect()
 }
 
-/// T + V (M) of the rows of `q`, `qd` (M × n) with the payload mass `payload[i]` of each.
-pub fn energies<P: PlantModel>(plant: &P, q: &[f64], qd: &[f64], payload: &[f64]) -> Vec<f64> {
+/// T + V (M) of the rows of `q`, `qd` (M × n) with the payload mass of each from
+/// `payload` (one per row).
+pub fn energies<P: PlantModel>(plant: &P, q: &[f64], qd: &[f64], payload: impl IntoIterator<Item = f64>) -> Vec<f64> {
     let n = plant.ndof();
     let mut d = plant.data();
     q.chunks_exact(n)
         .zip(qd.chunks_exact(n))
         .zip(payload)
-        .map(|((qi, qdi), &m)| {
+        .map(|((qi, qdi), m)| {
             *d.payload_mass_mut() = m;
             plant.energy(&mut d, qi, qdi)
         })
@@ -102,8 +103,8 @@ impl DerivedOutputs {
             return Err(FlexError::param("payload", bad, "payload masses must be finite and >= 0"));
         }
         Ok(match &self.plant {
-            Plant::Small(p) => energies(&**p, q, qd, payload),
-            Plant::Exact(p) => energies(&**p, q, qd, payload),
+            Plant::Small(p) => energies(&**p, q, qd, payload.iter().copied()),
+            Plant::Exact(p) => energies(&**p, q, qd, payload.iter().copied()),
         })
     }
 

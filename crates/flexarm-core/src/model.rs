@@ -33,7 +33,7 @@ use crate::error::{FlexError, Result};
 use crate::kinematics::LinkFrames;
 use crate::mass_border::{BorderData, MassBorder};
 use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
-use crate::params::{joint_friction, ArmParams, Damping};
+use crate::params::{joint_friction, net_joint_torque, ArmParams, Damping};
 use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
 use crate::simulate::PlantModel;
 
@@ -857,7 +857,7 @@ impl ArmModel {
     pub fn accel_after_payload_change(&self, d: &mut ArmData, from: &PayloadSolve<'_>, factor: &DMatrix<f64>, qd: &[f64], tau: [f64; 2], gain: bool) -> Result<()> {
         let n = self.ndof();
         let dm = d.payload_mass - from.payload;
-        let tau = [tau[0] - joint_friction(&self.params, qd[0]), tau[1] - joint_friction(&self.params, qd[1])];
+        let tau = net_joint_torque(&self.params, tau, qd);
         let ArmData { rhs, input_gain, payload_gain: w, .. } = d;
         let rows = from.rows;
         let ok = small_n!(

@@ -211,6 +211,12 @@ pub fn joint_friction(p: &ArmParams, rate: f64) -> f64 {
     }
 }
 
+/// The net joint torques τ − f(θ̇) at the joint rates `qd[0..2]`.
+#[inline]
+pub fn net_joint_torque(p: &ArmParams, tau: [f64; 2], qd: &[f64]) -> [f64; 2] {
+    [tau[0] - joint_friction(p, qd[0]), tau[1] - joint_friction(p, qd[1])]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

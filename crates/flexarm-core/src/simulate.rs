@@ -568,8 +568,8 @@ pub fn simulate_open_loop<P: PlantModel>(
     let mut tr = rec.finish(status, stats);
     // The payload of an open-loop run is the model's nominal one throughout.
     tr.tip = crate::derived::tips(model, &tr.q);
-    let payload = vec![*rec_data.payload_mass_mut(); tr.t.len()];
-    tr.energy = crate::derived::energies(model, &tr.q, &tr.qd, &payload);
+    let payload = *rec_data.payload_mass_mut();
+    tr.energy = crate::derived::energies(model, &tr.q, &tr.qd, std::iter::repeat(payload));
     Ok(tr)
 }
 
