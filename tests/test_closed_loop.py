@@ -219,6 +219,30 @@ def test_derived_outputs_are_computed_on_first_access():
         derived.tip(r.q.T)
 
 
+def test_loop_outputs_are_computed_on_first_access():
+    """τ, τ_net, τ_d and θ̈ of a continuous-time core controller come from the record
+    when read (issue 11), all four by one call, bit for bit what a run that records a
+    signal (which keeps them in the run) records; τ_net = τ − f(θ̇) with the joint
+    friction f(v) = V_f v + C_f (2/π) atan(v/ε) (SPEC 1.4); the trajectory is the same."""
+    s = sc.adaptive_case1().replace(t_end=0.4)
+    s = s.replace(plant=s.plant.replace(coulomb_friction=0.05))
+    lazy, eager = flexarm.simulate(s), flexarm.simulate(s, record=["e1_dot"])
+    assert all(isinstance(lazy.__dict__["_" + k], flexarm.closed_loop._Deferred) for k in ("tau", "tau_d"))
+    assert not isinstance(eager.__dict__["_tau"], flexarm.closed_loop._Deferred)
+    np.testing.assert_array_equal(lazy.q, eager.q)
+    for key in ("tau", "tau_net", "tau_d", "theta_ddot"):
+        np.testing.assert_array_equal(getattr(lazy, key), getattr(eager, key), err_msg=key)
+    assert not isinstance(lazy.__dict__["_theta_ddot"], flexarm.closed_loop._Deferred)
+    p = s.plant
+    v = lazy.qd[:, :2]
+    f = p.viscous_friction * v + p.coulomb_friction * 2 / np.pi * np.arctan(v / p.friction_epsilon)
+    np.testing.assert_allclose(lazy.tau_net, lazy.tau - f, rtol=0, atol=1e-14)
+    assert np.abs(f).max() > 0.04
+    d = flexarm._core.simulate_scenario(s.to_dict())
+    with pytest.raises(flexarm.ShapeError, match="controller_state"):
+        d["derived"].loop_outputs(d["t"], d["q"], d["qd"], d["controller_state"][:-1], d["exosystem_state"], d["payload"])
+
+
 def test_save_load_round_trip_and_dataframe(tmp_path):
     r = flexarm.simulate(sc.adaptive_case1().replace(t_end=0.5))
     path = tmp_path / "run.npz"

@@ -66,6 +66,8 @@ def test_partial_dict_is_the_same_scenario_in_python_and_in_the_binding():
     d = direct.pop("derived")  # the outputs computed from the record when asked
     direct |= {"tip": d.tip(direct["q"]), "energy": d.energy(direct["q"], direct["qd"], direct["payload"]),
                "adapted_frequency": d.adapted_frequency(direct["controller_state"])}
+    direct |= d.loop_outputs(direct["t"], direct["q"], direct["qd"], direct["controller_state"], direct.pop("exosystem_state"),
+                             direct["payload"])
     for key in flexarm.closed_loop.ARRAYS:
         np.testing.assert_array_equal(getattr(via_python, key), direct[key], err_msg=key)
     assert via_python.stats == direct["stats"]

@@ -245,4 +245,6 @@ def scenario_defaults() -> dict[str, Any]: ...  # the complete default scenario 
 class DerivedOutputs:  # a run's plant and controller, in its result dict as "derived" (not constructible)
     def adapted_frequency(self, controller_state: ArrayLike) -> Optional[np.ndarray]: ...  # (M, 4), None without internal model
     def energy(self, q: ArrayLike, qd: ArrayLike, payload: ArrayLike) -> np.ndarray: ...  # (M,)
+    def loop_outputs(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, controller_state: ArrayLike,
+                     exosystem_state: ArrayLike, payload: ArrayLike) -> dict[str, np.ndarray]: ...  # tau, tau_net, tau_d, theta_ddot (M, 2)
     def tip(self, q: ArrayLike) -> np.ndarray: ...  # (M, 2)

@@ -11,6 +11,7 @@ arrays, the scenario that made them, ``to_dataframe()`` and ``save``/``load``
 
 from __future__ import annotations
 
+import functools
 import json
 import zipfile
 from dataclasses import dataclass, field, fields
@@ -46,6 +47,12 @@ ARRAYS = {
 }
 
 
+#: The loop's algebraic outputs at the samples, recomputed from the record together on
+#: first access where the loop allows it (a continuous-time controller of the core, no
+#: recorded signals; ``flexarm_core::closed_loop::recompute_loop_outputs``).
+_LOOP_OUTPUTS = ("tau", "tau_net", "tau_d", "theta_ddot")
+
+
 class _Deferred:
     """A derived array not computed yet: ``fn(*args)`` on first access."""
 
@@ -57,9 +64,10 @@ class _Deferred:
 
 class _Derived:
     """A field of :class:`Result` derived from the recorded states (tip, energy,
-    adapted frequencies): the core computes it on first access, not while the run
-    integrates, and keeps it (issue 11: a run pays only for what is read). A field
-    without a default for the dataclass (class access raises AttributeError)."""
+    adapted frequencies, and the loop's τ, τ_net, τ_d, θ̈): the core computes it on
+    first access, not while the run integrates, and keeps it (issue 11: a run pays
+    only for what is read). A field without a default for the dataclass (class
+    access raises AttributeError)."""
 
     def __set_name__(self, owner, name):
         self.name, self.slot = name, "_" + name
@@ -82,7 +90,10 @@ class Result:
 
     Every entry of :data:`ARRAYS` is an attribute (``tip``, ``energy`` and
     ``adapted_frequency`` of a run are computed from its recorded states on first
-    access, not while it integrates; pickling computes them); ``status`` is one of
+    access, not while it integrates, and so are ``tau``, ``tau_net``, ``tau_d`` and
+    ``theta_ddot`` of a loop with a continuous-time controller of the core and no
+    recorded signals — bit for bit the values the run would have recorded; pickling
+    computes them); ``status`` is one of
     :data:`STATUSES` (``t_fail`` the time it stopped; ``message`` the error text of
     "rhs_failed" and "controller_error"); ``stats`` the integrator counters;
     ``validity`` the small-deflection monitor of SPEC 1.7; ``signals`` the extra
@@ -101,12 +112,12 @@ class Result:
     tip: np.ndarray = _Derived()
     energy: np.ndarray = _Derived()
     theta_ref: np.ndarray
-    tau: np.ndarray
-    tau_net: np.ndarray
-    tau_d: np.ndarray
+    tau: np.ndarray = _Derived()
+    tau_net: np.ndarray = _Derived()
+    tau_d: np.ndarray = _Derived()
     sigma: np.ndarray
     payload: np.ndarray
-    theta_ddot: np.ndarray
+    theta_ddot: np.ndarray = _Derived()
     controller_state: np.ndarray
     adapted_frequency: Optional[np.ndarray] = _Derived()
     status: str
@@ -290,6 +301,11 @@ def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result
         arrays["tip"] = _Deferred(derived.tip, d["q"])
         arrays["energy"] = _Deferred(derived.energy, d["q"], d["qd"], d["payload"])
         arrays["adapted_frequency"] = _Deferred(derived.adapted_frequency, d["controller_state"])
+        if "exosystem_state" in d:  # the loop's outputs too, computed together when one is read
+            outputs = functools.cache(functools.partial(derived.loop_outputs, d["t"], d["q"], d["qd"], d["controller_state"],
+                                                        d["exosystem_state"], d["payload"]))
+            for k in _LOOP_OUTPUTS:
+                arrays[k] = _Deferred(lambda k=k: outputs()[k])
     return Result(
         scenario=scenario,
         **arrays,

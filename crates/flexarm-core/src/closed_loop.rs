@@ -299,8 +299,12 @@ pub struct Record {
     /// `within_envelope` is false).
     pub full: bool,
     /// With `full`: compute the outputs derived from the recorded states (tip, energy,
-    /// adapted frequencies) when the run ends (default). `false` leaves those arrays
-    /// empty for [`crate::derived::DerivedOutputs`] to compute when asked.
+    /// adapted frequencies) when the run ends and the loop's algebraic outputs (τ,
+    /// τ_net, τ_d, θ̈) at every sample (default). `false` leaves the derived arrays
+    /// empty for [`crate::derived::DerivedOutputs`] to compute when asked, and the
+    /// algebraic ones too where they can be recomputed from the record
+    /// ([`ClosedLoopConfig::loop_outputs_recomputable`]; the exosystem state is then
+    /// recorded for them).
     pub derived: bool,
     /// Extra named signals ([`Signal`] names of the controller model, groups allowed),
     /// recorded as columns of [`ClosedLoopResult::signals`].
@@ -373,6 +377,9 @@ pub struct ClosedLoopResult {
     pub tau_net: Vec<f64>,
     /// Disturbance torque τ_d = w (N × 2; zeros without exosystem) and σ(t) (N).
     pub tau_d: Vec<f64>,
+    /// Exosystem state w (N × 2), recorded only when a full record leaves τ, τ_net, τ_d
+    /// and θ̈ to be recomputed ([`Record::derived`]; empty otherwise).
+    pub exosystem_state: Vec<f64>,
     pub sigma: Vec<f64>,
     /// Payload mass in force (N).
     pub payload: Vec<f64>,
@@ -432,7 +439,35 @@ struct Outputs {
     tau: [f64; 2],
     tau_d: [f64; 2],
     theta_ddot: [f64; 2],
-    reference: [f64; 2],
+}
+
+/// The loop's algebraic outputs on the output grid (row-major, N rows): the commanded
+/// torque τ, the torque after friction τ − f(θ̇), the disturbance torque τ_d and the
+/// joint accelerations θ̈ (N × 2 each).
+#[derive(Debug, Clone, Default)]
+pub struct LoopOutputs {
+    pub tau: Vec<f64>,
+    pub tau_net: Vec<f64>,
+    pub tau_d: Vec<f64>,
+    pub theta_ddot: Vec<f64>,
+}
+
+impl LoopOutputs {
+    fn with_capacity(rows: usize, full: bool) -> Self {
+        let f = if full { 2 * rows } else { 0 };
+        LoopOutputs { tau: Vec::with_capacity(2 * rows), tau_net: Vec::with_capacity(f), tau_d: Vec::with_capacity(f), theta_ddot: Vec::with_capacity(f) }
+    }
+
+    /// Appends a sample's outputs: τ, and with `full` the rest (τ_net from the plant's
+    /// friction at the joint rates `theta_dot`).
+    fn push(&mut self, o: &Outputs, params: &ArmParams, theta_dot: &[f64], full: bool) {
+        self.tau.extend_from_slice(&o.tau);
+        if full {
+            self.tau_net.extend_from_slice(&net_joint_torque(params, o.tau, theta_dot));
+            self.tau_d.extend_from_slice(&o.tau_d);
+            self.theta_ddot.extend_from_slice(&o.theta_ddot);
+        }
+    }
 }
 
 /// A failed evaluation: what kind (for the status) and the error.
@@ -661,12 +696,7 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
             }
         }
         let tau = [aff.tau0[0] + dtau[0], aff.tau0[1] + dtau[1]];
-        self.last = Outputs {
-            tau,
-            tau_d: [tau_d[0], tau_d[1]],
-            theta_ddot: [theta_ddot[0], theta_ddot[1]],
-            reference: self.meas.reference.pos,
-        };
+        self.last = Outputs { tau, tau_d: [tau_d[0], tau_d[1]], theta_ddot: [theta_ddot[0], theta_ddot[1]] };
         Ok(())
     }
 
@@ -699,6 +729,16 @@ impl<'a, P: LoopPlant> ClosedLoop<'a, P> {
         }
         self.held_meas.clone_from(&self.meas);
         Ok(())
+    }
+
+    /// Re-evaluates the loop at the sample (t, x) (right-continuous at events) and
+    /// appends its algebraic outputs to `out` (those of the failed evaluation's last
+    /// success if it fails).
+    fn sample_outputs(&mut self, t: f64, x: &[f64], dx: &mut [f64], full: bool, out: &mut LoopOutputs) -> std::result::Result<(), Failure> {
+        let r = self.eval(t, x, dx);
+        let n = self.n();
+        out.push(&self.last, self.plant.params(), &x[n..n + 2], full);
+        r
     }
 
     fn fail(&mut self, (halt, e): Failure) {
@@ -753,6 +793,14 @@ impl ClosedLoopConfig {
     /// The sample period in force: `sample_period` or the controller's own.
     pub fn period(&self) -> Option<f64> {
         self.sample_period.or(self.controller.discrete_period())
+    }
+
+    /// Whether the loop's algebraic outputs at the samples (τ, τ_net, τ_d, θ̈) can be
+    /// recomputed after the run from the recorded states, the payload in force and
+    /// the time ([`recompute_loop_outputs`]): a continuous-time loop (no held
+    /// output), a controller whose output is pure, and no recorded signals.
+    pub fn loop_outputs_recomputable(&self) -> bool {
+        self.period().is_none() && self.controller.output_is_pure() && self.record.signals.is_empty()
     }
 
     /// Checks the configuration; errors name the field.
@@ -838,12 +886,13 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         tip: vec![],
         energy: vec![],
         theta_ref: Vec::with_capacity(2 * cap),
-        tau: Vec::with_capacity(2 * cap),
-        tau_net: Vec::with_capacity(2 * fcap),
-        tau_d: Vec::with_capacity(2 * fcap),
+        tau: vec![],
+        tau_net: vec![],
+        tau_d: vec![],
+        exosystem_state: vec![],
         sigma: Vec::with_capacity(fcap),
         payload: Vec::with_capacity(fcap),
-        theta_ddot: Vec::with_capacity(2 * fcap),
+        theta_ddot: vec![],
         controller_state: Vec::with_capacity(nc * fcap),
         controller_state_names: cfg.controller.state_names(),
         adapted_frequency: vec![],
@@ -856,18 +905,23 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
         stats: Stats::default(),
     };
     let mut dx = vec![0.0; x0.len()];
+    let defer_outputs = full && !cfg.record.derived && cfg.loop_outputs_recomputable();
+    let mut outputs = LoopOutputs::with_capacity(if defer_outputs { 0 } else { cap }, full);
+    let n_w = if defer_outputs && cfg.exosystem.is_some() { 2 } else { 0 };
+    out.exosystem_state.reserve(n_w * cap);
     let (status, stats) = integrate(&mut sys, t_out[0], &x0, t_out, &times, &cfg.integrator, |s, t, x| {
-        // Re-evaluate the algebraic outputs at the sample (right-continuous at events).
-        if let Err(f) = s.eval(t, x, &mut dx) {
-            s.fail(f);
+        out.theta_ref.extend_from_slice(&cfg.reference.eval(t).pos);
+        if defer_outputs {
+            out.exosystem_state.extend_from_slice(&x[x.len() - n_w..]);
+        } else {
+            if let Err(f) = s.sample_outputs(t, x, &mut dx, full, &mut outputs) {
+                s.fail(f);
+            }
+            if record_tip {
+                s.meas.tip = s.plant.joint_and_tip(&mut s.plant_data, &x[..n]).1;
+            }
+            out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
         }
-        let o = s.last;
-        out.theta_ref.extend_from_slice(&o.reference);
-        out.tau.extend_from_slice(&o.tau);
-        if record_tip {
-            s.meas.tip = s.plant.joint_and_tip(&mut s.plant_data, &x[..n]).1;
-        }
-        out.signals.extend(record_signals.iter().map(|&sig| s.meas.get(sig)));
         if !full {
             out.t.push(t);
             out.q.extend_from_slice(&x[..n]);
@@ -875,10 +929,6 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
             return;
         }
         rec.push(plant, &mut rec_data, t, &x[..n], &x[n..2 * n]);
-        // τ − f(θ̇) only at the samples (the RHS does not need it).
-        out.tau_net.extend_from_slice(&net_joint_torque(plant.params(), o.tau, &x[n..n + 2]));
-        out.tau_d.extend_from_slice(&o.tau_d);
-        out.theta_ddot.extend_from_slice(&o.theta_ddot);
         out.sigma.push(cfg.exosystem.as_ref().map_or(0.0, |e| e.sigma.value_at_segment(s.sigma_segment)));
         out.payload.push(*s.plant_data.payload_mass_mut());
         out.controller_state.extend_from_slice(&x[2 * n..2 * n + nc]);
@@ -886,6 +936,8 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     if matches!(status, Status::RhsFailed { .. } | Status::ControllerError { .. }) {
         out.message = sys.message.take();
     }
+    let LoopOutputs { tau, tau_net, tau_d, theta_ddot } = outputs;
+    (out.tau, out.tau_net, out.tau_d, out.theta_ddot) = (tau, tau_net, tau_d, theta_ddot);
     if full {
         let tr = rec.finish(status, stats);
         out.t = tr.t;
@@ -900,6 +952,49 @@ fn run<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P) -> Result<ClosedLoopResu
     }
     out.status = status;
     out.stats = stats;
+    Ok(out)
+}
+
+/// The algebraic outputs (τ, τ_net, τ_d, θ̈) at the samples of a full record of `cfg`
+/// that deferred them ([`Record::derived`]): the loop's right-hand side evaluated at
+/// each row of t (M), q, q̇ (M × n), controller states `xc` (M × n_c), exosystem
+/// states `w` (M × 2, or empty without exosystem) with the payload mass in force
+/// (M) and the adaptation switch as at t (right-continuous), as the run would have
+/// at its samples: bit for bit its values. Errors if `cfg`'s outputs are not
+/// recomputable or an evaluation fails (naming the sample time).
+pub fn recompute_loop_outputs(cfg: &ClosedLoopConfig, t: &[f64], q: &[f64], qd: &[f64], xc: &[f64], w: &[f64], payload: &[f64]) -> Result<LoopOutputs> {
+    match &cfg.plant {
+        Plant::Small(m) => recompute_on(cfg, &**m, t, q, qd, xc, w, payload),
+        Plant::Exact(m) => recompute_on(cfg, &**m, t, q, qd, xc, w, payload),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn recompute_on<P: LoopPlant>(cfg: &ClosedLoopConfig, plant: &P, t: &[f64], q: &[f64], qd: &[f64], xc: &[f64], w: &[f64], payload: &[f64]) -> Result<LoopOutputs> {
+    if !cfg.loop_outputs_recomputable() {
+        return Err(FlexError::Unsupported("the loop's outputs of a sampled-data or Python controller, or with recorded signals, are recorded during the run".into()));
+    }
+    let mut sys = ClosedLoop::new(cfg, plant)?;
+    let (m, n, nc) = (t.len(), plant.ndof(), sys.nc_states());
+    let nw = if cfg.exosystem.is_some() { 2 } else { 0 };
+    for (field, v, width) in [("q", q, n), ("qd", qd, n), ("controller_state", xc, nc), ("exosystem_state", w, nw), ("payload", payload, 1)] {
+        if v.len() != m * width {
+            return Err(FlexError::shape(field, format!("({} values)", v.len()), format!("({m}, {width})")));
+        }
+    }
+    let adapt = cfg.controller.adaptation_start();
+    let mut out = LoopOutputs::with_capacity(m, true);
+    let mut x = vec![0.0; sys.dim()];
+    let mut dx = vec![0.0; x.len()];
+    for (i, &ti) in t.iter().enumerate() {
+        x[..n].copy_from_slice(&q[i * n..(i + 1) * n]);
+        x[n..2 * n].copy_from_slice(&qd[i * n..(i + 1) * n]);
+        x[2 * n..2 * n + nc].copy_from_slice(&xc[i * nc..(i + 1) * nc]);
+        x[2 * n + nc..].copy_from_slice(&w[i * nw..(i + 1) * nw]);
+        *sys.plant_data.payload_mass_mut() = payload[i];
+        sys.adapting = adapt.is_some_and(|ta| ti >= ta);
+        sys.sample_outputs(ti, &x, &mut dx, true, &mut out).map_err(|(_, e)| FlexError::Numerical { context: format!("the loop's outputs at t = {ti}"), detail: e.to_string() })?;
+    }
     Ok(out)
 }
 

@@ -9,12 +9,20 @@
 //! sample goes through the same per-sample functions as before, so the values are
 //! bit for bit those computed during the run.
 //!
+//! The loop's algebraic outputs at the samples (τ, τ_net, τ_d, θ̈) need a full
+//! evaluation of the loop's right-hand side per sample, 12 001 of them on adaptive
+//! case 1 beside its 59 700 integration evaluations. Where the loop allows it (no held
+//! output, a pure controller, no recorded signals) a record without the derived
+//! outputs leaves them out as well, and [`DerivedOutputs::loop_outputs`] evaluates the
+//! loop at the recorded rows when asked
+//! ([`crate::closed_loop::recompute_loop_outputs`]).
+//!
 //! [`Record::derived`]: crate::closed_loop::Record::derived
 
 use std::sync::Arc;
 
 use crate::blocks::controller::Controller;
-use crate::closed_loop::{ClosedLoopConfig, Plant};
+use crate::closed_loop::{recompute_loop_outputs, ClosedLoopConfig, LoopOutputs, Plant};
 use crate::simulate::{PlantModel, Workspace};
 use crate::{FlexError, Result};
 
@@ -52,16 +60,31 @@ pub fn adapted_frequencies(controller: &dyn Controller, xc: &[f64]) -> Option<Ve
 }
 
 /// The plant and controller of a run, kept to compute its derived outputs from the
-/// recorded arrays when asked. Cheap to make (two `Arc`s).
+/// recorded arrays when asked, and the whole configuration where the loop's algebraic
+/// outputs can be recomputed too ([`ClosedLoopConfig::loop_outputs_recomputable`]).
 #[derive(Debug, Clone)]
 pub struct DerivedOutputs {
     plant: Plant,
     controller: Arc<dyn Controller>,
+    loop_cfg: Option<Box<ClosedLoopConfig>>,
 }
 
 impl DerivedOutputs {
     pub fn new(cfg: &ClosedLoopConfig) -> Self {
-        DerivedOutputs { plant: cfg.plant.clone(), controller: cfg.controller.clone() }
+        let loop_cfg = cfg.loop_outputs_recomputable().then(|| Box::new(cfg.clone()));
+        DerivedOutputs { plant: cfg.plant.clone(), controller: cfg.controller.clone(), loop_cfg }
+    }
+
+    /// Whether [`Self::loop_outputs`] computes τ, τ_net, τ_d and θ̈ (a full record with
+    /// `derived` false then leaves them out).
+    pub fn has_loop_outputs(&self) -> bool {
+        self.loop_cfg.is_some()
+    }
+
+    /// τ, τ_net, τ_d and θ̈ at the recorded samples ([`recompute_loop_outputs`]).
+    pub fn loop_outputs(&self, t: &[f64], q: &[f64], qd: &[f64], xc: &[f64], w: &[f64], payload: &[f64]) -> Result<LoopOutputs> {
+        let cfg = self.loop_cfg.as_deref().ok_or_else(|| FlexError::Unsupported("this run recorded its loop outputs".into()))?;
+        recompute_loop_outputs(cfg, t, q, qd, xc, w, payload)
     }
 
     /// Coordinates n of the plant.
@@ -126,7 +149,7 @@ mod tests {
     fn outputs(payload_mass: f64) -> DerivedOutputs {
         let params = ArmParams { payload_mass, ..ArmParams::default() };
         let model = Arc::new(ArmModel::new(params, "paper".parse().unwrap()).unwrap());
-        DerivedOutputs { plant: Plant::Small(model), controller: Arc::new(NonAdaptive::default()) }
+        DerivedOutputs { plant: Plant::Small(model), controller: Arc::new(NonAdaptive::default()), loop_cfg: None }
     }
 
     /// Two samples of the paper model: straight at rest, and bent and moving.

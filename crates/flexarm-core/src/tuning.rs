@@ -386,6 +386,7 @@ mod tests {
             tau: vec![2.0, 1.0, 1.0, 0.0, 0.0, 0.0],
             tau_net: vec![0.0; 6],
             tau_d: vec![0.0; 6],
+            exosystem_state: vec![],
             sigma: vec![0.0; 3],
             payload: vec![0.0; 3],
             theta_ddot: vec![0.0; 6],

@@ -9,7 +9,7 @@ use flexarm_core::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::{IntegratorOptions, Status};
 use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
+use flexarm_core::params::{joint_friction, ArmParams};
 use flexarm_core::simulate::ValidityEnvelope;
 
 const TARGET: [f64; 2] = [FRAC_PI_2, -FRAC_PI_2];
@@ -208,5 +208,51 @@ fn batch_results_come_back_in_input_order() {
         let r = r.as_ref().unwrap();
         assert_eq!(r.payload[0], c.payload.value_at_segment(0));
         assert_eq!(r.q, single.q, "parallel runs are bit-identical to serial ones");
+    }
+}
+
+/// A full record that leaves τ, τ_net, τ_d and θ̈ out (`derived` false) records the
+/// same trajectory bit for bit (the sample evaluations do not feed back), and the loop
+/// outputs recomputed from that record are bit for bit those a recording run computes:
+/// the adaptive loop with a disturbance, σ and adaptation switches and a payload
+/// schedule; the non-adaptive loop on a controller of another reduction under a
+/// torque disturbance; the exact plant. τ_net = τ − f(θ̇) of the plant's friction and, for a torque-entry
+/// disturbance, τ_d = w, the recorded exosystem state.
+#[test]
+fn deferred_loop_outputs_are_those_of_the_run() {
+    let mut adaptive_cfg = config(ArmParams::default(), "paper", adaptive(50.0, 10.0), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 6.0);
+    adaptive_cfg.exosystem = Some(Exosystem::new([PI / 20.0, -PI / 20.0], PiecewiseConstant::new(vec![5.0], vec![1.0, 2.0]).unwrap()).unwrap());
+    adaptive_cfg.disturbance_entry = DisturbanceEntry::Acceleration;
+    adaptive_cfg.payload = PiecewiseConstant::new(vec![1.0], vec![0.2, 0.25]).unwrap();
+    adaptive_cfg.integrator.rtol = 1e-8;
+    let mut other_model = config(ArmParams::default(), "modal(3,3)", nonadaptive(), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 2.0);
+    other_model.controller_model = Arc::new(ArmModel::new(ArmParams::default(), "modal(1,1)".parse().unwrap()).unwrap());
+    other_model.exosystem = Some(Exosystem::new([0.05, -0.02], PiecewiseConstant::constant(3.0).unwrap()).unwrap());
+    let mut exact = flexarm_core::schema::Scenario { t_end: 0.5, dt_out: 1e-3, rtol: 1e-8, ..Default::default() };
+    exact.plant.reduction = "exact".into();
+    exact.controller.kind = "nonadaptive".into();
+    for (label, cfg) in [("adaptive", adaptive_cfg), ("other reduction", other_model), ("exact plant", exact.build().unwrap())] {
+        assert!(cfg.loop_outputs_recomputable(), "{label}");
+        let eager = simulate_closed_loop(&cfg).unwrap();
+        let mut lazy_cfg = cfg.clone();
+        lazy_cfg.record.derived = false;
+        let lazy = simulate_closed_loop(&lazy_cfg).unwrap();
+        assert_eq!(eager.status, Status::Ok, "{label}: {:?}", eager.message);
+        assert_eq!((&lazy.q, &lazy.qd, &lazy.controller_state, &lazy.theta_ref, lazy.stats.rhs_evals), (&eager.q, &eager.qd, &eager.controller_state, &eager.theta_ref, eager.stats.rhs_evals), "{label}");
+        assert!(lazy.tau.is_empty() && lazy.theta_ddot.is_empty(), "{label}");
+        let nw = if cfg.exosystem.is_some() { 2 } else { 0 };
+        assert_eq!(lazy.exosystem_state.len(), nw * lazy.t.len(), "{label}");
+        let o = recompute_loop_outputs(&cfg, &lazy.t, &lazy.q, &lazy.qd, &lazy.controller_state, &lazy.exosystem_state, &lazy.payload).unwrap();
+        assert_eq!((&o.tau, &o.tau_net, &o.tau_d, &o.theta_ddot), (&eager.tau, &eager.tau_net, &eager.tau_d, &eager.theta_ddot), "{label}");
+        let (n, p) = (eager.ndof, cfg.plant.params());
+        for i in (0..eager.t.len()).step_by(97) {
+            let f = [joint_friction(p, eager.qd[i * n]), joint_friction(p, eager.qd[i * n + 1])];
+            for j in 0..2 {
+                assert_eq!(o.tau_net[2 * i + j], o.tau[2 * i + j] - f[j], "{label} τ_net");
+                if cfg.exosystem.is_some() && cfg.disturbance_entry == DisturbanceEntry::Torque {
+                    assert_eq!(o.tau_d[2 * i + j], lazy.exosystem_state[2 * i + j], "{label} τ_d = w");
+                }
+            }
+        }
     }
 }

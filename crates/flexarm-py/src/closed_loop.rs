@@ -66,6 +66,34 @@ impl PyDerivedOutputs {
         Ok(vec_to_py(py, py.detach(|| self.inner.energy(&q, &qd, &payload)).py_err()?))
     }
 
+    /// The loop's outputs at the recorded samples of a run that deferred them: a dict of
+    /// `tau`, `tau_net`, `tau_d` and `theta_ddot` (M, 2) from the rows of `t` (M,), `q`,
+    /// `qd` (M, n), `controller_state` (M, n_c), `exosystem_state` (M, 2; empty
+    /// without exosystem) and `payload` (M,) (`flexarm_core::closed_loop::recompute_loop_outputs`).
+    #[allow(clippy::too_many_arguments)]
+    fn loop_outputs<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        controller_state: &Bound<'py, PyAny>,
+        exosystem_state: &Bound<'py, PyAny>,
+        payload: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.inner.ndof();
+        let (t, q, qd) = (rows_arg(t, "t", None)?, rows_arg(q, "q", Some(n))?, rows_arg(qd, "qd", Some(n))?);
+        let xc = rows_arg(controller_state, "controller_state", Some(self.inner.n_controller()))?;
+        let w = table_arg(exosystem_state, "exosystem_state")?.0;
+        let payload = rows_arg(payload, "payload", None)?;
+        let o = py.detach(|| self.inner.loop_outputs(&t, &q, &qd, &xc, &w, &payload)).py_err()?;
+        let d = PyDict::new(py);
+        for (key, v) in [("tau", o.tau), ("tau_net", o.tau_net), ("tau_d", o.tau_d), ("theta_ddot", o.theta_ddot)] {
+            d.set_item(key, rows_to_py(py, v, 2)?)?;
+        }
+        Ok(d)
+    }
+
     /// Adapted frequencies (M, 4) [rad/s] of the rows of `controller_state` (M, n_c),
     /// or None for a controller without an internal model.
     fn adapted_frequency<'py>(&self, py: Python<'py>, controller_state: &Bound<'py, PyAny>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
@@ -79,7 +107,8 @@ impl PyDerivedOutputs {
 /// signals (without, a sweep that keeps only metrics converts no trajectory).
 /// `names` are the plant's coordinate names, `controller` the controller's name;
 /// `derived` (a full record that left them out) computes tip, energy and adapted
-/// frequencies when asked: the entry "derived" instead of those three.
+/// frequencies when asked: the entry "derived" instead of those three, and where it
+/// also computes the loop's outputs, "exosystem_state" instead of τ, τ_net, τ_d, θ̈.
 fn result_to_dict<'py>(
     py: Python<'py>,
     names: &[String],
@@ -119,6 +148,12 @@ fn result_to_dict<'py>(
         if let Some(inner) = derived {
             for key in ["tip", "energy", "adapted_frequency"] {
                 out.del_item(key)?;
+            }
+            if inner.has_loop_outputs() {
+                for key in ["tau", "tau_net", "tau_d", "theta_ddot"] {
+                    out.del_item(key)?;
+                }
+                out.set_item("exosystem_state", rows_to_py(py, r.exosystem_state, 2)?)?;
             }
             out.set_item("derived", Bound::new(py, PyDerivedOutputs { inner })?)?;
         }

@@ -122,6 +122,10 @@ impl Controller for PyController {
         }
         Ok(Command { kind: self.kind, y0: [y[0], y[1]], g: self.accel_gain })
     }
+    /// Python code may keep state between calls, and each call takes the GIL.
+    fn output_is_pure(&self) -> bool {
+        false
+    }
     fn discrete_period(&self) -> Option<f64> {
         self.dt
     }

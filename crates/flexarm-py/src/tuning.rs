@@ -195,6 +195,7 @@ fn tune_cost<'py>(
         tau: flat(&tau),
         tau_net: vec![],
         tau_d: vec![],
+        exosystem_state: vec![],
         sigma,
         payload: vec![],
         theta_ddot: vec![],

@@ -141,6 +141,13 @@ pub trait Controller: Send + Sync + Debug {
     }
     /// The output at this instant (see [`Command`]).
     fn output(&self, m: &Measurement, x: &[f64]) -> Result<Command>;
+    /// Whether `output` depends on its arguments alone (every built-in controller), so
+    /// the loop's outputs at the samples can be recomputed from the recorded states
+    /// after the run ([`crate::closed_loop::Record::derived`]). A controller that keeps
+    /// state of its own, or whose calls cost more than they save, says false.
+    fn output_is_pure(&self) -> bool {
+        true
+    }
     /// Discrete-time controllers: their own sample period T (x[k+1] = f(x[k], u[k])).
     fn discrete_period(&self) -> Option<f64> {
         None
