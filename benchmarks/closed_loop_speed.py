@@ -4,7 +4,8 @@ Issue 11 goal 1. The E3-type run (non-adaptive loop, quintic reference over 1.5 
 payload schedule 0.2/1.2/0.5 kg, Coulomb + viscous friction, 4 s, rtol 1e-8) through
 ``flexarm.simulate`` and through ``benchmarks/scipy_reference.py`` (the same model in
 numpy, RK45 of ``solve_ivp``), plus adaptive case 1 at its defaults, each with the
-default record and with ``record="light"``. Medians of repeated runs, interleaved: each
+default record, with ``record="light"`` and with the default record and its τ read
+(which evaluates the loop at every output sample). Medians of repeated runs, interleaved: each
 round runs every flexarm configuration once, and the SciPy loop (seconds a run) runs
 between evenly spaced rounds, so that a slow phase of the (virtual) machine falls on all
 of them alike. The two trajectories are compared on the 1 ms
@@ -65,9 +66,12 @@ def main(argv=None):
     s = e3_scenario()
     case1 = fa.scenarios.adaptive_case1()
     m = interleaved({"e3": lambda: fa.simulate(s), "e3_light": lambda: fa.simulate(s, record="light"),
-                     "c1": lambda: fa.simulate(case1), "c1_light": lambda: fa.simulate(case1, record="light")},
+                     "e3_tau": lambda: fa.simulate(s).tau,
+                     "c1": lambda: fa.simulate(case1), "c1_light": lambda: fa.simulate(case1, record="light"),
+                     "c1_tau": lambda: fa.simulate(case1).tau},
                     args.repeat, scipy_run, args.scipy_repeat)
     (t_fa, r), (t_fa_light, _), (t_c1, r1), (t_c1_light, _) = m["e3"], m["e3_light"], m["c1"], m["c1_light"]
+    t_fa_tau, t_c1_tau = m["e3_tau"][0], m["c1_tau"][0]
     t_sp, (t, x, nfev) = m["slow"]
     if r.t.shape != t.shape or np.max(np.abs(r.t - t)) > 1e-12:
         raise SystemExit("output grids differ")
@@ -95,10 +99,18 @@ def main(argv=None):
         f"max abs θ difference to flexarm {gap:.1e} rad |",
         f"| E3-type, flexarm, `record=\"light\"` | {t_fa_light * 1e3:.1f} ms | {r.stats['steps']} | "
         f"{r.stats['rhs_evals']} | |",
+        f"| E3-type, flexarm, run and read `tau` | {t_fa_tau * 1e3:.1f} ms | {r.stats['steps']} | "
+        f"{r.stats['rhs_evals']} + {len(r.t)} | the loop's outputs computed from the record |",
         f"| adaptive case 1 defaults, flexarm | {t_c1 * 1e3:.1f} ms | {r1.stats['steps']} | "
         f"{r1.stats['rhs_evals']} | status {r1.status} |",
         f"| adaptive case 1, `record=\"light\"` | {t_c1_light * 1e3:.1f} ms | {r1.stats['steps']} | "
         f"{r1.stats['rhs_evals']} | |",
+        f"| adaptive case 1, run and read `tau` | {t_c1_tau * 1e3:.1f} ms | {r1.stats['steps']} | "
+        f"{r1.stats['rhs_evals']} + {len(r1.t)} | |",
+        "",
+        "A run computes τ, τ_net, τ_d, θ̈ (one evaluation of the loop per output sample), tip, energy and the adapted "
+        "frequencies when they are first read, not while it integrates; the light record evaluates the loop at "
+        "every sample for τ during the run.",
         "",
         f"Ratio SciPy / flexarm on E3: **{t_sp / t_fa:.0f}×**.",
         "",
