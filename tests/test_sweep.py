@@ -389,3 +389,29 @@ def test_dask_sweep_with_a_state_space_controller(cluster):
     np.testing.assert_equal(strip(on_dask), strip(embedded))
     # D u adds only exact zeros to the PD's −Kp' e − Kd' ė: the same run, bit for bit
     np.testing.assert_equal(strip(on_dask), strip(builtin))
+
+
+def test_batches_go_to_the_core_as_edits_of_their_first_scenario():
+    """A batch reaches the core as its first scenario's dict and each scenario's dotted
+    edits of it, found by identity (``with_values``/``replace`` keep the rest), and runs
+    bit for bit as the whole dicts do; a non-finite value (JSON has none) sends whole
+    dicts; an edit of the wrong type is reported naming its field."""
+    from flexarm import _core
+    from flexarm.scenarios import _wire_dicts, _wire_edits
+
+    base = sc.nonadaptive_smooth().replace(t_end=0.2)
+    ss = [base, base.with_values({"plant.payload_mass": 0.8}), base.with_values({"controller.kind": "pd"}),
+          base.replace(t_end=0.25)]
+    first, edits = _wire_edits(ss)
+    assert first == base.to_dict()
+    assert edits == [{}, {"plant.payload_mass": 0.8}, {"controller.kind": "pd"}, {"t_end": 0.25}]
+    via_edits = _core.simulate_scenarios(edits, base=first, record="light")
+    whole = _core.simulate_scenarios(_wire_dicts(ss), record="light")
+    for a, b in zip(via_edits, whole):
+        for key in ("t", "q", "qd", "tau", "theta_ref"):
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        assert a["stats"] == b["stats"] and a["status"] == b["status"] == "ok"
+    assert _wire_edits([base, base.with_values({"reference.target": [math.inf, 0.0]})]) is None
+    bad = fa.simulate_many([base, base.replace(t_end=True)])
+    assert bad[0].ok and bad[1].status == "invalid"
+    assert bad[1].message.startswith("TypeError: scenario 1: ") and "`t_end`" in bad[1].message

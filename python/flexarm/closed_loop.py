@@ -20,7 +20,7 @@ from typing import Iterable, Optional
 import numpy as np
 
 from . import _core
-from .scenarios import Scenario, _wire_dicts
+from .scenarios import Scenario, _wire_dicts, _wire_edits
 
 __all__ = ["Result", "STATUSES", "simulate", "simulate_many", "load"]
 
@@ -400,9 +400,9 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
     """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i).
     Returns ``(results, values)``: ``values[i]`` maps each name of ``metrics`` (run
     metrics computed by the core in the parallel run, NaN unless "ok") to its value for
-    run i, ``{}`` for a run that could not run. ``arrays=False``: the results carry
-    status, stats, validity and timing only (every array None), for sweeps that keep
-    just metrics."""
+    run i, ``{}`` for a run that could not run. ``arrays=False``: a run's entry is its
+    :class:`_RunSummary` (a scenario that could not run still its Result), for sweeps
+    that keep just metrics."""
     from .controllers import scenario_with
 
     if not ss:
@@ -414,11 +414,39 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
 
             raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
         ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
+    wire = _wire_edits(ss)
+    scenarios, base = (_wire_dicts(ss), None) if wire is None else (wire[1], wire[0])
     try:
-        out = _core.simulate_scenarios(_wire_dicts(ss), threads=threads, record=record, metrics=list(metrics),
-                                       arrays=arrays)
+        out = _core.simulate_scenarios(scenarios, threads=threads, record=record, metrics=list(metrics),
+                                       arrays=arrays, base=base)
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise
+    if base is not None:
+        # An edit of the wrong type fails as serde's message without its path: the
+        # whole scenario's parser names the field (and build() errors come back alike).
+        for i, d in enumerate(out):
+            if d.get("status") == "invalid":
+                d = _core.simulate_scenarios(_wire_dicts([ss[i]]), threads=1, record=record, metrics=list(metrics),
+                                             arrays=arrays)[0]
+                if "error_type" in d:
+                    d["message"], d["index"] = f"scenario {i}: " + d["message"].removeprefix("scenario 0: "), i
+                out[i] = d
     numbers = numbers if numbers is not None else [None] * len(ss)
-    return [_result(s, d, n) for s, d, n in zip(ss, out, numbers)], [d.get("metrics", {}) for d in out]
+    if arrays:
+        results = [_result(s, d, n) for s, d, n in zip(ss, out, numbers)]
+    else:
+        results = [_result(s, d, n) if "error_type" in d else _RunSummary(d) for s, d, n in zip(ss, out, numbers)]
+    return results, [d.get("metrics", {}) for d in out]
+
+
+class _RunSummary:
+    """What a sweep's row reads of a run that kept no arrays: ``status``, ``t_fail``,
+    ``message``, ``wall_time``, ``stats`` and ``validity`` as in :class:`Result`,
+    without building one (a sweep's rows cost the GIL per run)."""
+
+    __slots__ = ("status", "t_fail", "message", "wall_time", "stats", "validity")
+
+    def __init__(self, d: dict):
+        self.status, self.t_fail, self.message = d["status"], d["t_fail"], d["message"]
+        self.wall_time, self.stats, self.validity = d["wall_time"], d["stats"], d["validity"]

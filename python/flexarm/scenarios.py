@@ -126,10 +126,7 @@ def _plain(value, memo: Optional[dict] = None):
             hit = memo.get(id(value))
             if hit is not None:
                 return hit[1]
-        names = _FIELD_NAMES.get(type(value))
-        if names is None:
-            names = _FIELD_NAMES[type(value)] = tuple(f.name for f in dataclasses.fields(value))
-        out = {k: _plain(getattr(value, k), memo) for k in names}
+        out = {k: _plain(getattr(value, k), memo) for k in _field_names(type(value))}
         if memo is not None:
             memo[id(value)] = (value, out)  # holds value, so its id is not reused meanwhile
         return out
@@ -148,6 +145,60 @@ def _wire_dicts(scenarios) -> list:
     its dict shared between theirs: read-only input, 4× faster for a sweep's batch."""
     memo: dict = {}
     return [_plain(s, memo) for s in scenarios]
+
+
+def _field_names(cls) -> tuple:
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))
+    return names
+
+
+def _finite(value) -> bool:
+    """Whether every number in a plain value is finite (JSON has no NaN or ±inf)."""
+    if type(value) is float:
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        return all(_finite(v) for v in value.values())
+    if isinstance(value, list):
+        return all(_finite(v) for v in value)
+    return True
+
+
+def _edits_of(base, s, prefix: str, out: dict) -> None:
+    """The dotted edits turning section ``base`` into ``s`` (same class) into ``out``:
+    a field that is the same object or an equal scalar is skipped, a section of the
+    same class is compared field by field, anything else is set whole (plain)."""
+    for name in _field_names(type(s)):
+        a, b = getattr(base, name), getattr(s, name)
+        if a is b:
+            continue
+        if isinstance(b, _Node) and type(a) is type(b):
+            _edits_of(a, b, f"{prefix}{name}.", out)
+        elif type(b) not in _SCALARS or type(a) is not type(b) or a != b:
+            out[prefix + name] = _plain(b)
+
+
+def _wire_edits(scenarios) -> Optional[tuple]:
+    """A batch for the core as ``(base, edits)``: the first scenario's dict and, per
+    scenario, the dotted paths → values that turn it into that scenario
+    (``_core.simulate_scenarios(edits, base=base)``). ``with_values`` and ``replace``
+    keep the untouched sections and values, so a sweep's scenarios differ from the
+    first by identity in the few swept paths, found without converting the rest.
+    None when a number is not finite (JSON carries the edits in the core): the
+    batch then goes as whole dicts (:func:`_wire_dicts`)."""
+    first = scenarios[0]
+    base = first.to_dict()
+    if not _finite(base):
+        return None
+    edits = []
+    for s in scenarios:
+        e: dict = {}
+        _edits_of(first, s, "", e)
+        if not _finite(e):
+            return None
+        edits.append(e)
+    return base, edits
 
 
 def _drop_none(value):

@@ -497,8 +497,8 @@ def _outcomes(dicts: Sequence[Mapping], threads, start: int = 0, record=None, me
     """Scenarios rebuilt from dicts and run (``record`` as :func:`flexarm.simulate`):
     ``[(scenario | None, Result, values)]`` in order, ``values`` the core's values of the
     performance ``metrics`` (names of :data:`METRICS`) computed in the parallel run;
-    ``arrays=False`` leaves the Results without arrays (rows need none unless a metric
-    is a callable or trajectories are kept, :func:`_needs_arrays`); messages name the
+    ``arrays=False`` gives run summaries instead of Results (rows need no arrays
+    unless a metric is a callable or trajectories are kept, :func:`_needs_arrays`); messages name the
     run number ``start + i``. A dict that does not make a Scenario
     gives a Result with status "invalid"; the core gives its own "invalid"/"error"
     Results (:func:`flexarm.simulate_many`)."""

@@ -758,6 +758,44 @@ impl Default for Scenario {
     }
 }
 
+/// A batch's base scenario kept as its JSON value, from which each run's scenario is
+/// made by setting dotted paths (`plant.payload_mass`, or a whole section such as
+/// `controller`) to JSON values: what a sweep varies, so that each run need not carry
+/// (and the binding parse) its whole scenario. JSON has no NaN or ±∞: a base holding
+/// one is refused ([`ScenarioTemplate::new`]).
+#[derive(Debug, Clone)]
+pub struct ScenarioTemplate {
+    base: serde_json::Value,
+}
+
+impl ScenarioTemplate {
+    pub fn new(base: &Scenario) -> Result<Self> {
+        let unrepresentable = || FlexError::param("base", "scenario", "must hold only finite numbers to be a template");
+        let value = serde_json::to_value(base).map_err(|_| unrepresentable())?;
+        // serde_json writes a non-finite float as null: the round trip then differs.
+        match serde_json::from_value::<Scenario>(value.clone()) {
+            Ok(back) if back == *base => Ok(ScenarioTemplate { base: value }),
+            _ => Err(unrepresentable()),
+        }
+    }
+
+    /// The base with each dotted `path` set to its value; errors name the path (a
+    /// segment that is not a section of the base) or the value serde rejects.
+    pub fn with_values(&self, values: &[(String, serde_json::Value)]) -> Result<Scenario> {
+        let mut v = self.base.clone();
+        for (path, value) in values {
+            let (parents, last) = path.rsplit_once('.').map_or(("", path.as_str()), |(p, l)| (p, l));
+            let mut node = &mut v;
+            for key in parents.split('.').filter(|k| !k.is_empty()) {
+                node = node.get_mut(key).filter(|n| n.is_object()).ok_or_else(|| FlexError::param(path.clone(), key, "not a section of the scenario"))?;
+            }
+            let section = node.as_object_mut().ok_or_else(|| FlexError::param(path.clone(), last, "not a section of the scenario"))?;
+            section.insert(last.to_string(), value.clone());
+        }
+        serde_json::from_value(v).map_err(|e| FlexError::param("scenario", "edited", e.to_string()))
+    }
+}
+
 impl Scenario {
     /// Validates the scenario and builds the run's configuration. Errors name the
     /// dotted field.
@@ -842,6 +880,31 @@ mod tests {
             FlexError::InvalidParameter { field, .. } | FlexError::Shape { field, .. } => field.clone(),
             other => other.to_string(),
         }
+    }
+
+    /// A template's edits give the scenario with those fields set: a leaf, a whole
+    /// section (missing keys take their defaults, as in a file), a top-level value;
+    /// no edit gives the base. A path through a non-section and a non-finite base are
+    /// refused naming them.
+    #[test]
+    fn template_edits_set_the_named_fields() {
+        use serde_json::json;
+        let base = Scenario { t_end: 2.0, ..Scenario::default() };
+        let t = ScenarioTemplate::new(&base).unwrap();
+        assert_eq!(t.with_values(&[]).unwrap(), base);
+        let edited = t
+            .with_values(&[("plant.payload_mass".into(), json!(0.8)), ("controller".into(), json!({"kind": "pd", "pd_kp": 30.0})), ("rtol".into(), json!(1e-9))])
+            .unwrap();
+        let mut want = base.clone();
+        want.plant.payload_mass = 0.8;
+        want.controller = Controller { kind: "pd".into(), pd_kp: 30.0, ..Controller::default() };
+        want.rtol = 1e-9;
+        assert_eq!(edited, want);
+        assert_eq!(field(&t.with_values(&[("t_end.x".into(), json!(1.0))]).unwrap_err()), "t_end.x");
+        assert_eq!(field(&t.with_values(&[("t_end".into(), json!(true))]).unwrap_err()), "scenario");
+        let mut inf = base.clone();
+        inf.reference.target = [f64::INFINITY, 0.0];
+        assert_eq!(field(&ScenarioTemplate::new(&inf).unwrap_err()), "base");
     }
 
     fn err(s: &Scenario) -> FlexError {

@@ -8,7 +8,7 @@ use std::time::Instant;
 use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
 use flexarm_core::derived::DerivedOutputs;
 use flexarm_core::run_metrics::RunMetric;
-use flexarm_core::schema::Scenario;
+use flexarm_core::schema::{Scenario, ScenarioTemplate};
 use flexarm_core::batch;
 use flexarm_core::FlexError;
 use numpy::{PyArray1, PyArray2};
@@ -256,6 +256,25 @@ struct Ran {
     metrics: Vec<f64>,
 }
 
+/// One entry of a batch as the pool receives it: a whole scenario, or the dotted
+/// edits of the batch's base.
+enum Source {
+    Whole(Scenario),
+    Edits(Vec<(String, serde_json::Value)>),
+}
+
+/// A dict of dotted paths → values (plain Python: numbers, strings, lists, dicts).
+fn edits_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Vec<(String, serde_json::Value)>> {
+    let d = obj.cast::<PyDict>().map_err(|_| pyo3::exceptions::PyTypeError::new_err("scenario edits: expected a dict of dotted paths"))?;
+    d.iter()
+        .map(|(k, v)| {
+            let path: String = k.extract()?;
+            let value = pythonize::depythonize(&v).map_err(|e| to_py(FlexError::param(path.clone(), "value", e.to_string())))?;
+            Ok((path, value))
+        })
+        .collect()
+}
+
 /// Builds and runs one parsed scenario with the record `rec` and computes `metrics`
 /// (NaN unless the run ended "ok"; with metrics, the derived outputs are computed in
 /// the run, where they may read them).
@@ -285,8 +304,13 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool
 /// returns its status. Each scenario's own controller runs (a linear one as its
 /// `controller.statespace` section); `record` as `simulate_scenario`; `arrays=False`
 /// leaves the arrays and signals out of the result dicts.
+///
+/// With `base` (a scenario dict of finite numbers), each entry of `scenarios` is
+/// instead a dict of dotted paths → values (a value may be a whole section's dict)
+/// that turns the base into that run's scenario (`schema::ScenarioTemplate`), applied
+/// on the pool: a sweep's runs then cost the GIL their few values, not a scenario each.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None, arrays=true))]
+#[pyo3(signature = (scenarios, threads=None, record=None, metrics=None, arrays=true, base=None))]
 fn simulate_scenarios<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
@@ -294,6 +318,7 @@ fn simulate_scenarios<'py>(
     record: Option<Bound<'py, PyAny>>,
     metrics: Option<Vec<String>>,
     arrays: bool,
+    base: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = match threads.filter(|t| !t.is_none()) {
         None => None,
@@ -308,11 +333,16 @@ fn simulate_scenarios<'py>(
     let metric_names = metrics.unwrap_or_default();
     let wanted: Vec<RunMetric> = metric_names.iter().map(|n| RunMetric::parse("metrics", n)).collect::<Result<_, _>>().py_err()?;
     let items: Vec<Bound<'py, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    // parse errors by position; the parsed scenarios move to the pool
+    let template = base.map(|b| ScenarioTemplate::new(&scenario_from_py(&b)?).py_err()).transpose()?;
+    // parse errors by position; the parsed scenarios (or edits) move to the pool
     let mut parse_errors: Vec<Option<PyErr>> = Vec::with_capacity(items.len());
-    let mut valid: Vec<Scenario> = Vec::with_capacity(items.len());
+    let mut valid: Vec<Source> = Vec::with_capacity(items.len());
     for item in &items {
-        match scenario_from_py(item) {
+        let parsed = match template {
+            None => scenario_from_py(item).map(Source::Whole),
+            Some(_) => edits_from_py(item).map(Source::Edits),
+        };
+        match parsed {
             Ok(s) => {
                 valid.push(s);
                 parse_errors.push(None);
@@ -323,7 +353,14 @@ fn simulate_scenarios<'py>(
     let (runs, raised) = guard::run(py, || {
         guard::with_threads(threads, || {
             let order: Vec<usize> = (0..valid.len()).collect();
-            batch::run_in_order(&order, |i| build_and_run(&valid[i], &rec, &wanted, arrays))
+            batch::run_in_order(&order, |i| match (&valid[i], &template) {
+                (Source::Whole(s), _) => build_and_run(s, &rec, &wanted, arrays),
+                (Source::Edits(e), Some(t)) => match t.with_values(e) {
+                    Ok(s) => build_and_run(&s, &rec, &wanted, arrays),
+                    Err(e) => BatchRun::Invalid(e),
+                },
+                (Source::Edits(_), None) => unreachable!("edits only with a base"),
+            })
         })
     });
     let mut runs = runs.py_err()?.into_iter();
