@@ -1,8 +1,10 @@
 """Tuning throughput (issue 11, goal 4): BB-BC tuning of both adaptive cases
 (adaptive-case1 and adaptive-case2; Kc1 ∈ [1, 500], Kc2 ∈ [0.1, 100], population 20,
 15 iterations each, seed 0, default weights and step budget, Rust path) with 1 and 2
-rayon threads, interleaved; medians of ``--repeats`` runs. Writes
-benchmarks/results/tune_speedup.md.
+rayon threads, interleaved; medians of ``--repeats`` runs. Besides one case after the
+other on 1 and on 2 threads, both cases tuned side by side on the shared pool of all
+cores, as ``flexarm.reproduce`` tunes them (each BB-BC iteration's wait for its last run
+is then filled with the other case's runs). Writes benchmarks/results/tune_speedup.md.
 
 Run: python benchmarks/tune_speedup.py [--repeats 2]   (with flexarm installed)
 """
@@ -10,6 +12,7 @@ Run: python benchmarks/tune_speedup.py [--repeats 2]   (with flexarm installed)
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import os
 import platform
 import statistics
@@ -22,13 +25,22 @@ from flexarm.optimize import tune
 from machine import cpu_model  # benchmarks/machine.py (the script's folder is on sys.path)
 
 POPULATION, ITERATIONS, THREADS = 20, 15, (1, 2)
+SIDE_BY_SIDE = "side by side"
 CASES = {"adaptive-case1": scenarios.adaptive_case1, "adaptive-case2": scenarios.adaptive_case2}
 OUT = Path(__file__).resolve().parent / "results" / "tune_speedup.md"
 
 
-def tune_both(threads: int) -> dict:
-    return {name: tune(make(), population=POPULATION, iterations=ITERATIONS, seed=0, threads=threads, progress=False)
-            for name, make in CASES.items()}
+def tune_case(make, threads):
+    return tune(make(), population=POPULATION, iterations=ITERATIONS, seed=0, threads=threads, progress=False)
+
+
+def tune_both(threads) -> dict:
+    """Both cases one after the other on ``threads`` threads, or with SIDE_BY_SIDE
+    concurrently on the shared pool (all cores)."""
+    if threads == SIDE_BY_SIDE:
+        with concurrent.futures.ThreadPoolExecutor(len(CASES)) as ex:
+            return dict(zip(CASES, ex.map(lambda make: tune_case(make, None), CASES.values())))
+    return {name: tune_case(make, threads) for name, make in CASES.items()}
 
 
 def main() -> None:
@@ -36,10 +48,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     args = ap.parse_args()
     load_before = os.getloadavg()
-    times: dict[int, list[float]] = {t: [] for t in THREADS}
+    modes = (*THREADS, SIDE_BY_SIDE)
+    times: dict = {t: [] for t in modes}
     outcomes = {}
     for rep in range(args.repeats):
-        for t in THREADS:  # interleaved, so drifts in machine load hit both
+        for t in modes:  # interleaved, so drifts in machine load hit all
             t0 = time.perf_counter()
             r = tune_both(t)
             times[t].append(time.perf_counter() - t0)
@@ -62,13 +75,16 @@ def main() -> None:
         "| threads | runs [s] | median [s] | speed-up vs 1 |",
         "|---:|---|---:|---:|",
     ]
-    for t in THREADS:
-        lines.append(f"| {t} | {', '.join(f'{x:.2f}' for x in times[t])} | {med[t]:.2f} | {med[THREADS[0]] / med[t]:.2f} |")
-    lines += ["", "| case | Kc1 | Kc2 | cost | baseline cost | failed candidates | same for 1 and 2 threads |",
+    for t in modes:
+        label = f"{os.cpu_count()}, both cases side by side" if t == SIDE_BY_SIDE else t
+        lines.append(f"| {label} | {', '.join(f'{x:.2f}' for x in times[t])} | {med[t]:.2f} | "
+                     f"{med[THREADS[0]] / med[t]:.2f} |")
+    lines += ["", "| case | Kc1 | Kc2 | cost | baseline cost | failed candidates | same on 1, 2 threads and side by side |",
               "|---|---:|---:|---:|---:|---:|---|"]
     for name in CASES:
-        r1, r2 = outcomes[1][name], outcomes[2][name]
-        same = r1.gains == r2.gains and r1.cost == r2.cost and list(r1.history.best_f) == list(r2.history.best_f)
+        r1 = outcomes[1][name]
+        same = all(r.gains == r1.gains and r.cost == r1.cost and list(r.history.best_f) == list(r1.history.best_f)
+                   for r in (outcomes[t][name] for t in modes))
         lines.append(f"| {name} | {r1.gains['kc1']:.4f} | {r1.gains['kc2']:.4f} | {r1.cost:.4f} | "
                      f"{r1.baseline_cost:.4f} | {r1.nfail} of {r1.nfev} | {'yes' if same else 'NO'} |")
     lines.append("")

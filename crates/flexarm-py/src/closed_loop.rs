@@ -259,7 +259,7 @@ struct Ran {
 /// One entry of a batch as the pool receives it: a whole scenario, or the dotted
 /// edits of the batch's base.
 enum Source {
-    Whole(Scenario),
+    Whole(Box<Scenario>),
     Edits(Vec<(String, serde_json::Value)>),
 }
 
@@ -339,7 +339,7 @@ fn simulate_scenarios<'py>(
     let mut valid: Vec<Source> = Vec::with_capacity(items.len());
     for item in &items {
         let parsed = match template {
-            None => scenario_from_py(item).map(Source::Whole),
+            None => scenario_from_py(item).map(|s| Source::Whole(Box::new(s))),
             Some(_) => edits_from_py(item).map(Source::Edits),
         };
         match parsed {
