@@ -15,6 +15,7 @@ import argparse
 import concurrent.futures
 import os
 import platform
+import resource
 import statistics
 import time
 from pathlib import Path
@@ -28,6 +29,11 @@ POPULATION, ITERATIONS, THREADS = 20, 15, (1, 2)
 SIDE_BY_SIDE = "side by side"
 CASES = {"adaptive-case1": scenarios.adaptive_case1, "adaptive-case2": scenarios.adaptive_case2}
 OUT = Path(__file__).resolve().parent / "results" / "tune_speedup.md"
+
+
+def process_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def tune_case(make, threads):
@@ -50,16 +56,19 @@ def main() -> None:
     load_before = os.getloadavg()
     modes = (*THREADS, SIDE_BY_SIDE)
     times: dict = {t: [] for t in modes}
+    cpus: dict = {t: [] for t in modes}
     outcomes = {}
     for rep in range(args.repeats):
         for t in modes:  # interleaved, so drifts in machine load hit all
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), process_cpu()
             r = tune_both(t)
             times[t].append(time.perf_counter() - t0)
+            cpus[t].append(process_cpu() - c0)
             outcomes.setdefault(t, r)
             print(f"repeat {rep + 1}, {t} thread(s): {times[t][-1]:.2f} s", flush=True)
     load_after = os.getloadavg()
     med = {t: statistics.median(v) for t, v in times.items()}
+    cpu = {t: statistics.median(v) for t, v in cpus.items()}
     lines = [
         "# Tuning throughput: both adaptive cases, 1 vs 2 rayon threads",
         "",
@@ -72,13 +81,18 @@ def main() -> None:
         f"flexarm {flexarm.__version__}. Load average (1, 5, 15 min) before: "
         f"{', '.join(f'{x:.2f}' for x in load_before)}; after: {', '.join(f'{x:.2f}' for x in load_after)}.",
         "",
-        "| threads | runs [s] | median [s] | speed-up vs 1 |",
-        "|---:|---|---:|---:|",
+        "The speed-up is (CPU on 1 thread / CPU on 2) × (CPU / wall on 2): what each run costs more when both "
+        "cores compute (shared caches and memory, and whatever the host runs beside this VM) times how busy the "
+        "two cores are kept (the BB-BC iterations' waits for their last run).",
+        "",
+        "| threads | runs [s] | median [s] | speed-up vs 1 | process CPU, median [s] | CPU / wall |",
+        "|---:|---|---:|---:|---:|---:|",
     ]
     for t in modes:
         label = f"{os.cpu_count()}, both cases side by side" if t == SIDE_BY_SIDE else t
         lines.append(f"| {label} | {', '.join(f'{x:.2f}' for x in times[t])} | {med[t]:.2f} | "
-                     f"{med[THREADS[0]] / med[t]:.2f} |")
+                     f"{med[THREADS[0]] / med[t]:.2f} | {cpu[t]:.2f} | "
+                     f"{statistics.median(c / w for c, w in zip(cpus[t], times[t])):.2f} |")
     lines += ["", "| case | Kc1 | Kc2 | cost | baseline cost | failed candidates | same on 1, 2 threads and side by side |",
               "|---|---:|---:|---:|---:|---:|---|"]
     for name in CASES:
