@@ -22,34 +22,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
-import time
 from datetime import date
 from pathlib import Path
 
 import numpy as np
 
 import flexarm as fa
-from machine import cpu_model
+from machine import cpu_model, interleaved
 from scipy_reference import check_against_flexarm, run as scipy_run
 
 OUT = Path(__file__).parent / "results" / "closed_loop_speed.md"
 REFERENCE = Path(__file__).parent / "results" / "closed_loop_reference.npz"
-
-
-def interleaved(fns: dict, repeat: int, slow, slow_repeat: int):
-    """Median wall time and last output of every function in ``fns`` over ``repeat``
-    rounds (each round calls each once, in turn) and of ``slow`` over ``slow_repeat``
-    calls spread evenly between the rounds."""
-    times = {k: [] for k in (*fns, "slow")}
-    out = {}
-    slow_after = {round((i + 1) * repeat / slow_repeat) - 1 for i in range(slow_repeat)}
-    for rnd in range(repeat):
-        for k, fn in (*fns.items(), *((("slow", slow),) if rnd in slow_after else ())):
-            t0 = time.perf_counter()
-            out[k] = fn()
-            times[k].append(time.perf_counter() - t0)
-    return {k: (statistics.median(v), out[k]) for k, v in times.items()}
 
 
 def e3_scenario():

@@ -13,7 +13,9 @@
    e, ė) against the built-in joint PD on the quintic move (5 s, constant payload, no
    Coulomb friction). Target: ≤ 1.3× the built-in PD.
 
-Wall times are medians over REPEATS runs (after one warm-up). Run:
+Wall times are medians over REPEATS interleaved rounds (each round runs every
+configuration once, so that a slow phase of the host falls on all alike), after one
+warm-up round. Run:
     python benchmarks/controllers.py [--repeats N]
 Writes benchmarks/results/controllers.md.
 """
@@ -22,16 +24,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import control
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import cpu_model  # noqa: E402
+from machine import cpu_model, interleaved  # noqa: E402
 
 import flexarm as fa  # noqa: E402
 from flexarm import scenarios as sc  # noqa: E402
@@ -51,16 +51,6 @@ class NonAdaptiveNu(fa.controllers.Protocol):
         return (1 + self.ka) * u[4:6] - self.kp * u[0:2] - self.kd * u[2:4]
 
 
-def median_wall(fn, repeats):
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        r = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), r
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
@@ -69,18 +59,19 @@ def main():
 
     s = sc.nonadaptive()
     c = s.controller
-    builtin_na, r_na = median_wall(lambda: fa.simulate(s), args.repeats)
     py = NonAdaptiveNu(c.kp, c.kd, c.ka, 1e-3)
-    python_1k, r_py = median_wall(lambda: fa.simulate(s, controller=py), args.repeats)
-    builtin_sampled, r_bs = median_wall(lambda: fa.simulate(s.with_values({"controller.sample_period": 1e-3})), args.repeats)
-
     p = sc.nonadaptive_smooth().replace(payload=sc.PayloadSchedule.constant()).with_values(
         {"controller.kind": "pd", "plant.coulomb_friction": 0.0})
     D = np.hstack([-p.controller.pd_kp * np.eye(2), -p.controller.pd_kd * np.eye(2)])
     ss = control.ss(np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((2, 0)), D,
                     inputs=["e1", "e2", "e1_dot", "e2_dot"], outputs=["tau1", "tau2"])
-    builtin_pd, r_pd = median_wall(lambda: fa.simulate(p), args.repeats)
-    statespace, r_ss = median_wall(lambda: fa.simulate(p, controller=ss), args.repeats)
+    runs = {"builtin_na": lambda: fa.simulate(s), "python_1k": lambda: fa.simulate(s, controller=py),
+            "builtin_sampled": lambda: fa.simulate(s.with_values({"controller.sample_period": 1e-3})),
+            "builtin_pd": lambda: fa.simulate(p), "statespace": lambda: fa.simulate(p, controller=ss)}
+    interleaved(runs, 1)  # warm-up round
+    m = interleaved(runs, args.repeats)
+    (builtin_na, r_na), (python_1k, r_py), (builtin_sampled, r_bs) = m["builtin_na"], m["python_1k"], m["builtin_sampled"]
+    (builtin_pd, r_pd), (statespace, r_ss) = m["builtin_pd"], m["statespace"]
     load1 = os.getloadavg()
 
     assert r_ss.ok and np.abs(r_ss.q - r_pd.q).max() < 1e-12
@@ -99,7 +90,7 @@ def main():
         f"{load1[0]:.2f} after"
         + (" (the machine was loaded: ratios are more trustworthy than absolute times)" if max(load0[0], load1[0]) > 1.2
            else " (quiet: this benchmark keeps one core busy)")
-        + f". Release build; medians of {args.repeats} runs after a warm-up.",
+        + f". Release build; medians of {args.repeats} interleaved rounds after a warm-up round.",
         "",
         "| run | wall time (median) | status | steps | ratio |",
         "|---|---|---|---|---|",
