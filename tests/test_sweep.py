@@ -395,7 +395,8 @@ def test_batches_go_to_the_core_as_edits_of_their_first_scenario():
     """A batch reaches the core as its first scenario's dict and each scenario's dotted
     edits of it, found by identity (``with_values``/``replace`` keep the rest), and runs
     bit for bit as the whole dicts do; a non-finite value (JSON has none) sends whole
-    dicts; an edit of the wrong type is reported naming its field."""
+    dicts; an edit of the wrong type is reported naming its field, and a first scenario
+    that does not parse leaves the others running."""
     from flexarm import _core
     from flexarm.scenarios import _wire_dicts, _wire_edits
 
@@ -415,3 +416,5 @@ def test_batches_go_to_the_core_as_edits_of_their_first_scenario():
     bad = fa.simulate_many([base, base.replace(t_end=True)])
     assert bad[0].ok and bad[1].status == "invalid"
     assert bad[1].message.startswith("TypeError: scenario 1: ") and "`t_end`" in bad[1].message
+    bad_first = fa.simulate_many([base.replace(t_end=True), base])  # the base itself does not parse
+    assert bad_first[0].status == "invalid" and "`t_end`" in bad_first[0].message and bad_first[1].ok

@@ -415,10 +415,21 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
             raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
         ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
     wire = _wire_edits(ss)
-    scenarios, base = (_wire_dicts(ss), None) if wire is None else (wire[1], wire[0])
+    base = None if wire is None else wire[0]
+
+    def run(scenarios, base=None):
+        return _core.simulate_scenarios(scenarios, threads=threads, record=record, metrics=list(metrics),
+                                        arrays=arrays, base=base)
+
     try:
-        out = _core.simulate_scenarios(scenarios, threads=threads, record=record, metrics=list(metrics),
-                                       arrays=arrays, base=base)
+        try:
+            out = run(wire[1], base) if base is not None else None
+        except (TypeError, ValueError):
+            # The first scenario itself does not parse (a value of the wrong type or out
+            # of range): the batch goes whole, so that only that entry is invalid.
+            base = None
+        if base is None:
+            out = run(_wire_dicts(ss))
     except KeyboardInterrupt as e:
         _interrupted(e, ss)
         raise
