@@ -435,9 +435,9 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
         raise
     if base is not None:
         # An edit of the wrong type fails as serde's message without its path: the
-        # whole scenario's parser names the field (and build() errors come back alike).
+        # whole scenario's parser names the field.
         for i, d in enumerate(out):
-            if d.get("status") == "invalid":
+            if d.get("bad_edit"):
                 d = _core.simulate_scenarios(_wire_dicts([ss[i]]), threads=1, record=record, metrics=list(metrics),
                                              arrays=arrays)[0]
                 if "error_type" in d:

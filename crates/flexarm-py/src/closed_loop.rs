@@ -241,6 +241,8 @@ fn error_entry<'py>(py: Python<'py>, index: usize, status: &str, e: PyErr) -> Py
 /// batch, neither while the GIL is held.
 enum BatchRun {
     Invalid(FlexError),
+    /// A run's edits did not make a scenario of the schema (serde's message has no path).
+    BadEdit(FlexError),
     Ran(Box<Ran>),
 }
 
@@ -309,6 +311,8 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool
 /// instead a dict of dotted paths → values (a value may be a whole section's dict)
 /// that turns the base into that run's scenario (`schema::ScenarioTemplate`), applied
 /// on the pool: a sweep's runs then cost the GIL their few values, not a scenario each.
+/// An entry whose edits do not make a scenario of the schema is "invalid" with
+/// `bad_edit` True (serde's message names no field: parse that run whole for one that does).
 #[pyfunction]
 #[pyo3(signature = (scenarios, threads=None, record=None, metrics=None, arrays=true, base=None))]
 fn simulate_scenarios<'py>(
@@ -357,7 +361,7 @@ fn simulate_scenarios<'py>(
                 (Source::Whole(s), _) => build_and_run(s, &rec, &wanted, arrays),
                 (Source::Edits(e), Some(t)) => match t.with_values(e) {
                     Ok(s) => build_and_run(&s, &rec, &wanted, arrays),
-                    Err(e) => BatchRun::Invalid(e),
+                    Err(e) => BatchRun::BadEdit(e),
                 },
                 (Source::Edits(_), None) => unreachable!("edits only with a base"),
             })
@@ -367,8 +371,19 @@ fn simulate_scenarios<'py>(
     let out = PyList::empty(py);
     for (i, p) in parse_errors.into_iter().enumerate() {
         let entry = match p.map_or_else(|| Ok(runs.next().expect("one run per parsed scenario")), Err) {
-            Err(e) => error_entry(py, i, "invalid", e)?,
+            Err(e) => {
+                let d = error_entry(py, i, "invalid", e)?;
+                if template.is_some() {
+                    d.set_item("bad_edit", true)?;
+                }
+                d
+            }
             Ok(BatchRun::Invalid(e)) => error_entry(py, i, "invalid", to_py(e))?,
+            Ok(BatchRun::BadEdit(e)) => {
+                let d = error_entry(py, i, "invalid", to_py(e))?;
+                d.set_item("bad_edit", true)?;
+                d
+            }
             Ok(BatchRun::Ran(run)) => match *run {
                 Ran { result: Err(e), .. } => error_entry(py, i, "error", to_py(e))?,
                 Ran { names, controller, result: Ok(r), derived, wall, metrics } => {
