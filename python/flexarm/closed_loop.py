@@ -438,8 +438,7 @@ def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = N
         # whole scenario's parser names the field.
         for i, d in enumerate(out):
             if d.get("bad_edit"):
-                d = _core.simulate_scenarios(_wire_dicts([ss[i]]), threads=1, record=record, metrics=list(metrics),
-                                             arrays=arrays)[0]
+                d = run(_wire_dicts([ss[i]]))[0]
                 if "error_type" in d:
                     d["message"], d["index"] = f"scenario {i}: " + d["message"].removeprefix("scenario 0: "), i
                 out[i] = d

@@ -784,7 +784,7 @@ impl ScenarioTemplate {
     pub fn with_values(&self, values: &[(String, serde_json::Value)]) -> Result<Scenario> {
         let mut v = self.base.clone();
         for (path, value) in values {
-            let (parents, last) = path.rsplit_once('.').map_or(("", path.as_str()), |(p, l)| (p, l));
+            let (parents, last) = path.rsplit_once('.').unwrap_or(("", path));
             let mut node = &mut v;
             for key in parents.split('.').filter(|k| !k.is_empty()) {
                 node = node.get_mut(key).filter(|n| n.is_object()).ok_or_else(|| FlexError::param(path.clone(), key, "not a section of the scenario"))?;
