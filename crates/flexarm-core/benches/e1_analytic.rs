@@ -9,11 +9,12 @@
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use flexarm_core::basis::Reduction;
+use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Torques, ValidityEnvelope};
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
+use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};
 
 fn run(m: &ArmModel, t: &[f64], method: Method, rtol: f64, atol: f64) -> ArmTrajectory {
     let tau = |s: f64| [0.3 * (2.0 * PI * s).sin(), 0.1 * (3.0 * PI * s).sin()];

@@ -7,10 +7,11 @@
 
 use std::time::Instant;
 
-use flexarm_core::exact::ExactArmModel;
+use flexarm_core::plant::exact::ExactArmModel;
 use flexarm_core::integrate::{IntegratorOptions, Method};
-use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Torques, ValidityEnvelope};
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
+use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};
 
 /// User + system CPU time of this process [s] (Linux /proc/self/stat, 100 Hz ticks).
 fn cpu_seconds() -> f64 {

@@ -10,12 +10,13 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use flexarm_core::basis::Reduction;
+use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::input::{Interp, SampledTorque};
-use flexarm_core::simulate::{simulate_open_loop, Torques, ValidityEnvelope};
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::input::{Interp, SampledTorque};
+use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
+use flexarm_core::sim::record::ValidityEnvelope;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -13,12 +13,13 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 use std::time::Instant;
 
-use flexarm_core::closed_loop::*;
+use flexarm_core::blocks::*;
+use flexarm_core::sim::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::IntegratorOptions;
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::ValidityEnvelope;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::record::ValidityEnvelope;
 
 struct Case {
     harmonic: f64,
@@ -156,7 +157,7 @@ fn t5_pair(r: &ClosedLoopResult, joint: usize, pair: usize, h: f64, t_from: f64)
         let k = first + i;
         (r.adapted_frequency[4 * k + 2 * joint + pair] / (h * r.sigma[k]) - 1.0).abs()
     };
-    let te = flexarm_core::metrics::entry_time(&r.t[first..], dev, 0.05);
+    let te = flexarm_core::analysis::metrics::entry_time(&r.t[first..], dev, 0.05);
     te.is_finite().then(|| (te - t_from).max(0.0))
 }
 

@@ -9,8 +9,8 @@
 
 use std::time::Instant;
 
-use flexarm_core::closed_loop::{simulate_closed_loop, Record};
-use flexarm_core::schema::Scenario;
+use flexarm_core::sim::closed_loop::{simulate_closed_loop, Record};
+use flexarm_core::scenario::Scenario;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

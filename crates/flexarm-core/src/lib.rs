@@ -4,29 +4,33 @@
 //!
 //! Section references (`SPEC x.y`) point to `python/flexarm/docs/SPEC.md`, the engineering
 //! reading of Doğan & Stefanopoulos.
+//!
+//! The modules are layers, bottom to top; a module imports only from the layers below
+//! it (checked by `tests/layers.rs`):
+//!
+//! | layer | holds |
+//! |---|---|
+//! | [`error`], [`interrupt`] | the error type and the cancellation of long runs |
+//! | [`num`] | dense and band Cholesky, SPD solves, quadrature rules |
+//! | [`integrate`] | the ODE driver, its options and statuses, one file per method |
+//! | [`plant`] | the plant interface, parameters, FEM and bases, the reduced and the exact arm, kinematics, the one dispatch over plants |
+//! | [`control`] | observer, internal models, exosystem, references, schedules, stabiliser laws (nothing of the arm) |
+//! | [`blocks`] | the `Controller` interface, signals, the inner loop, one controller per file |
+//! | [`sim`] | open loop, record and validity, the closed loop, derived outputs, batches |
+//! | [`analysis`] | signal metrics |
+//! | [`optim`] | BB-BC, gain tuning |
+//! | [`scenario`] | the scenario as data, its defaults, and the building of a loop from it |
 
 pub mod error;
-pub mod exact;
-pub mod fem;
-pub mod input;
-pub mod model;
-pub mod params;
-pub mod quadrature;
-pub mod simulate;
-pub mod integrate;
 pub mod interrupt;
-pub mod kinematics;
-pub mod mass_border;
-pub mod metrics;
-pub mod run_metrics;
+pub mod num;
+pub mod integrate;
+pub mod plant;
+pub mod control;
+pub mod blocks;
+pub mod sim;
+pub mod analysis;
+pub mod optim;
+pub mod scenario;
 
 pub use error::{FlexError, Result};
-pub mod basis;
-pub mod batch;
-pub mod blocks;
-pub mod closed_loop;
-pub mod derived;
-pub mod bbbc;
-pub mod control;
-pub mod schema;
-pub mod tuning;

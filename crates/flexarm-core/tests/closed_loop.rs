@@ -5,12 +5,13 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 
-use flexarm_core::closed_loop::*;
+use flexarm_core::blocks::*;
+use flexarm_core::sim::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::{IntegratorOptions, Status};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::{joint_friction, ArmParams};
-use flexarm_core::simulate::ValidityEnvelope;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::{joint_friction, ArmParams};
+use flexarm_core::sim::record::ValidityEnvelope;
 
 const TARGET: [f64; 2] = [FRAC_PI_2, -FRAC_PI_2];
 
@@ -228,7 +229,7 @@ fn deferred_loop_outputs_are_those_of_the_run() {
     let mut other_model = config(ArmParams::default(), "modal(3,3)", nonadaptive(), Reference::quintic([0.0; 2], TARGET, 1.5).unwrap(), 2.0);
     other_model.controller_model = Arc::new(ArmModel::new(ArmParams::default(), "modal(1,1)".parse().unwrap()).unwrap());
     other_model.exosystem = Some(Exosystem::new([0.05, -0.02], PiecewiseConstant::constant(3.0).unwrap()).unwrap());
-    let mut exact = flexarm_core::schema::Scenario { t_end: 0.5, dt_out: 1e-3, rtol: 1e-8, ..Default::default() };
+    let mut exact = flexarm_core::scenario::Scenario { t_end: 0.5, dt_out: 1e-3, rtol: 1e-8, ..Default::default() };
     exact.plant.reduction = "exact".into();
     exact.controller.kind = "nonadaptive".into();
     for (label, cfg) in [("adaptive", adaptive_cfg), ("other reduction", other_model), ("exact plant", exact.build().unwrap())] {

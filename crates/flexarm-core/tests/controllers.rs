@@ -4,12 +4,13 @@
 use std::f64::consts::FRAC_PI_2;
 use std::sync::Arc;
 
-use flexarm_core::closed_loop::*;
+use flexarm_core::blocks::*;
+use flexarm_core::sim::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::{IntegratorOptions, Status};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::ValidityEnvelope;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::record::ValidityEnvelope;
 use flexarm_core::{FlexError, Result};
 use nalgebra::DMatrix;
 

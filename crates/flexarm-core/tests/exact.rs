@@ -4,8 +4,8 @@
 //! small amplitude, energy conservation, the rigid two-link arm, and convergence in
 //! the element count.
 
-use flexarm_core::exact::ExactArmModel;
-use flexarm_core::params::ArmParams;
+use flexarm_core::plant::exact::ExactArmModel;
+use flexarm_core::plant::params::ArmParams;
 use nalgebra::{DMatrix, DVector};
 
 fn frictionless() -> ArmParams {
@@ -140,10 +140,12 @@ fn tip_loaded_cantilever_matches_the_elastica() {
 
 mod common;
 
-use flexarm_core::basis::Reduction;
+use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
-use flexarm_core::model::ArmModel;
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, PlantModel, Torques, ValidityEnvelope};
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::PlantModel;
+use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
+use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};
 
 fn grid(t_end: f64, n: usize) -> Vec<f64> {
     (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
@@ -222,7 +224,7 @@ fn energy_is_conserved_from_a_large_deflected_start() {
     let idx: Vec<usize> = (2..n).collect();
     let m0 = m.mass_matrix(&q0).unwrap();
     let k = m.stiffness();
-    let (_, modes) = flexarm_core::fem::generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m0.select_rows(&idx).select_columns(&idx)).unwrap();
+    let (_, modes) = flexarm_core::plant::fem::elements::generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m0.select_rows(&idx).select_columns(&idx)).unwrap();
     let first = modes.column(0);
     for (j, &i) in idx.iter().enumerate() {
         q0[i] = first[j] / first.amax();

@@ -7,14 +7,15 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use flexarm_core::basis::Reduction;
-use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopResult, LoopPlant};
+use flexarm_core::plant::fem::basis::Reduction;
+use flexarm_core::plant::LoopPlant;
+use flexarm_core::sim::closed_loop::{simulate_closed_loop, ClosedLoopResult};
 use flexarm_core::integrate::Status;
-use flexarm_core::schema::Scenario;
-use flexarm_core::exact::ExactArmModel;
-use flexarm_core::fem::hermite_dx;
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
+use flexarm_core::scenario::Scenario;
+use flexarm_core::plant::exact::ExactArmModel;
+use flexarm_core::plant::fem::elements::hermite_dx;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
 
 /// The exact configuration whose tangent angle is ε w' of the controller's nodal
 /// field d_k = T_k η_k on every link (exact on degree 2 over the controller's own

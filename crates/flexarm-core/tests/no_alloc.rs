@@ -5,9 +5,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use flexarm_core::basis::Reduction;
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::{ArmParams, Damping};
+use flexarm_core::plant::fem::basis::Reduction;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::{ArmParams, Damping};
 
 struct Counting;
 
@@ -85,8 +85,8 @@ fn accel_into_does_not_allocate() {
 /// controller model and q̈ with the input gain M⁻¹B.
 #[test]
 fn exact_plant_loop_pieces_do_not_allocate() {
-    use flexarm_core::closed_loop::LoopPlant;
-    use flexarm_core::exact::ExactArmModel;
+    use flexarm_core::plant::LoopPlant;
+    use flexarm_core::plant::exact::ExactArmModel;
     let ex = ExactArmModel::new(ArmParams { elements: [2, 3], ..ArmParams::default() }, 3, 5).unwrap();
     let ctrl = ArmModel::new(ArmParams::default(), Reduction::Paper).unwrap();
     let n = ex.ndof();

@@ -1,11 +1,12 @@
 //! Physics checks of SPEC 4.3 that need time integration.
 
-use flexarm_core::basis::Reduction;
+use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method, Status};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::input::{Interp, SampledTorque};
-use flexarm_core::simulate::{simulate_open_loop, ArmTrajectory, Torques, ValidityEnvelope};
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::input::{Interp, SampledTorque};
+use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
+use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};
 use flexarm_core::FlexError;
 
 mod common;
@@ -92,7 +93,7 @@ fn power_balance_along_a_driven_run_with_friction() {
         .map(|i| {
             let qd = &tr.qd[i * n..i * n + 2];
             let tq = tau(t[i]);
-            (0..2).map(|j| qd[j] * (tq[j] - flexarm_core::params::joint_friction(&p, qd[j]))).sum()
+            (0..2).map(|j| qd[j] * (tq[j] - flexarm_core::plant::params::joint_friction(&p, qd[j]))).sum()
         })
         .collect();
     let h = t[1] - t[0];

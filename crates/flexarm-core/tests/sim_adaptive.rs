@@ -18,12 +18,13 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 
-use flexarm_core::closed_loop::*;
+use flexarm_core::blocks::*;
+use flexarm_core::sim::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::{integrate, IntegratorOptions, OdeSystem, Status};
-use flexarm_core::model::ArmModel;
-use flexarm_core::params::ArmParams;
-use flexarm_core::simulate::ValidityEnvelope;
+use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::sim::record::ValidityEnvelope;
 use nalgebra::{Complex, Matrix2, Matrix4, Vector2, Vector4};
 
 const A0: f64 = PI / 20.0;

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use super::signals::{Measurement, Signal};
 use crate::control::StabilityCheck;
 use crate::error::{FlexError, Result};
-use crate::model::ArmModel;
+use crate::plant::reduced::ArmModel;
 
 /// What a controller's output means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -143,7 +143,7 @@ pub trait Controller: Send + Sync + Debug {
     fn output(&self, m: &Measurement, x: &[f64]) -> Result<Command>;
     /// Whether `output` depends on its arguments alone (every built-in controller), so
     /// the loop's outputs at the samples can be recomputed from the recorded states
-    /// after the run ([`crate::closed_loop::Record::derived`]). A controller that keeps
+    /// after the run ([`crate::sim::closed_loop::Record::derived`]). A controller that keeps
     /// state of its own, or whose calls cost more than they save, says false.
     fn output_is_pure(&self) -> bool {
         true
@@ -206,4 +206,16 @@ pub fn resolve_gains(controller: &dyn Controller, values: &[(&str, f64)]) -> Res
         g.check(v)?;
     }
     Ok(gains.iter().map(|g| values.iter().rev().find(|(n, _)| *n == g.name).map_or(g.value, |&(_, v)| v)).collect())
+}
+
+/// Adapted frequencies (M × 4: joint 1 low, high, joint 2 low, high) of the rows of the
+/// controller states `xc` (M × n_c); `None` for a controller without an internal model
+/// (it reports none for its first row) or no rows.
+pub fn adapted_frequencies(controller: &dyn Controller, xc: &[f64]) -> Option<Vec<f64>> {
+    let nc = controller.n_states();
+    if nc == 0 || xc.len() < nc {
+        return None;
+    }
+    controller.adapted_frequencies(&xc[..nc])?;
+    Some(xc.chunks_exact(nc).filter_map(|x| controller.adapted_frequencies(x)).flat_map(|f| [f[0][0], f[0][1], f[1][0], f[1][1]]).collect())
 }

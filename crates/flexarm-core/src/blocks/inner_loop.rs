@@ -10,31 +10,14 @@ use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
-use crate::model::{ArmData, ArmModel, PayloadSolve};
-use crate::params::joint_friction;
+use crate::plant::reduced::{ArmData, ArmModel, Kept, Links, PayloadSolve};
+use crate::plant::params::joint_friction;
 
 /// Joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueAffine {
     pub tau0: Vector2<f64>,
     pub a: Matrix2<f64>,
-}
-
-/// The controller model as the inner loop evaluated it at the current state, for a
-/// plant whose links are the model's up to payload and friction ([`InnerLoop::links`]).
-pub struct Links<'a> {
-    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇), D̂ = M̂⁻¹B, the payload point's rows and the payload
-    /// mass m̂ they include.
-    pub solve: PayloadSolve<'a>,
-    pub kept: Kept<'a>,
-}
-
-/// What the inner loop keeps of M̂ for the plant.
-pub enum Kept<'a> {
-    /// The Cholesky factor of M̂ ([`ArmModel::mass_factor`]).
-    Factor(&'a DMatrix<f64>),
-    /// M̂ and ĥ before factorisation, for a bordered model (its solve keeps no factor).
-    Dynamics(&'a DMatrix<f64>, &'a DVector<f64>),
 }
 
 /// The inner loop with its preallocated model workspace.

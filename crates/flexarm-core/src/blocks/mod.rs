@@ -1,8 +1,8 @@
-//! The blocks of the closed loop (SPEC 2–4), wired by [`crate::closed_loop`]:
+//! The blocks of the closed loop (SPEC 2–4), wired by [`crate::sim::closed_loop`]:
 //!
 //! | block | state slice | signals |
 //! |---|---|---|
-//! | plant ([`crate::model::ArmModel`]) | q, q̇ (n each) | θ, θ̇, θ̈, tip; flexible coordinates projected onto the controller model |
+//! | plant ([`crate::plant::reduced::ArmModel`]) | q, q̇ (n each) | θ, θ̇, θ̈, tip; flexible coordinates projected onto the controller model |
 //! | reference ([`crate::control::Reference`]) | – | θ_r, θ̇_r, θ̈_r |
 //! | exosystem ([`crate::control::Exosystem`]) | w (2) | τ_d |
 //! | controller ([`Controller`]) | its own n_c | reads named [`Signal`]s, outputs τ or ν |
@@ -16,7 +16,7 @@ pub mod controllers;
 pub mod inner_loop;
 pub mod signals;
 
-pub use controller::{resolve_gains, unknown_gain, Command, Controller, Gain, OutputKind};
+pub use controller::{adapted_frequencies, resolve_gains, unknown_gain, Command, Controller, Gain, OutputKind};
 pub use controllers::{Adaptive, JointPd, NonAdaptive, ObserverInit, SimAdaptive, StateSpace, ZeroTorque, SIM_GAIN_NAMES};
 pub use inner_loop::{InnerLoop, TorqueAffine};
 pub use signals::{Measurement, Signal};

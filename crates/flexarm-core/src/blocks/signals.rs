@@ -23,7 +23,7 @@
 
 use crate::control::RefSample;
 use crate::error::{FlexError, Result};
-use crate::model::ArmModel;
+use crate::plant::reduced::ArmModel;
 
 /// One scalar signal (see the module table). Indices are 0-based joints, tip axes or
 /// flexible coordinates of the controller model.
@@ -221,7 +221,7 @@ impl Measurement {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::ArmParams;
+    use crate::plant::params::ArmParams;
 
     #[test]
     fn names_round_trip_and_groups_expand() {

@@ -1,6 +1,6 @@
 //! Independent references shared by the integration tests.
 
-use flexarm_core::params::ArmParams;
+use flexarm_core::plant::params::ArmParams;
 
 /// Rigid two-link arm with the same masses (uniform rods, point payload, hub inertia):
 /// θ̈ for joint torques `tau` at angles `th`, rates `w`.

@@ -15,7 +15,7 @@ use crate::control::{
     ADAPTIVE_CONTROLLER_STATES,
 };
 use crate::error::{FlexError, Result};
-use crate::model::ArmModel;
+use crate::plant::reduced::ArmModel;
 
 /// θ, θ̇, the reference, and the flexible rates when vibration feedback is on.
 fn joint_inputs(vibration: &VibrationFeedback) -> Vec<Signal> {

@@ -20,7 +20,7 @@ use nalgebra::DMatrix;
 use crate::blocks::controller::{resolve_gains, Command, Controller, Gain, OutputKind};
 use crate::blocks::signals::{Measurement, Signal};
 use crate::error::{FlexError, Result};
-use crate::model::ArmModel;
+use crate::plant::reduced::ArmModel;
 
 /// (A, B, C, D) on named input signals with output τ or ν.
 #[derive(Debug, Clone, PartialEq)]
@@ -209,7 +209,7 @@ impl Controller for StateSpace {
 mod tests {
     use super::*;
     use crate::control::RefSample;
-    use crate::params::ArmParams;
+    use crate::plant::params::ArmParams;
 
     #[test]
     fn output_state_rhs_update_and_gains() {

@@ -1,6 +1,6 @@
 //! The named performance metrics of one closed-loop run (the columns of a sweep's
 //! table, `flexarm.sweep.METRICS`), computed from its [`ClosedLoopResult`] and the
-//! scenario that made it with the signal metrics of [`crate::metrics`].
+//! scenario that made it with the signal metrics of [`crate::analysis::metrics`].
 //!
 //! Each metric reads the joint angles θ = q[:, 0..2], the reference θ_r, the torque τ
 //! and the tip; `target` is `reference.target`, the start of a step is θ(t_0). A
@@ -9,11 +9,11 @@
 //! when the reference stops moving (quintic: t_0 + duration); when fewer than two
 //! samples lie after that (or for a step) it is the second half of the record.
 
-use crate::closed_loop::ClosedLoopResult;
+use crate::sim::closed_loop::ClosedLoopResult;
 use crate::error::{FlexError, Result};
-use crate::kinematics::rigid_joint_positions;
-use crate::metrics;
-use crate::schema::Scenario;
+use crate::plant::frames::rigid_joint_positions;
+use crate::analysis::metrics;
+use crate::scenario::Scenario;
 
 /// A metric of a run; the per-joint ones hold the joint index (0 or 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -46,19 +46,19 @@ use std::sync::Arc;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-use crate::basis::Reduction;
-use crate::blocks::{Adaptive, JointPd, NonAdaptive, OutputKind, SimAdaptive, ZeroTorque};
-use crate::closed_loop::{ClosedLoopConfig, DisturbanceEntry, ObserverInit, Record};
+use crate::plant::fem::basis::Reduction;
+use crate::blocks::{Adaptive, JointPd, NonAdaptive, ObserverInit, OutputKind, SimAdaptive, ZeroTorque};
+use crate::sim::closed_loop::{ClosedLoopConfig, DisturbanceEntry, Record};
 use crate::control::{
     self, AdaptiveController, AdaptiveGains, Exosystem, HighGainObserver, InternalModelParams, NonAdaptiveGains,
     PdGains, PiecewiseConstant, SimController, SimInternalModel, SimParams, VibrationFeedback,
 };
 use crate::error::{check_positive, FlexError, Result};
 use crate::integrate::IntegratorOptions;
-use crate::exact::ExactArmModel;
-use crate::model::ArmModel;
-use crate::params::{ArmParams, Damping};
-use crate::simulate::ValidityEnvelope;
+use crate::plant::exact::ExactArmModel;
+use crate::plant::reduced::ArmModel;
+use crate::plant::params::{ArmParams, Damping};
+use crate::sim::record::ValidityEnvelope;
 
 /// The controller kinds a scenario may name in `controller.kind`.
 pub const CONTROLLER_KINDS: [&str; 6] = ["nonadaptive", "adaptive", "sim", "pd", "statespace", "none"];
@@ -112,7 +112,7 @@ fn int_in(field: &str, v: i64, lo: i64, hi: i64) -> Result<usize> {
 /// set) and the `reduction` name (`paper`, `full`, `modal(m1,m2)`, `cb(m1,m2)`, or, for
 /// the plant only, `exact`: the geometrically exact plant [`ExactArmModel`] with
 /// `exact_elements` elements of degree `exact_degree` and `exact_gauss` Gauss nodes per
-/// link, defaults 1, 6, 8 ([`crate::exact::DEFAULT_ELEMENTS`], `DEFAULT_DEGREE`,
+/// link, defaults 1, 6, 8 ([`crate::plant::exact::DEFAULT_ELEMENTS`], `DEFAULT_DEGREE`,
 /// `DEFAULT_GAUSS`); `elements` then only shapes the default controller model, which is
 /// `paper` on the same physical parameters).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -179,9 +179,9 @@ impl Plant {
             modal_damping,
             rayleigh_damping,
             reduction: reduction.to_string(),
-            exact_elements: crate::exact::DEFAULT_ELEMENTS.map(|n| n as i64),
-            exact_degree: crate::exact::DEFAULT_DEGREE as i64,
-            exact_gauss: crate::exact::DEFAULT_GAUSS as i64,
+            exact_elements: crate::plant::exact::DEFAULT_ELEMENTS.map(|n| n as i64),
+            exact_degree: crate::plant::exact::DEFAULT_DEGREE as i64,
+            exact_gauss: crate::plant::exact::DEFAULT_GAUSS as i64,
         }
     }
 
@@ -189,7 +189,7 @@ impl Plant {
     pub fn params(&self, prefix: &str) -> Result<ArmParams> {
         let mut elements = [0usize; 2];
         for (k, &n) in self.elements.iter().enumerate() {
-            elements[k] = int_in(&format!("{prefix}elements[{k}]"), n, 1, crate::params::MAX_ELEMENTS as i64)?;
+            elements[k] = int_in(&format!("{prefix}elements[{k}]"), n, 1, crate::plant::params::MAX_ELEMENTS as i64)?;
         }
         let p = ArmParams {
             link_lengths: self.link_lengths,
@@ -231,7 +231,7 @@ impl Plant {
 
     /// The plant block: [`Self::model`], or the exact plant for `reduction = "exact"`.
     /// Errors are named `{prefix}field`.
-    pub fn plant(&self, prefix: &str) -> Result<crate::closed_loop::Plant> {
+    pub fn plant(&self, prefix: &str) -> Result<crate::plant::dispatch::Plant> {
         if !self.is_exact() {
             return self.model(prefix).map(|m| Arc::new(m).into()).map_err(|e| match e {
                 FlexError::InvalidParameter { field, value, allowed } if field == format!("{prefix}reduction") => {
@@ -242,10 +242,10 @@ impl Plant {
         }
         let mut p = self.params(prefix)?;
         for (k, &n) in self.exact_elements.iter().enumerate() {
-            p.elements[k] = int_in(&format!("{prefix}exact_elements[{k}]"), n, 1, crate::params::MAX_ELEMENTS as i64)?;
+            p.elements[k] = int_in(&format!("{prefix}exact_elements[{k}]"), n, 1, crate::plant::params::MAX_ELEMENTS as i64)?;
         }
-        let degree = int_in(&format!("{prefix}exact_degree"), self.exact_degree, 1, crate::exact::MAX_DEGREE as i64)?;
-        let gauss = int_in(&format!("{prefix}exact_gauss"), self.exact_gauss, 1, crate::exact::MAX_GAUSS as i64)?;
+        let degree = int_in(&format!("{prefix}exact_degree"), self.exact_degree, 1, crate::plant::exact::MAX_DEGREE as i64)?;
+        let gauss = int_in(&format!("{prefix}exact_gauss"), self.exact_gauss, 1, crate::plant::exact::MAX_GAUSS as i64)?;
         let m = ExactArmModel::new(p, degree, gauss).map_err(at(prefix, &[("degree", "exact_degree"), ("gauss", "exact_gauss")]))?;
         Ok(Arc::new(m).into())
     }
@@ -540,7 +540,7 @@ impl StateSpace {
 /// (joint 1's row first) over the controller model's flexible rates, empty = off,
 /// only for [`VIBRATION_KINDS`]. `friction_compensation`: f̂(θ̇) in the inner loop.
 /// `sample_period`: run the controller sampled with zero-order hold at this period [s]
-/// (`None` = continuous time; see [`crate::closed_loop`]). `model`: the controller's
+/// (`None` = continuous time; see [`crate::sim::closed_loop`]). `model`: the controller's
 /// own model; `None` = the plant's structure with the nominal Table I payload.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -812,10 +812,10 @@ impl Scenario {
                 // the exact plant the small-deflection `paper` model of the same arm.
                 let mut p = self.plant.params("plant.")?;
                 p.payload_mass = ArmParams::default().payload_mass;
-                match &plant {
-                    crate::closed_loop::Plant::Small(m) if p == *m.params() => m.clone(),
-                    crate::closed_loop::Plant::Small(m) => Arc::new(ArmModel::new(p, m.reduction())?),
-                    crate::closed_loop::Plant::Exact(_) => Arc::new(ArmModel::new(p, Reduction::Paper)?),
+                match plant.as_reduced() {
+                    Some(m) if p == *m.params() => m.clone(),
+                    Some(m) => Arc::new(ArmModel::new(p, m.reduction())?),
+                    None => Arc::new(ArmModel::new(p, Reduction::Paper)?),
                 }
             }
         };
@@ -872,7 +872,7 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::closed_loop::simulate_closed_loop;
+    use crate::sim::closed_loop::simulate_closed_loop;
 
     /// The error's field, or the whole message for other kinds.
     fn field(e: &FlexError) -> String {

@@ -3,7 +3,7 @@
 //!
 //! Without geometric stiffening, M(q) changes with the state only through the joint
 //! rows (θ1, θ2) and the link-1 coordinates that joint 2's end rows u, v touch
-//! (module doc of [`crate::model`]: every q-dependent term of the η1–η1 and η1–η2
+//! (module doc of [`crate::plant::reduced`]: every q-dependent term of the η1–η1 and η1–η2
 //! blocks is an outer product with u or v). Call those coordinates the border V and
 //! the rest C. Then M[C, C] (the beam mass matrices, plus the payload's tip point) is
 //! constant for a given payload, and banded in nodal coordinates. Block elimination
@@ -18,10 +18,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::model::{band_chol_solve, band_factor};
+use crate::num::linalg::{band_chol_solve, band_factor};
 
 
-/// The partition of the coordinates of [`crate::model::ArmModel`] into the border V
+/// The partition of the coordinates of [`crate::plant::reduced::ArmModel`] into the border V
 /// (state-dependent rows of M) and the interior C (M[C, C] constant per payload).
 #[derive(Debug, Clone)]
 pub struct MassBorder {

@@ -15,49 +15,19 @@
 //! output, a pure controller, no recorded signals) a record without the derived
 //! outputs leaves them out as well, and [`DerivedOutputs::loop_outputs`] evaluates the
 //! loop at the recorded rows when asked
-//! ([`crate::closed_loop::recompute_loop_outputs`]).
+//! ([`crate::sim::closed_loop::recompute_loop_outputs`]).
 //!
-//! [`Record::derived`]: crate::closed_loop::Record::derived
+//! [`Record::derived`]: crate::sim::closed_loop::Record::derived
 
 use std::sync::Arc;
 
-use crate::blocks::controller::Controller;
-use crate::closed_loop::{recompute_loop_outputs, ClosedLoopConfig, LoopOutputs, Plant};
-use crate::simulate::{PlantModel, Workspace};
+use crate::blocks::{adapted_frequencies, Controller};
+use crate::plant::dispatch::Plant;
+use crate::plant::outputs::{energies, tips};
+use crate::sim::closed_loop::{recompute_loop_outputs, ClosedLoopConfig, LoopOutputs};
+use crate::with_plant;
 use crate::{FlexError, Result};
 
-/// Tip positions (M × 2, row-major) of the rows of `q` (M × n).
-pub fn tips<P: PlantModel>(plant: &P, q: &[f64]) -> Vec<f64> {
-    let mut d = plant.data();
-    q.chunks_exact(plant.ndof()).flat_map(|qi| plant.joint_and_tip(&mut d, qi).1).collect()
-}
-
-/// T + V (M) of the rows of `q`, `qd` (M × n) with the payload mass of each from
-/// `payload` (one per row).
-pub fn energies<P: PlantModel>(plant: &P, q: &[f64], qd: &[f64], payload: impl IntoIterator<Item = f64>) -> Vec<f64> {
-    let n = plant.ndof();
-    let mut d = plant.data();
-    q.chunks_exact(n)
-        .zip(qd.chunks_exact(n))
-        .zip(payload)
-        .map(|((qi, qdi), m)| {
-            *d.payload_mass_mut() = m;
-            plant.energy(&mut d, qi, qdi)
-        })
-        .collect()
-}
-
-/// Adapted frequencies (M × 4: joint 1 low, high, joint 2 low, high) of the rows of the
-/// controller states `xc` (M × n_c); `None` for a controller without an internal model
-/// (it reports none for its first row) or no rows.
-pub fn adapted_frequencies(controller: &dyn Controller, xc: &[f64]) -> Option<Vec<f64>> {
-    let nc = controller.n_states();
-    if nc == 0 || xc.len() < nc {
-        return None;
-    }
-    controller.adapted_frequencies(&xc[..nc])?;
-    Some(xc.chunks_exact(nc).filter_map(|x| controller.adapted_frequencies(x)).flat_map(|f| [f[0][0], f[0][1], f[1][0], f[1][1]]).collect())
-}
 
 /// The plant and controller of a run, kept to compute its derived outputs from the
 /// recorded arrays when asked, and the whole configuration where the loop's algebraic
@@ -111,10 +81,7 @@ impl DerivedOutputs {
     /// [`tips`] of `q` (M × n).
     pub fn tip(&self, q: &[f64]) -> Result<Vec<f64>> {
         Self::rows("q", q, self.plant.ndof(), None)?;
-        Ok(match &self.plant {
-            Plant::Small(m) => tips(&**m, q),
-            Plant::Exact(m) => tips(&**m, q),
-        })
+        Ok(with_plant!(&self.plant, m => tips(&**m, q)))
     }
 
     /// [`energies`] of `q`, `qd` (M × n each) with the payload `payload` (M).
@@ -125,10 +92,7 @@ impl DerivedOutputs {
         if let Some(bad) = payload.iter().find(|p| !(**p >= 0.0 && p.is_finite())) {
             return Err(FlexError::param("payload", bad, "payload masses must be finite and >= 0"));
         }
-        Ok(match &self.plant {
-            Plant::Small(p) => energies(&**p, q, qd, payload.iter().copied()),
-            Plant::Exact(p) => energies(&**p, q, qd, payload.iter().copied()),
-        })
+        Ok(with_plant!(&self.plant, m => energies(&**m, q, qd, payload.iter().copied())))
     }
 
     /// [`adapted_frequencies`] of the controller states `xc` (M × n_c).
@@ -142,14 +106,14 @@ impl DerivedOutputs {
 mod tests {
     use super::*;
     use crate::blocks::controllers::NonAdaptive;
-    use crate::kinematics::rigid_joint_positions;
-    use crate::model::ArmModel;
-    use crate::params::ArmParams;
+    use crate::plant::frames::rigid_joint_positions;
+    use crate::plant::reduced::ArmModel;
+    use crate::plant::params::ArmParams;
 
     fn outputs(payload_mass: f64) -> DerivedOutputs {
         let params = ArmParams { payload_mass, ..ArmParams::default() };
         let model = Arc::new(ArmModel::new(params, "paper".parse().unwrap()).unwrap());
-        DerivedOutputs { plant: Plant::Small(model), controller: Arc::new(NonAdaptive::default()), loop_cfg: None }
+        DerivedOutputs { plant: Plant::from(model), controller: Arc::new(NonAdaptive::default()), loop_cfg: None }
     }
 
     /// Two samples of the paper model: straight at rest, and bent and moving.

@@ -18,7 +18,7 @@
 //! ([`ClosedLoopResult::adaptation_time`]), or the record's length after that change when
 //! the joint is outside the band at its end; 0 without a diagnostic. `w_ad` defaults to 0.
 //!
-//! The terms are computed by [`crate::metrics`] (`itae`, `control_energy`, `overshoot`):
+//! The terms are computed by [`crate::analysis::metrics`] (`itae`, `control_energy`, `overshoot`):
 //! integrals are trapezoid sums over the retained output samples (no interpolation
 //! at the horizon). θ* is the reference target, read as the last retained sample of
 //! θ_r (the step target; the quintic's end point once its move is over), and
@@ -47,7 +47,7 @@
 //! bad". The cost is always finite for finite weights.
 //!
 //! # Tuning
-//! [`tune`] runs BB-BC ([`crate::bbbc::minimize_batch_with`]) over gains the
+//! [`tune`] runs BB-BC ([`crate::optim::bbbc::minimize_batch_with`]) over gains the
 //! controller declares ([`Controller::gains`], so user state-space controllers are
 //! tuned like the built-ins): every iteration's population becomes one configuration
 //! per candidate (the base configuration with [`Controller::with_gains`]), each run in its
@@ -59,13 +59,14 @@
 use std::cell::Cell;
 use std::ops::ControlFlow;
 
-use crate::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord};
+use crate::optim::bbbc::{minimize_batch_with, BbbcOptions, BbbcResult, IterationRecord};
 use std::sync::Arc;
 
-use crate::batch::run_in_order;
-use crate::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Controller, Record};
+use crate::sim::batch::run_in_order;
+use crate::blocks::Controller;
+use crate::sim::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
 use crate::error::{check_nonneg, check_positive};
-use crate::metrics;
+use crate::analysis::metrics;
 use crate::{FlexError, Result};
 
 /// Weights of the tuning cost (see the module doc for the functional and the defaults).
@@ -159,7 +160,7 @@ pub fn cost_terms(r: &ClosedLoopResult, w: &CostWeights) -> CostTerms {
             return failed(r.t[i], t0);
         }
     }
-    // Joint errors and torques of the retained samples (M × 2), scored by crate::metrics.
+    // Joint errors and torques of the retained samples (M × 2), scored by crate::analysis::metrics.
     let t = &r.t[..m];
     let e: Vec<f64> = (0..m).flat_map(|i| [theta(i, 0) - r.theta_ref[2 * i], theta(i, 1) - r.theta_ref[2 * i + 1]]).collect();
     let (itae, energy) = if m < 2 {
@@ -363,12 +364,13 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::closed_loop::{DisturbanceEntry, NonAdaptive, ZeroTorque};
+    use crate::blocks::{NonAdaptive, ZeroTorque};
+    use crate::sim::closed_loop::DisturbanceEntry;
     use crate::control::{NonAdaptiveGains, PiecewiseConstant, Reference};
     use crate::integrate::{IntegratorOptions, Stats, Status};
-    use crate::model::ArmModel;
-    use crate::params::ArmParams;
-    use crate::simulate::{ValidityEnvelope, ValidityMonitor};
+    use crate::plant::reduced::ArmModel;
+    use crate::plant::params::ArmParams;
+    use crate::sim::record::{ValidityEnvelope, ValidityMonitor};
 
     /// Three samples, dt = 0.5, reference (1, −1); hand-computed terms in the test.
     fn synthetic(status: Status) -> ClosedLoopResult {

@@ -1,5 +1,5 @@
 //! The nonlinear two-link flexible arm (SPEC 1.3–1.5) in reduced coordinates
-//! q = (θ1, θ2, η1, η2), with d_k = T_k η_k (see [`crate::basis`]).
+//! q = (θ1, θ2, η1, η2), with d_k = T_k η_k (see [`crate::plant::fem::basis`]).
 //!
 //! `ArmModel` is immutable (parameters, bases, precomputed quadrature data);
 //! [`ArmData`] holds the preallocated buffers of one run (Pinocchio's Model/Data).
@@ -28,36 +28,17 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::basis::{link_bases, LinkBasis, Reduction};
 use crate::error::{FlexError, Result};
-use crate::kinematics::LinkFrames;
-use crate::mass_border::{BorderData, MassBorder};
-use crate::fem::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
-use crate::params::{joint_friction, net_joint_torque, ArmParams, Damping};
-use crate::quadrature::{GAUSS3, GAUSS4, GAUSS6};
-use crate::simulate::PlantModel;
+use crate::num::linalg::{chol_solve_indexed, dot, mirror_upper, not_positive_definite, small_n, solve_spd};
+use crate::num::quadrature::{GAUSS3, GAUSS4, GAUSS6};
+use crate::plant::fem::basis::{link_bases, LinkBasis, Reduction};
+use crate::plant::fem::elements::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
+use crate::plant::fem::mass_border::{BorderData, MassBorder};
+use crate::plant::frames::LinkFrames;
+use crate::plant::interface::{Deflection, PlantModel};
+use crate::plant::params::{joint_friction, net_joint_torque, ArmParams, Damping};
 
-/// Calls `$f(args…, n)` with `n` a literal for the small model sizes 2..=12 (so an
-/// `#[inline(always)]` kernel is compiled once per size, its short loops unrolled) and
-/// with the run-time `n` otherwise.
-macro_rules! small_n {
-    ($n:expr, $f:path, $($arg:expr),*) => {
-        match $n {
-            2 => $f($($arg),*, 2),
-            3 => $f($($arg),*, 3),
-            4 => $f($($arg),*, 4),
-            5 => $f($($arg),*, 5),
-            6 => $f($($arg),*, 6),
-            7 => $f($($arg),*, 7),
-            8 => $f($($arg),*, 8),
-            9 => $f($($arg),*, 9),
-            10 => $f($($arg),*, 10),
-            11 => $f($($arg),*, 11),
-            12 => $f($($arg),*, 12),
-            n => $f($($arg),*, n),
-        }
-    };
-}
+mod plant_model;
 
 /// Quadrature data of one link in its reduced coordinates η_k (r_k of them).
 #[derive(Debug, Clone)]
@@ -123,7 +104,7 @@ pub struct ArmModel {
     moment_base: DMatrix<f64>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
-    /// Border/interior partition of M(q) when it pays ([`crate::mass_border`]).
+    /// Border/interior partition of M(q) when it pays ([`crate::plant::fem::mass_border`]).
     border: Option<MassBorder>,
     /// Coordinates before η2 on which joint 2's rows (E_x, E_y, c) can be nonzero: θ1,
     /// θ2 and the link-1 coordinates joint 2's end rows u, v touch (ascending).
@@ -203,14 +184,6 @@ struct Link2Frame {
     ra: [f64; 2],
 }
 
-/// Validity monitor quantities of one configuration (SPEC 1.7).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Deflection {
-    /// Largest |w(x_j)|/L_k over the nodes of each link.
-    pub max_deflection_ratio: [f64; 2],
-    /// Largest |w'(x_j)| over the nodes of each link [rad].
-    pub max_slope: [f64; 2],
-}
 
 impl ArmModel {
     /// Builds the model; link bases use the nominal end loads of `params`
@@ -295,7 +268,7 @@ impl ArmModel {
         Ok(model)
     }
 
-    /// The border of M(q) ([`crate::mass_border`]): θ1, θ2 and the link-1 coordinates
+    /// The border of M(q) ([`crate::plant::fem::mass_border`]): θ1, θ2 and the link-1 coordinates
     /// joint 2's end rows u, v touch; None with geometric stiffening (its G(x)η terms
     /// make every η row state-dependent) and for the small models (n ≤ 12), whose
     /// size-specialised dense solve is faster.
@@ -934,7 +907,7 @@ impl ArmModel {
     }
 
     /// World position of the end of link 1 (joint 2) and of the tip of link 2 (SPEC 1.3),
-    /// through the link frames of [`crate::kinematics`] from the model's end rows.
+    /// through the link frames of [`crate::plant::kinematics`] from the model's end rows.
     pub fn joint_and_tip_position(&self, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         let end = |k: usize| -> [f64; 3] {
             let r = self.r[k];
@@ -1063,10 +1036,6 @@ pub fn link_frequencies(params: &ArmParams, link: usize, count: usize) -> Result
     Ok(w.to_vec())
 }
 
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
 
 /// M += m (jxᵀjx + jyᵀjy) on the upper triangle, h += m (jx a_x + jy a_y). With
 /// `support = Some((o, r))` only columns {0} ∪ [o, o + r) are non-zero.
@@ -1101,27 +1070,6 @@ fn accumulate(mass: &mut [f64], bias: &mut [f64], n: usize, m: f64, jx: &[f64], 
     }
 }
 
-/// Solves M x = b in place (b ← x), and M X = B for an optional second right-hand
-/// side, by an in-place Cholesky factorisation M = LLᵀ (column-major, right-looking).
-/// Allocation-free; afterwards `mass` holds L below the diagonal and 1/L_kk on it
-/// (zeros above), so the substitutions only multiply. Fails when M is not positive
-/// definite (or not finite).
-///
-/// The reduced models are small (n = 5 for `paper`), where loop overhead dominates the
-/// arithmetic: sizes up to 12 get a copy of the kernel specialised to their n (fully
-/// unrolled by the compiler), larger ones the same kernel with a run-time n.
-pub fn solve_spd(mass: &mut DMatrix<f64>, b: &mut DVector<f64>, b2: Option<&mut DMatrix<f64>>) -> Result<()> {
-    let n = mass.nrows();
-    let (a, x) = (mass.as_mut_slice(), b.as_mut_slice());
-    let extra = b2.map(|m| m.as_mut_slice());
-    let ok = small_n!(n, factor_solve, a, x, extra);
-    if ok {
-        Ok(())
-    } else {
-        a.fill(0.0);
-        Err(not_positive_definite())
-    }
-}
 
 /// This model's solve at one payload, as [`ArmModel::accel_after_payload_change`]
 /// reads it.
@@ -1134,6 +1082,24 @@ pub struct PayloadSolve<'a> {
     /// The payload point's rows at the state.
     pub rows: &'a PayloadRows,
 }
+
+/// The controller model as the inner loop evaluated it at the current state, for a
+/// plant whose links are the model's up to payload and friction (`blocks::InnerLoop::links`).
+pub struct Links<'a> {
+    /// â = M̂⁻¹(−ĥ − K̂q − Ĉq̇), D̂ = M̂⁻¹B, the payload point's rows and the payload
+    /// mass m̂ they include.
+    pub solve: PayloadSolve<'a>,
+    pub kept: Kept<'a>,
+}
+
+/// What the inner loop keeps of M̂ for the plant.
+pub enum Kept<'a> {
+    /// The Cholesky factor of M̂ ([`ArmModel::mass_factor`]).
+    Factor(&'a DMatrix<f64>),
+    /// M̂ and ĥ before factorisation, for a bordered model (its solve keeps no factor).
+    Dynamics(&'a DMatrix<f64>, &'a DVector<f64>),
+}
+
 
 /// The kernel of [`ArmModel::accel_after_payload_change`] (inlined into each
 /// size-specialised arm): W into `w` (n × 2), then q̈ into `rhs` and M⁻¹B into
@@ -1183,147 +1149,6 @@ fn woodbury_update(x: &mut [f64], jx: &[f64], jy: &[f64], w0: &[f64], w1: &[f64]
     }
 }
 
-fn not_positive_definite() -> FlexError {
-    FlexError::Numerical { context: "mass matrix".into(), detail: "not positive definite".into() }
-}
-
-/// The kernel of [`solve_spd`] (inlined into each size-specialised arm): factor `a`
-/// (n × n, column-major), then solve for `x` and each n-column of `extra`. False when
-/// a pivot is not positive and finite. Two loop forms of the same algorithm: indexed
-/// for the literal sizes n ≤ 12 (the compiler unrolls them completely), on column
-/// slices for larger n (no bounds checks in the inner loops, so they vectorise; the
-/// indexed form is 1.5× slower at n = 42, the slice form 2× slower at n = 5).
-#[inline(always)]
-fn factor_solve(a: &mut [f64], x: &mut [f64], extra: Option<&mut [f64]>, n: usize) -> bool {
-    if n <= 12 {
-        if !dense_factor_indexed(a, n) {
-            return false;
-        }
-        chol_solve_indexed(a, x, n);
-        if let Some(extra) = extra {
-            for col in extra.chunks_exact_mut(n) {
-                chol_solve_indexed(a, col, n);
-            }
-        }
-    } else {
-        let band = n - 1;
-        if !band_factor(a, n, band) {
-            return false;
-        }
-        band_chol_solve(a, x, n, band);
-        if let Some(extra) = extra {
-            for col in extra.chunks_exact_mut(n) {
-                band_chol_solve(a, col, n, band);
-            }
-        }
-    }
-    true
-}
-
-/// [`band_factor`] for a dense `a` in indexed loops (the small literal sizes).
-#[inline(always)]
-fn dense_factor_indexed(a: &mut [f64], n: usize) -> bool {
-    let a = &mut a[..n * n];
-    for k in 0..n {
-        let d = a[k + k * n];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let inv = 1.0 / d.sqrt();
-        a[k + k * n] = inv;
-        for i in k + 1..n {
-            a[i + k * n] *= inv;
-        }
-        for j in k + 1..n {
-            let ljk = a[j + k * n];
-            for i in j..n {
-                a[i + j * n] -= a[i + k * n] * ljk;
-            }
-        }
-    }
-    for j in 1..n {
-        for i in 0..j {
-            a[i + j * n] = 0.0;
-        }
-    }
-    true
-}
-
-/// [`band_chol_solve`] for a dense factor in indexed loops (the small literal sizes).
-#[inline(always)]
-fn chol_solve_indexed(l: &[f64], b: &mut [f64], n: usize) {
-    let b = &mut b[..n];
-    for j in 0..n {
-        let bj = b[j] * l[j + j * n];
-        b[j] = bj;
-        for i in j + 1..n {
-            b[i] -= l[i + j * n] * bj;
-        }
-    }
-    for j in (0..n).rev() {
-        let mut s = b[j];
-        for i in j + 1..n {
-            s -= l[i + j * n] * b[i];
-        }
-        b[j] = s * l[j + j * n];
-    }
-}
-
-/// In-place Cholesky factorisation M = LLᵀ of the column-major n × n `a` whose lower
-/// triangle holds M with half-bandwidth `band` (n − 1: dense); L keeps the band (no
-/// fill-in). Afterwards `a` holds L below the diagonal and 1/L_kk on it, zeros above.
-/// False when a pivot is not positive and finite.
-#[inline(always)]
-pub(crate) fn band_factor(a: &mut [f64], n: usize, band: usize) -> bool {
-    let a = &mut a[..n * n];
-    // Column slices (no index arithmetic in the inner loops, so they vectorise).
-    for k in 0..n {
-        let end = n.min(k + band + 1);
-        let (done, rest) = a.split_at_mut((k + 1) * n);
-        let colk = &mut done[k * n..];
-        let d = colk[k];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let inv = 1.0 / d.sqrt();
-        colk[k] = inv;
-        for v in &mut colk[k + 1..end] {
-            *v *= inv;
-        }
-        let colk: &[f64] = colk;
-        for (j, colj) in (k + 1..end).zip(rest.chunks_exact_mut(n)) {
-            let ljk = colk[j];
-            for (aij, aik) in colj[j..end].iter_mut().zip(&colk[j..end]) {
-                *aij -= aik * ljk;
-            }
-        }
-    }
-    for (j, col) in a.chunks_exact_mut(n).enumerate() {
-        col[..j].fill(0.0);
-    }
-    true
-}
-
-/// Solves L Lᵀ x = b in place with the factor of [`band_factor`] (1/L_kk on the
-/// diagonal, half-bandwidth `band`).
-#[inline(always)]
-pub(crate) fn band_chol_solve(l: &[f64], b: &mut [f64], n: usize, band: usize) {
-    let b = &mut b[..n];
-    for (j, col) in l[..n * n].chunks_exact(n).enumerate() {
-        let end = n.min(j + band + 1);
-        let bj = b[j] * col[j];
-        b[j] = bj;
-        for (bi, lij) in b[j + 1..end].iter_mut().zip(&col[j + 1..end]) {
-            *bi -= lij * bj;
-        }
-    }
-    for (j, col) in l[..n * n].chunks_exact(n).enumerate().rev() {
-        let end = n.min(j + band + 1);
-        let s: f64 = b[j + 1..end].iter().zip(&col[j + 1..end]).fold(b[j], |s, (bi, lij)| s - lij * bi);
-        b[j] = s * col[j];
-    }
-}
-
 /// M += m (jxᵀjx + jyᵀjy) (both triangles), h += m (jx a_x + jy a_y).
 #[inline(always)]
 fn add_point_mass(mass: &mut [f64], bias: &mut [f64], jx: &[f64], jy: &[f64], a: [f64; 2], m: f64, n: usize) {
@@ -1337,16 +1162,6 @@ fn add_point_mass(mass: &mut [f64], bias: &mut [f64], jx: &[f64], jy: &[f64], a:
     }
 }
 
-/// Mirrors the upper triangle of the n × n column-major `m` into the lower one.
-#[inline(always)]
-fn mirror_upper(m: &mut [f64], n: usize) {
-    let m = &mut m[..n * n];
-    for j in 0..n {
-        for i in (j + 1)..n {
-            m[i + j * n] = m[j + i * n];
-        }
-    }
-}
 
 /// rhs = −h − K q − C q̇ (`damping` = C, or None when there is none). K and C vanish in
 /// the two joint columns (column-major: one column per q_j); `rows[j]`: the rows

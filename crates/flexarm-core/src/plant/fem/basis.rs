@@ -8,7 +8,7 @@ use std::str::FromStr;
 use nalgebra::DMatrix;
 
 use crate::error::{FlexError, Result};
-use crate::fem::{generalized_modes, LinkFem};
+use crate::plant::fem::elements::{generalized_modes, LinkFem};
 
 /// Which basis reduces the FEM links.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
