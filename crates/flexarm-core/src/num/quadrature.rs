@@ -25,25 +25,6 @@ pub const GAUSS6: [(f64, f64); 6] = [
     (0.966_234_757_101_576, 0.085_662_246_189_585_17),
 ];
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn check(rule: &[(f64, f64)], degree: i32) {
-        for p in 0..=degree {
-            let q: f64 = rule.iter().map(|&(x, w)| w * x.powi(p)).sum();
-            assert!((q - 1.0 / (p as f64 + 1.0)).abs() < 1e-15, "degree {p}");
-        }
-    }
-
-    #[test]
-    fn rules_are_exact_to_their_degree() {
-        check(&GAUSS3, 5);
-        check(&GAUSS4, 7);
-        check(&GAUSS6, 11);
-    }
-}
-
 /// Gauss–Legendre rule with `n` nodes on [0, 1] (nodes ascending, weights summing to 1),
 /// by Newton's method on the Legendre polynomial P_n.
 pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
@@ -72,4 +53,23 @@ pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
         out.push((0.5 * (1.0 - x), 0.5 * w));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(rule: &[(f64, f64)], degree: i32) {
+        for p in 0..=degree {
+            let q: f64 = rule.iter().map(|&(x, w)| w * x.powi(p)).sum();
+            assert!((q - 1.0 / (p as f64 + 1.0)).abs() < 1e-15, "degree {p}");
+        }
+    }
+
+    #[test]
+    fn rules_are_exact_to_their_degree() {
+        check(&GAUSS3, 5);
+        check(&GAUSS4, 7);
+        check(&GAUSS6, 11);
+    }
 }
