@@ -1,6 +1,6 @@
-//! The core's layering (see the table in `src/lib.rs`): every `crate::` path in the
-//! library's code (not its tests or comments) names a module of the same layer or one
-//! below, and inside `plant/` and `sim/` the rooms are ordered the same way. A path that
+//! The core's layering (see the table in `src/lib.rs`): every `crate::` or `super::` path
+//! in the library's code (not its tests or comments) names a module of the same layer or
+//! one below, and inside `integrate/`, `plant/` and `sim/` the rooms are ordered the same way. A path that
 //! runs upward fails with the file, the line and the two layers.
 
 use std::path::{Path, PathBuf};
@@ -24,6 +24,7 @@ const LAYERS: &[&[&str]] = &[
 const ROOMS: &[(&str, &[&[&str]])] = &[
     ("plant", &[&["interface", "params", "frames"], &["outputs", "fem"], &["reduced"], &["coupling"], &["exact"], &["kinematics"], &["dispatch"]]),
     ("sim", &[&["batch", "input", "record", "stiffness"], &["open_loop"], &["closed_loop"], &["derived"]]),
+    ("integrate", &[&["system", "options", "status"], &["stepper"], &["dopri5"], &["dop853", "radau5"], &["auto"], &["driver"]]),
 ];
 
 fn rank(table: &[&[&str]], name: &str) -> Option<usize> {
@@ -41,15 +42,29 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The path segments after each `crate::` (or `$crate::`) in a line of code.
-fn crate_paths(line: &str) -> Vec<Vec<&str>> {
+/// The crate-absolute path segments of each `crate::…` (or `$crate::…`) and `super::…`
+/// in a line of code of the module at `module` (its path below the crate root).
+fn crate_paths<'a>(line: &'a str, module: &[&'a str]) -> Vec<Vec<&'a str>> {
     let mut out = Vec::new();
-    let mut rest = line;
-    while let Some(i) = rest.find("crate::") {
-        let after = &rest[i + "crate::".len()..];
-        let end = after.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':')).unwrap_or(after.len());
-        out.push(after[..end].split("::").filter(|s| !s.is_empty()).collect());
-        rest = &after[end..];
+    for (prefix, relative) in [("crate::", false), ("super::", true)] {
+        let mut rest = line;
+        while let Some(i) = rest.find(prefix) {
+            let (before, after) = (&rest[..i], &rest[i + prefix.len()..]);
+            let end = after.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':')).unwrap_or(after.len());
+            let mut segs: Vec<&str> = after[..end].split("::").filter(|s| !s.is_empty()).collect();
+            rest = &after[end..];
+            if relative {
+                if before.ends_with("::") || before.ends_with("super") {
+                    continue; // the tail of a `super::super::` chain, counted from its head
+                }
+                let ups = 1 + segs.iter().take_while(|s| **s == "super").count();
+                segs.retain(|s| *s != "super");
+                let Some(base) = module.len().checked_sub(ups) else { continue };
+                out.push(module[..base].iter().copied().chain(segs).collect());
+            } else {
+                out.push(segs);
+            }
+        }
     }
     out
 }
@@ -64,6 +79,8 @@ fn no_module_of_the_core_imports_from_a_layer_above_it() {
     for file in &files {
         let rel = file.strip_prefix(&src).unwrap();
         let parts: Vec<&str> = rel.iter().map(|p| p.to_str().unwrap().trim_end_matches(".rs")).collect();
+        // The module's own path: a folder's mod.rs is the folder.
+        let module: Vec<&str> = parts.iter().copied().filter(|p| *p != "mod").collect();
         let Some(layer) = rank(LAYERS, parts[0]) else {
             assert_eq!(parts, ["lib"], "{} is in no layer of LAYERS", rel.display());
             continue;
@@ -79,7 +96,7 @@ fn no_module_of_the_core_imports_from_a_layer_above_it() {
             if code.starts_with("//") {
                 continue;
             }
-            for path in crate_paths(code) {
+            for path in crate_paths(code, &module) {
                 let Some(&target) = path.first() else { continue };
                 let Some(to) = rank(LAYERS, target) else { continue }; // a root re-export (FlexError, Result) or a macro
                 if to > layer {

@@ -2,7 +2,9 @@
 //! Radau5 for the rest of the run (the switch is counted in [`Stats`]).
 
 use super::radau5::Radau5;
-use super::{Attempt, OdeSystem, Stats, Stepper};
+use super::status::Stats;
+use super::stepper::{Attempt, Stepper};
+use super::system::OdeSystem;
 
 pub(super) struct Auto<E> {
     explicit: E,

@@ -8,7 +8,10 @@
 //! and a continuous extension of order 7 that needs three more stages, evaluated only
 //! for steps that carry an output time. For tight tolerances (rtol ≲ 1e-7).
 
-use super::{eval, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
+use super::options::IntegratorOptions;
+use super::status::Stats;
+use super::stepper::{eval, Attempt, Stepper};
+use super::system::OdeSystem;
 use super::dopri5::{stiffness_ratio_terms, StiffnessTest};
 
 /// Nodes c_i of stages 1..16 (13 = f at the new point, 14..16 dense output only).

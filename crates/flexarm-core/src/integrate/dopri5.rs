@@ -7,7 +7,10 @@
 //! boundary of the stability region (≈ 3.3) on many consecutive accepted steps the
 //! step size is limited by stability, i.e. the problem is stiff.
 
-use super::{eval, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
+use super::options::IntegratorOptions;
+use super::status::Stats;
+use super::stepper::{eval, wrms, Attempt, Stepper};
+use super::system::OdeSystem;
 
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;

@@ -31,7 +31,10 @@
 //! oscillation whose amplitude matters at the requested tolerance is resolved
 //! step by step, like an explicit method would (at a higher cost per step).
 
-use super::{eval, fd_delta, wrms, Attempt, IntegratorOptions, OdeSystem, Stats, Stepper};
+use super::options::IntegratorOptions;
+use super::status::Stats;
+use super::stepper::{eval, wrms, Attempt, Stepper};
+use super::system::{fd_delta, OdeSystem};
 use nalgebra::{Complex, ComplexField, Matrix3, Vector3};
 
 /// Maximum Newton iterations per step.
