@@ -1,17 +1,30 @@
 //! Python bindings of flexarm-core (`flexarm._core`). Thin: conversion and error
 //! mapping only, no physics.
+//!
+//! The files mirror the core's modules, at the same paths (the binding of a core module
+//! `plant::reduced` is `plant/reduced.rs`), in the core's layers, bottom to top; a file
+//! imports only from the layers below it:
+//!
+//! | layer | holds |
+//! |---|---|
+//! | [`errors`], [`guard`], [`convert`] | `FlexError` → the Python exception tree; interruptible runs with the GIL released; Python ↔ core values (arrays, scalars, serde, the scenario argument) |
+//! | [`plant`] | `ArmParams`, the methods every plant shares, `ArmModel`, `ExactArmModel`, FEM frequencies, kinematics |
+//! | [`blocks`] | controllers written in Python, controller gains, signal names |
+//! | [`sim`] | run records, the open loop, the closed loop's result, derived outputs |
+//! | [`analysis`] | signal metrics |
+//! | [`optim`] | BB-BC, gain tuning |
+//! | [`scenario`] | scenario defaults, runs of one scenario or a batch, run metrics |
 use pyo3::prelude::*;
 
-mod closed_loop;
-mod controllers;
 mod errors;
-mod exact;
 mod guard;
-mod kinematics;
-mod model;
+mod convert;
+mod plant;
+mod blocks;
+mod sim;
+mod analysis;
 mod optim;
 mod scenario;
-mod tuning;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -22,13 +35,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // in a PanicException (seen in tests/test_interrupt.py); made here, it happens once
     // with the module import.
     numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
-    model::register(m)?;
-    exact::register(m)?;
-    closed_loop::register(m)?;
-    controllers::register(m)?;
+    plant::register(m)?;
+    blocks::register(m)?;
+    sim::register(m)?;
+    analysis::register(m)?;
     optim::register(m)?;
-    tuning::register(m)?;
     scenario::register(m)?;
-    kinematics::register(m)?;
     Ok(())
 }

@@ -1,4 +1,5 @@
-//! Python scenario dicts → the core schema (`flexarm_core::schema::Scenario`).
+//! Plain Python (dicts, lists, numbers, strings) → any serde `Deserialize` value of the
+//! core: the scenario schema, its plant section (`ArmParams` keywords).
 //!
 //! A small serde `Deserializer` over Python objects. It keeps no defaults (missing
 //! keys take the core's `Default` impls through `#[serde(default)]`) and is strict
@@ -16,7 +17,6 @@
 
 use std::fmt;
 
-use flexarm_core::schema::Scenario;
 use flexarm_core::FlexError;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -391,26 +391,9 @@ pub(crate) fn from_py<'de, T: Deserialize<'de>>(obj: &Bound<'_, PyAny>) -> PyRes
     T::deserialize(De { obj: obj.clone(), path: Path::Root }).map_err(DeError::into_py)
 }
 
-/// A scenario dict (e.g. `Scenario.to_dict()` or a TOML table) as the core schema.
-pub(crate) fn scenario_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
-    from_py(obj)
-}
-
 /// An integer argument `name` by the same rules (not a bool; out of the i64 range →
 /// `ParameterError`, not `OverflowError`).
 pub(crate) fn int_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
     let path = Path::Key(&Path::Root, name);
     De { obj: obj.clone(), path }.integer().map_err(|e| e.at(&path).into_py())
-}
-
-/// The complete default scenario as a nested dict (`flexarm.scenarios` builds its
-/// dataclass defaults from it).
-#[pyfunction]
-fn scenario_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
-    pythonize::pythonize(py, &Scenario::default()).map_err(PyErr::from)
-}
-
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(scenario_defaults, m)?)?;
-    Ok(())
 }

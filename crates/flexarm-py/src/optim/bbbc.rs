@@ -1,4 +1,4 @@
-//! Bindings of the BB-BC optimiser (`flexarm_core::bbbc`, SPEC 5).
+//! Binding of the BB-BC optimiser (`flexarm_core::bbbc`, SPEC 5).
 //!
 //! `bbbc_minimize` calls an arbitrary Python callable once per candidate, serially:
 //! the GIL is released while the core runs and taken again for each evaluation.

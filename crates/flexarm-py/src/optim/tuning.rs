@@ -1,4 +1,4 @@
-//! Bindings of gain tuning (`flexarm_core::tuning`, SPEC 5).
+//! Binding of gain tuning (`flexarm_core::tuning`, SPEC 5).
 //!
 //! * `tune_scenario` tunes named controller gains of a scenario dict with BB-BC, each
 //!   population run in parallel in Rust (rayon) with the GIL released; the optional
@@ -21,10 +21,10 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::closed_loop::config_from_dict;
+use crate::convert::config_arg;
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::optim::{parse_crunch, python_callback, result_dict, PyErrorSlot};
+use crate::optim::bbbc::{parse_crunch, python_callback, result_dict, PyErrorSlot};
 
 const WEIGHT_KEYS: [&str; 6] = ["itae", "control_energy", "overshoot", "adaptation", "horizon", "diverged_penalty"];
 
@@ -94,7 +94,7 @@ fn tune_scenario<'py>(
     callback: Option<Py<PyAny>>,
     max_steps: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut cfg = config_from_dict(scenario)?;
+    let mut cfg = config_arg(scenario)?;
     if let Some(m) = max_steps {
         cfg.integrator.max_steps = m;
     }

@@ -16,7 +16,6 @@
 use std::sync::{Arc, Mutex};
 
 use flexarm_core::blocks::{Command, Controller, Measurement, OutputKind, Signal};
-use flexarm_core::closed_loop::{ClosedLoopConfig, Record};
 use flexarm_core::model::ArmModel;
 use flexarm_core::{FlexError, Result};
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -172,7 +171,7 @@ fn period(d: &Bound<'_, PyDict>) -> PyResult<Option<f64>> {
 }
 
 /// The Python controller of a spec dict, on the controller model `model`.
-fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Arc<PyController>> {
+pub(crate) fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Arc<PyController>> {
     let inputs: Vec<String> = typed(d, "inputs")?.unwrap_or_default();
     let output = OutputKind::parse("controller.output", &typed::<String>(d, "output")?.unwrap_or_else(|| "tau".into())).py_err()?;
     let states: Option<Vec<String>> = typed(d, "states")?;
@@ -215,62 +214,4 @@ fn controller_from(d: &Bound<'_, PyDict>, model: &ArmModel) -> PyResult<Arc<PyCo
             "\"python\" (a Python controller spec; a linear controller is the scenario's controller.statespace section)",
         ))),
     }
-}
-
-/// `cfg` with the Python controller of `spec` (if given) on its controller model.
-pub(crate) fn with_controller(mut cfg: ClosedLoopConfig, spec: Option<&Bound<'_, PyDict>>) -> PyResult<(ClosedLoopConfig, Option<Arc<PyController>>)> {
-    let Some(spec) = spec else { return Ok((cfg, None)) };
-    let c = controller_from(spec, &cfg.controller_model)?;
-    cfg.controller = c.clone();
-    Ok((cfg, Some(c)))
-}
-
-/// What to record: None or "full" → today's full set; "light" → t, q, q̇, θ_r, τ; a
-/// list of signal names → the full set plus those signals (`Result.signals`), or the
-/// light set plus them when the list holds "light" (e.g. `["light", "tip"]`).
-pub(crate) fn record_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Record> {
-    let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(Record::default()) };
-    let names: Vec<String> = match obj.extract::<String>() {
-        Ok(s) if s == "light" || s == "full" => vec![s],
-        Ok(other) => {
-            return Err(to_py(FlexError::param("record", format!("{other:?}"), "\"full\", \"light\" or a list of signal names (with \"light\" for the light set)")))
-        }
-        Err(_) => obj.extract().map_err(|_| PyTypeError::new_err("`record` must be \"full\", \"light\" or a list of signal names"))?,
-    };
-    let full = !names.iter().any(|n| n == "light");
-    Ok(Record { full, derived: full, signals: names.into_iter().filter(|n| n != "light" && n != "full").collect() })
-}
-
-/// The declared gains of a scenario's controller: a list of dicts `name`, `value`,
-/// `unit`, `lower`, `upper`, `lower_open`.
-#[pyfunction]
-fn controller_gains<'py>(py: Python<'py>, scenario: &Bound<'py, PyDict>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let cfg = crate::closed_loop::config_from_dict(scenario.as_any())?;
-    cfg.controller
-        .gains()
-        .into_iter()
-        .map(|g| {
-            let d = PyDict::new(py);
-            d.set_item("name", g.name)?;
-            d.set_item("value", g.value)?;
-            d.set_item("unit", g.unit)?;
-            d.set_item("lower", g.lower)?;
-            d.set_item("upper", g.upper)?;
-            d.set_item("lower_open", g.lower_open)?;
-            Ok(d)
-        })
-        .collect()
-}
-
-/// The signal names a controller may read with the scenario's controller model.
-#[pyfunction]
-fn signal_names(scenario: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
-    let cfg = crate::closed_loop::config_from_dict(scenario.as_any())?;
-    Ok(Signal::all(&cfg.controller_model).iter().map(|s| s.name(&cfg.controller_model)).collect())
-}
-
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(controller_gains, m)?)?;
-    m.add_function(wrap_pyfunction!(signal_names, m)?)?;
-    Ok(())
 }

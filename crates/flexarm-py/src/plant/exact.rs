@@ -1,6 +1,6 @@
-//! Bindings of the geometrically exact plant (`flexarm_core::exact`): `ExactArmModel`.
-//! Conversion and error mapping only; `simulate_open_loop` (in `model.rs`) accepts it
-//! wherever it accepts an `ArmModel`.
+//! Binding of the geometrically exact plant (`flexarm_core::exact`): the
+//! `ExactArmModel` class. Conversion and error mapping only; `simulate_open_loop`
+//! accepts it wherever it accepts an `ArmModel`.
 
 use std::sync::Arc;
 
@@ -10,8 +10,10 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::{matrix_to_py, rows_to_py, vec_to_py, vector_arg};
 use crate::errors::{to_py, IntoPy};
-use crate::model::{matrix_to_py, params_arg, plant_accel, plant_bias, plant_energy, plant_mass_matrix, plant_tip_position, rows_to_py, vec_to_py, vector_arg, PyArmParams};
+use crate::plant::interface;
+use crate::plant::params::{params_arg, PyArmParams};
 
 /// The geometrically exact two-link arm (issue 13): each link an inextensible planar
 /// elastica, its tangent angle φ_k(s) interpolated by C0 polynomials of `degree` on
@@ -95,12 +97,12 @@ impl PyExactArmModel {
 
     /// M(q), (n, n).
     fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        plant_mass_matrix(py, &*self.inner, q)
+        interface::mass_matrix(py, &*self.inner, q)
     }
 
     /// h(q, q̇) (velocity-product terms), (n,).
     fn bias<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        plant_bias(py, &*self.inner, q, qd)
+        interface::bias(py, &*self.inner, q, qd)
     }
 
     /// K, (n, n): ½qᵀKq = ½EI Σ∫φ'² ds.
@@ -110,17 +112,17 @@ impl PyExactArmModel {
 
     /// q̈ for joint torques τ (2,) with joint friction subtracted, (n,).
     fn accel<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, tau: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        plant_accel(py, &*self.inner, q, qd, tau)
+        interface::accel(py, &*self.inner, q, qd, tau)
     }
 
     /// Mechanical energy T + V [J] with the nominal payload.
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
-        plant_energy(&*self.inner, q, qd)
+        interface::energy(&*self.inner, q, qd)
     }
 
     /// World position of the tip of link 2 [m], (2,).
     fn tip_position<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        plant_tip_position(py, &*self.inner, q)
+        interface::tip_position(py, &*self.inner, q)
     }
 
     /// Natural frequencies [rad/s] linearised about the straight arm, ascending

@@ -1,0 +1,22 @@
+//! Bindings of the plant layer (`flexarm_core`'s plant modules), bottom to top: the
+//! parameters ([`params`]), the methods every plant shares ([`interface`]), the
+//! finite-element floor ([`fem`]), the small-deflection arm ([`reduced`]), the exact
+//! arm ([`exact`]) and their kinematics ([`kinematics`]).
+
+pub(crate) mod params;
+pub(crate) mod interface;
+pub(crate) mod fem;
+pub(crate) mod reduced;
+pub(crate) mod exact;
+pub(crate) mod kinematics;
+
+use pyo3::prelude::*;
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    params::register(m)?;
+    fem::register(m)?;
+    reduced::register(m)?;
+    exact::register(m)?;
+    kinematics::register(m)?;
+    Ok(())
+}
