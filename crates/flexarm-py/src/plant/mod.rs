@@ -1,7 +1,8 @@
 //! Bindings of the plant layer (`flexarm_core`'s plant modules), bottom to top: the
 //! parameters ([`params`]), the methods every plant shares ([`interface`]), the
 //! finite-element floor ([`fem`]), the small-deflection arm ([`reduced`]), the exact
-//! arm ([`exact`]) and their kinematics ([`kinematics`]).
+//! arm ([`exact`]), their kinematics ([`kinematics`]) and the one dispatch from a
+//! Python plant object to the core's plant enum ([`dispatch`]).
 
 pub(crate) mod params;
 pub(crate) mod interface;
@@ -9,6 +10,7 @@ pub(crate) mod fem;
 pub(crate) mod reduced;
 pub(crate) mod exact;
 pub(crate) mod kinematics;
+pub(crate) mod dispatch;
 
 use pyo3::prelude::*;
 

@@ -1,13 +1,10 @@
 //! Binding of the open-loop run (`flexarm_core::simulate::simulate_open_loop`) of any
 //! plant; runs with the GIL released, interruptible (see [`crate::guard`]).
 
-use std::sync::Arc;
-
+use flexarm_core::closed_loop::Plant;
 use flexarm_core::error::check_positive;
 use flexarm_core::input::{Interp, SampledTorque};
 use flexarm_core::integrate::IntegratorOptions;
-use flexarm_core::exact::ExactArmModel;
-use flexarm_core::model::ArmModel;
 use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
 use flexarm_core::FlexError;
 use numpy::{PyArrayMethods, PyUntypedArrayMethods};
@@ -17,8 +14,7 @@ use pyo3::types::PyDict;
 use crate::convert::{as_array, float_arg, pair_arg, shape_str, str_arg, type_error, usize_arg, vector_arg};
 use crate::errors::{to_py, IntoPy};
 use crate::guard;
-use crate::plant::exact::PyExactArmModel;
-use crate::plant::reduced::PyArmModel;
+use crate::plant::dispatch::plant_of;
 use crate::sim::record::result_common;
 
 /// Open-loop run of `model` (an `ArmModel` or an `ExactArmModel`) under joint torques
@@ -68,7 +64,7 @@ fn simulate_open_loop<'py>(
     let max_steps = given(max_steps).map_or(Ok(2_000_000), |v| usize_arg(&v, "max_steps"))?;
     let method = given(method).map_or(Ok("auto".to_string()), |v| str_arg(&v, "method"))?;
     let interp = given(interp).map_or(Ok("cubic".to_string()), |v| str_arg(&v, "interp"))?;
-    let plant = OpenLoopPlant::from_py(model)?;
+    let plant = plant_of(model).ok_or_else(|| type_error("model", "an ArmModel or an ExactArmModel", model))?;
     let n = plant.ndof();
 
     let t_arr = as_array(t, "t")?;
@@ -111,10 +107,10 @@ fn simulate_open_loop<'py>(
     let sampled = SampledTorque::new(&t_vec, &tau_vec, interp.parse::<Interp>().py_err()?).py_err()?;
     let (q0, qd0) = (q0.as_deref(), qd0.as_deref());
     let (traj, raised) = guard::run(py, || match &plant {
-        OpenLoopPlant::Small(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
-        OpenLoopPlant::Exact(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
+        Plant::Small(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
+        Plant::Exact(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
     });
-    let (names, label) = plant.names_and_label();
+    let (names, label) = (plant.coordinate_names(), plant.label());
     if let Some(e) = raised {
         return Err(match traj {
             Ok(tr) => guard::attach_partial(py, e, result_common(py, names, label.clone(), tr.t, tr.q, tr.qd, tr.tip, tr.energy, tr.status, tr.stats, tr.validity)?),
@@ -123,39 +119,6 @@ fn simulate_open_loop<'py>(
     }
     let traj = traj.py_err()?;
     result_common(py, names, label, traj.t, traj.q, traj.qd, traj.tip, traj.energy, traj.status, traj.stats, traj.validity)
-}
-
-/// The model argument of `simulate_open_loop`: the small-deflection or the exact plant.
-enum OpenLoopPlant {
-    Small(Arc<ArmModel>),
-    Exact(Arc<ExactArmModel>),
-}
-
-impl OpenLoopPlant {
-    fn from_py(model: &Bound<'_, PyAny>) -> PyResult<Self> {
-        if let Ok(m) = model.cast::<PyArmModel>() {
-            Ok(OpenLoopPlant::Small(m.get().inner.clone()))
-        } else if let Ok(m) = model.cast::<PyExactArmModel>() {
-            Ok(OpenLoopPlant::Exact(m.get().inner.clone()))
-        } else {
-            Err(type_error("model", "an ArmModel or an ExactArmModel", model))
-        }
-    }
-
-    fn ndof(&self) -> usize {
-        match self {
-            OpenLoopPlant::Small(m) => m.ndof(),
-            OpenLoopPlant::Exact(m) => m.ndof(),
-        }
-    }
-
-    /// Coordinate names and the label reported as `reduction`.
-    fn names_and_label(&self) -> (&[String], String) {
-        match self {
-            OpenLoopPlant::Small(m) => (m.coordinate_names(), m.reduction().to_string()),
-            OpenLoopPlant::Exact(m) => (m.coordinate_names(), m.label()),
-        }
-    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
