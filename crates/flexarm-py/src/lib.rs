@@ -8,7 +8,7 @@
 //! | layer | holds |
 //! |---|---|
 //! | [`errors`], [`guard`], [`convert`] | `FlexError` → the Python exception tree; interruptible runs with the GIL released; Python ↔ core values (arrays, scalars, serde, the scenario argument) |
-//! | [`plant`] | `ArmParams`, the methods every plant shares, `ArmModel`, `ExactArmModel`, FEM frequencies, kinematics, the dispatch from a Python plant to the core's plant enum |
+//! | [`plant`] | `ArmParams`, the methods every plant shares (one macro), `ArmModel`, `ExactArmModel`, FEM frequencies, kinematics, the dispatch from a Python plant to the core's plant enum |
 //! | [`blocks`] | controllers written in Python, controller gains, signal names |
 //! | [`sim`] | run records, the open loop, the closed loop's result, derived outputs |
 //! | [`analysis`] | signal metrics |
