@@ -239,43 +239,52 @@ fn options(
     })
 }
 
-/// Minimise `fun` over the box `[lower, upper]` with BB-BC. `vectorized=False`:
-/// `fun(x: ndarray (d,)) -> float` per candidate. `vectorized=True`: `fun(X: ndarray
-/// (n, d)) -> costs (n,)` once per iteration with the whole population (the last one
-/// may be truncated by `max_evaluations`); costs are taken with
-/// `numpy.asarray(.., float64).ravel()` and a length other than n raises `ShapeError`.
-///
-/// Returns a dict with `best_x` (ndarray), `best_f`, `evaluations`, `failed`,
-/// `iterations`, `stop_reason` and `history` (see [`history_dict`]).
-#[pyfunction]
-#[pyo3(signature = (
-    fun, lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-    crunch="centre", elitism=true, tol=None, seed=0, callback=None, penalty=1e30, shift_epsilon=0.1, x0=None,
-    vectorized=false
-))]
-#[allow(clippy::too_many_arguments)]
-fn bbbc_minimize<'py>(
-    py: Python<'py>,
-    fun: Py<PyAny>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    population: usize,
-    alpha: f64,
-    max_iterations: usize,
-    max_evaluations: Option<usize>,
-    crunch: &str,
-    elitism: bool,
-    tol: Option<f64>,
-    seed: u64,
-    callback: Option<Py<PyAny>>,
-    penalty: f64,
-    shift_epsilon: f64,
-    x0: Option<Vec<f64>>,
-    vectorized: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
-    let r = run(py, &fun, vectorized, &lower, &upper, &opts, callback.as_ref())?;
-    result_dict(py, &r)
+/// Writes the two bindings that take the BB-BC options, from one list of them: each
+/// `name: type = default` in the order of the signatures, in two runs because
+/// `bbbc_minimize` takes its `callback` between them. Expands `bbbc_minimize` (its doc
+/// given before `fn bbbc_minimize;`) and the one `#[pymethods]` block of `BbbcState`,
+/// whose constructor takes the options, followed by the methods given in its braces.
+/// Both read the options with [`options`]. (Defaults are single tokens, `tt`, so that
+/// PyO3 renders them in the text signatures as it does written out.)
+macro_rules! bbbc_bindings {
+    (
+        options [$($a:ident: $at:ty = $ad:tt),*] [$($b:ident: $bt:ty = $bd:tt),*];
+        $(#[doc = $doc:tt])*
+        fn bbbc_minimize;
+        impl PyBbbcState { $($state:tt)* }
+    ) => {
+        $(#[doc = $doc])*
+        #[pyfunction]
+        #[pyo3(signature = (fun, lower, upper, $($a = $ad,)* callback = None, $($b = $bd,)* vectorized = false))]
+        #[allow(clippy::too_many_arguments)]
+        fn bbbc_minimize<'py>(
+            py: Python<'py>,
+            fun: Py<PyAny>,
+            lower: Vec<f64>,
+            upper: Vec<f64>,
+            $($a: $at,)*
+            callback: Option<Py<PyAny>>,
+            $($b: $bt,)*
+            vectorized: bool,
+        ) -> PyResult<Bound<'py, PyDict>> {
+            let opts = options($($a,)* $($b),*)?;
+            let r = run(py, &fun, vectorized, &lower, &upper, &opts, callback.as_ref())?;
+            result_dict(py, &r)
+        }
+
+        #[pymethods]
+        impl PyBbbcState {
+            #[new]
+            #[pyo3(signature = (lower, upper, $($a = $ad,)* $($b = $bd),*))]
+            #[allow(clippy::too_many_arguments)]
+            fn new(lower: Vec<f64>, upper: Vec<f64>, $($a: $at,)* $($b: $bt),*) -> PyResult<Self> {
+                let opts = options($($a,)* $($b),*)?;
+                Ok(PyBbbcState { inner: Mutex::new(bbbc::Bbbc::new(&lower, &upper, &opts).map_err(to_py)?) })
+            }
+
+            $($state)*
+        }
+    };
 }
 
 /// BB-BC as an ask/tell state (`flexarm_core::bbbc::Bbbc`): `ask()` gives the next
@@ -293,67 +302,58 @@ impl PyBbbcState {
     }
 }
 
-#[pymethods]
-impl PyBbbcState {
-    #[new]
-    #[pyo3(signature = (
-        lower, upper, population=50, alpha=1.0, max_iterations=200, max_evaluations=None,
-        crunch="centre", elitism=true, tol=None, seed=0, penalty=1e30, shift_epsilon=0.1, x0=None
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        lower: Vec<f64>,
-        upper: Vec<f64>,
-        population: usize,
-        alpha: f64,
-        max_iterations: usize,
-        max_evaluations: Option<usize>,
-        crunch: &str,
-        elitism: bool,
-        tol: Option<f64>,
-        seed: u64,
-        penalty: f64,
-        shift_epsilon: f64,
-        x0: Option<Vec<f64>>,
-    ) -> PyResult<Self> {
-        let opts = options(population, alpha, max_iterations, max_evaluations, crunch, elitism, tol, seed, penalty, shift_epsilon, x0)?;
-        Ok(PyBbbcState { inner: Mutex::new(bbbc::Bbbc::new(&lower, &upper, &opts).map_err(to_py)?) })
-    }
-
-    /// The candidates of the next iteration, an (n, d) array; (0, d) once stopped.
-    fn ask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let mut st = self.state()?;
-        let d = st.dim();
-        let pts = st.ask();
-        if pts.is_empty() {
-            return Ok(PyArray2::zeros(py, [0, d], false));
+bbbc_bindings! {
+    options [
+        population: usize = 50, alpha: f64 = 1.0, max_iterations: usize = 200, max_evaluations: Option<usize> = None,
+        crunch: &str = "centre", elitism: bool = true, tol: Option<f64> = None, seed: u64 = 0
+    ] [
+        penalty: f64 = 1e30, shift_epsilon: f64 = 0.1, x0: Option<Vec<f64>> = None
+    ];
+    /// Minimise `fun` over the box `[lower, upper]` with BB-BC. `vectorized=False`:
+    /// `fun(x: ndarray (d,)) -> float` per candidate. `vectorized=True`: `fun(X: ndarray
+    /// (n, d)) -> costs (n,)` once per iteration with the whole population (the last one
+    /// may be truncated by `max_evaluations`); costs are taken with
+    /// `numpy.asarray(.., float64).ravel()` and a length other than n raises `ShapeError`.
+    ///
+    /// Returns a dict with `best_x` (ndarray), `best_f`, `evaluations`, `failed`,
+    /// `iterations`, `stop_reason` and `history` (see [`history_dict`]).
+    fn bbbc_minimize;
+    impl PyBbbcState {
+        /// The candidates of the next iteration, an (n, d) array; (0, d) once stopped.
+        fn ask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+            let mut st = self.state()?;
+            let d = st.dim();
+            let pts = st.ask();
+            if pts.is_empty() {
+                return Ok(PyArray2::zeros(py, [0, d], false));
+            }
+            PyArray2::from_vec2(py, pts).map_err(|e| PyValueError::new_err(e.to_string()))
         }
-        PyArray2::from_vec2(py, pts).map_err(|e| PyValueError::new_err(e.to_string()))
-    }
 
-    /// Takes the costs of the asked candidates (in order); returns the iteration record.
-    fn tell<'py>(&self, py: Python<'py>, costs: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
-        let mut st = self.state()?;
-        let rec = st.tell(&costs).map_err(to_py)?;
-        record_dict(py, rec)
-    }
+        /// Takes the costs of the asked candidates (in order); returns the iteration record.
+        fn tell<'py>(&self, py: Python<'py>, costs: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+            let mut st = self.state()?;
+            let rec = st.tell(&costs).map_err(to_py)?;
+            record_dict(py, rec)
+        }
 
-    /// Why the run stopped ("max_iterations", "max_evaluations", "tolerance") or None.
-    #[getter]
-    fn stop_reason(&self) -> PyResult<Option<&'static str>> {
-        Ok(self.state()?.stop_reason().map(|r| r.as_str()))
-    }
+        /// Why the run stopped ("max_iterations", "max_evaluations", "tolerance") or None.
+        #[getter]
+        fn stop_reason(&self) -> PyResult<Option<&'static str>> {
+            Ok(self.state()?.stop_reason().map(|r| r.as_str()))
+        }
 
-    /// 1-based index of the iteration `ask` draws.
-    #[getter]
-    fn iteration(&self) -> PyResult<usize> {
-        Ok(self.state()?.iteration())
-    }
+        /// 1-based index of the iteration `ask` draws.
+        #[getter]
+        fn iteration(&self) -> PyResult<usize> {
+            Ok(self.state()?.iteration())
+        }
 
-    /// The outcome so far, as the result dict of `bbbc_minimize`.
-    fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = self.state()?.clone().into_result();
-        result_dict(py, &r)
+        /// The outcome so far, as the result dict of `bbbc_minimize`.
+        fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let r = self.state()?.clone().into_result();
+            result_dict(py, &r)
+        }
     }
 }
 
