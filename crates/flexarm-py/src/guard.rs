@@ -24,7 +24,7 @@ pub(crate) const POLL: Duration = Duration::from_millis(20);
 pub(crate) const MAX_THREADS: usize = 1024;
 
 /// Largest number of output samples of one open-loop run: the scenario grid's limit.
-pub(crate) const MAX_OUTPUT_SAMPLES: usize = flexarm_core::schema::MAX_OUTPUT_INTERVALS as usize + 1;
+pub(crate) const MAX_OUTPUT_SAMPLES: usize = flexarm_core::scenario::MAX_OUTPUT_INTERVALS as usize + 1;
 
 /// Runs `work` interruptibly (see the module doc). Returns its outcome and, if a
 /// signal handler raised meanwhile, that exception.

@@ -8,10 +8,10 @@
 //! | layer | holds |
 //! |---|---|
 //! | [`errors`], [`guard`], [`convert`] | `FlexError` → the Python exception tree; interruptible runs with the GIL released; Python ↔ core values (arrays, scalars, serde, the scenario argument) |
-//! | [`plant`] | `ArmParams`, the methods every plant shares (one macro), `ArmModel`, `ExactArmModel`, FEM frequencies, kinematics, the dispatch from a Python plant to the core's plant enum |
+//! | [`analysis`] | signal metrics |
+//! | [`plant`] | `ArmParams`, the methods every plant shares (one macro), `ArmModel`, `ExactArmModel`, FEM frequencies, frames, kinematics, the dispatch from a Python plant to the core's plant enum |
 //! | [`blocks`] | controllers written in Python, controller gains, signal names |
 //! | [`sim`] | run records, the open loop, the closed loop's result, derived outputs |
-//! | [`analysis`] | signal metrics |
 //! | [`optim`] | BB-BC, gain tuning |
 //! | [`scenario`] | scenario defaults, runs of one scenario or a batch, run metrics |
 use pyo3::prelude::*;
@@ -19,10 +19,10 @@ use pyo3::prelude::*;
 mod errors;
 mod guard;
 mod convert;
+mod analysis;
 mod plant;
 mod blocks;
 mod sim;
-mod analysis;
 mod optim;
 mod scenario;
 
@@ -35,10 +35,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // in a PanicException (seen in tests/test_interrupt.py); made here, it happens once
     // with the module import.
     numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
+    analysis::register(m)?;
     plant::register(m)?;
     blocks::register(m)?;
     sim::register(m)?;
-    analysis::register(m)?;
     optim::register(m)?;
     scenario::register(m)?;
     Ok(())

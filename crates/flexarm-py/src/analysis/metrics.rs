@@ -1,10 +1,10 @@
-//! Binding of the performance metrics of sampled signals (`flexarm_core::metrics`).
+//! Binding of the performance metrics of sampled signals (`flexarm_core::analysis::metrics`).
 //! Conversion and error mapping only.
 //!
 //! The `metric_*` functions take `t` (N,) and signals (N,) or (N, k) (converted with
 //! `numpy.ascontiguousarray(..., dtype=float64)`) and return one value per column.
 
-use flexarm_core::metrics;
+use flexarm_core::analysis::metrics;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 

@@ -16,7 +16,7 @@
 use std::sync::{Arc, Mutex};
 
 use flexarm_core::blocks::{Command, Controller, Measurement, OutputKind, Signal};
-use flexarm_core::model::ArmModel;
+use flexarm_core::plant::reduced::ArmModel;
 use flexarm_core::{FlexError, Result};
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyTypeError;

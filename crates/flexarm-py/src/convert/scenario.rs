@@ -3,8 +3,8 @@
 //! (missing keys take the core defaults), and the loop it builds (`Scenario::build`
 //! validates; errors name the dotted field).
 
-use flexarm_core::closed_loop::ClosedLoopConfig;
-use flexarm_core::schema::Scenario;
+use flexarm_core::scenario::Scenario;
+use flexarm_core::sim::closed_loop::ClosedLoopConfig;
 use pyo3::prelude::*;
 
 use crate::convert::de::from_py;

@@ -1,4 +1,4 @@
-//! Binding of the BB-BC optimiser (`flexarm_core::bbbc`, SPEC 5).
+//! Binding of the BB-BC optimiser (`flexarm_core::optim::bbbc`, SPEC 5).
 //!
 //! `bbbc_minimize` calls an arbitrary Python callable once per candidate, serially:
 //! the GIL is released while the core runs and taken again for each evaluation.
@@ -25,7 +25,7 @@
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 
-use flexarm_core::bbbc::{self, BbbcOptions, BbbcResult, Crunch, IterationRecord};
+use flexarm_core::optim::bbbc::{self, BbbcOptions, BbbcResult, Crunch, IterationRecord};
 use flexarm_core::interrupt;
 use flexarm_core::FlexError;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};

@@ -1,4 +1,4 @@
-//! Binding of gain tuning (`flexarm_core::tuning`, SPEC 5).
+//! Binding of gain tuning (`flexarm_core::optim::tuning`, SPEC 5).
 //!
 //! * `tune_scenario` tunes named controller gains of a scenario dict with BB-BC, each
 //!   population run in parallel in Rust (rayon) with the GIL released; the optional
@@ -11,11 +11,11 @@
 //! `overshoot`, `adaptation`, `horizon`, `diverged_penalty`); missing keys take the core defaults,
 //! unknown keys raise `ParameterError`.
 
-use flexarm_core::bbbc::BbbcOptions;
-use flexarm_core::closed_loop::ClosedLoopResult;
+use flexarm_core::optim::bbbc::BbbcOptions;
+use flexarm_core::sim::closed_loop::ClosedLoopResult;
 use flexarm_core::integrate::{Stats, Status};
-use flexarm_core::simulate::ValidityMonitor;
-use flexarm_core::tuning::{self, CostWeights};
+use flexarm_core::sim::record::ValidityMonitor;
+use flexarm_core::optim::tuning::{self, CostWeights};
 use flexarm_core::FlexError;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;

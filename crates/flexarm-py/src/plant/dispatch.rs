@@ -1,10 +1,10 @@
-//! Binding of the one dispatch over the plants (`flexarm_core::closed_loop::Plant`): a
+//! Binding of the one dispatch over the plants (`flexarm_core::plant::Plant`): a
 //! Python plant object as the core's plant enum. The one place of the binding that
 //! knows the plant classes; a new plant class is one line here.
 
 use pyo3::prelude::*;
 
-use flexarm_core::closed_loop::Plant;
+use flexarm_core::plant::Plant;
 
 use crate::plant::exact::PyExactArmModel;
 use crate::plant::reduced::PyArmModel;

@@ -1,11 +1,11 @@
-//! Binding of the geometrically exact plant (`flexarm_core::exact`): the
+//! Binding of the geometrically exact plant (`flexarm_core::plant::exact`): the
 //! `ExactArmModel` class. Conversion and error mapping only; the methods it shares
 //! with every plant are written once in [`crate::plant::interface`], and
 //! `simulate_open_loop` accepts it wherever it accepts an `ArmModel`.
 
 use std::sync::Arc;
 
-use flexarm_core::exact::ExactArmModel;
+use flexarm_core::plant::exact::ExactArmModel;
 use flexarm_core::FlexError;
 use numpy::PyArray1;
 use pyo3::prelude::*;

@@ -1,4 +1,4 @@
-//! Binding of the plant interface (`flexarm_core::simulate::PlantModel`): the Python
+//! Binding of the plant interface (`flexarm_core::plant::PlantModel`): the Python
 //! methods every plant class shares, written once.
 //!
 //! [`plant_pymethods!`] expands the one `#[pymethods]` block of
@@ -13,7 +13,7 @@
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use flexarm_core::simulate::PlantModel;
+use flexarm_core::plant::PlantModel;
 
 use crate::convert::{matrix_to_py, vec_to_py, vector_arg};
 use crate::errors::IntoPy;

@@ -1,14 +1,14 @@
-//! Binding of the physical parameters (`flexarm_core::params`): the `ArmParams` class
+//! Binding of the physical parameters (`flexarm_core::plant::params`): the `ArmParams` class
 //! and the `params` argument every plant takes.
 //!
 //! `ArmParams` keywords are the fields of the scenario schema's plant section
-//! (`flexarm_core::schema::Plant`) except `reduction`; defaults come from
+//! (`flexarm_core::scenario::Plant`) except `reduction`; defaults come from
 //! `ArmParams::default()` in Rust. Unknown keyword or wrong type → `TypeError` naming
 //! it; out of range → `ParameterError` from `ArmParams::validate` at construction.
 
-use flexarm_core::basis::Reduction;
-use flexarm_core::params::ArmParams;
-use flexarm_core::schema::Plant;
+use flexarm_core::plant::fem::basis::Reduction;
+use flexarm_core::plant::params::ArmParams;
+use flexarm_core::scenario::Plant;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyTuple};
@@ -25,7 +25,7 @@ fn params_dict<'py>(py: Python<'py>, p: &ArmParams) -> PyResult<Bound<'py, PyDic
 }
 
 /// Applies the keywords `kw` on top of `base` and validates. The values are read by the
-/// scenario schema's rules (`crate::scenario`: wrong type → `TypeError`, wrong length →
+/// scenario schema's rules (`crate::convert::de`: wrong type → `TypeError`, wrong length →
 /// `ShapeError`, out of range → `ParameterError`, naming the keyword); an unknown
 /// keyword is a `TypeError`; a single integer `elements` applies to both links.
 pub(crate) fn apply_params(base: ArmParams, kw: Option<&Bound<'_, PyDict>>) -> PyResult<ArmParams> {

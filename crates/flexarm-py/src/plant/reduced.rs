@@ -1,13 +1,13 @@
-//! Binding of the small-deflection arm in reduced coordinates (`flexarm_core::model`):
+//! Binding of the small-deflection arm in reduced coordinates (`flexarm_core::plant::reduced`):
 //! the `ArmModel` class and the link-frequency helper. Conversion and error mapping
 //! only; every number comes from the core. The methods it shares with every plant are
 //! written once in [`crate::plant::interface`].
 
 use std::sync::Arc;
 
-use flexarm_core::basis::Reduction;
-use flexarm_core::kinematics::{ArmKinematics, LinkField, LinkSampling};
-use flexarm_core::model::{link_frequencies as core_link_frequencies, ArmModel};
+use flexarm_core::plant::fem::basis::Reduction;
+use flexarm_core::plant::kinematics::{ArmKinematics, LinkField, LinkSampling};
+use flexarm_core::plant::reduced::{link_frequencies as core_link_frequencies, ArmModel};
 use flexarm_core::FlexError;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;

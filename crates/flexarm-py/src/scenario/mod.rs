@@ -1,4 +1,4 @@
-//! Binding of the scenario (`flexarm_core::schema`): its defaults, and the entry points
+//! Binding of the scenario (`flexarm_core::scenario`): its defaults, and the entry points
 //! that run scenario dicts (see `flexarm.scenarios.Scenario.to_dict`): one run
 //! (`simulate_scenario`) or a batch (`simulate_scenarios`). A dict becomes the core
 //! schema ([`crate::convert::scenario`]), whose `build` gives the `ClosedLoopConfig`;
@@ -9,11 +9,11 @@ pub(crate) mod run_metrics;
 
 use std::sync::Arc;
 
-use flexarm_core::batch;
-use flexarm_core::closed_loop::{ClosedLoopConfig, ClosedLoopResult, Record};
-use flexarm_core::derived::DerivedOutputs;
-use flexarm_core::run_metrics::RunMetric;
-use flexarm_core::schema::{Scenario, ScenarioTemplate};
+use flexarm_core::scenario::run_metrics::RunMetric;
+use flexarm_core::scenario::{Scenario, ScenarioTemplate};
+use flexarm_core::sim::batch;
+use flexarm_core::sim::closed_loop::{ClosedLoopConfig, ClosedLoopResult, Record};
+use flexarm_core::sim::derived::DerivedOutputs;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};

@@ -1,9 +1,9 @@
-//! Binding of the closed loop (`flexarm_core::closed_loop`): what a run records, and
+//! Binding of the closed loop (`flexarm_core::sim::closed_loop`): what a run records, and
 //! its result as a dict.
 
 use std::time::Instant;
 
-use flexarm_core::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
+use flexarm_core::sim::closed_loop::{simulate_closed_loop, ClosedLoopConfig, ClosedLoopResult, Record};
 use flexarm_core::FlexError;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;

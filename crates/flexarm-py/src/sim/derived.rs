@@ -1,8 +1,8 @@
-//! Binding of the outputs derived from a run's record (`flexarm_core::derived`): the
+//! Binding of the outputs derived from a run's record (`flexarm_core::sim::derived`): the
 //! `DerivedOutputs` handle that computes them when asked.
 
-use flexarm_core::closed_loop::ClosedLoopConfig;
-use flexarm_core::derived::DerivedOutputs;
+use flexarm_core::sim::closed_loop::ClosedLoopConfig;
+use flexarm_core::sim::derived::DerivedOutputs;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

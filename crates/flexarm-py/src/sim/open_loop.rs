@@ -1,12 +1,13 @@
-//! Binding of the open-loop run (`flexarm_core::simulate::simulate_open_loop`) of any
-//! plant; runs with the GIL released, interruptible (see [`crate::guard`]).
+//! Binding of the open-loop run (`flexarm_core::sim::open_loop`) of any plant (the
+//! core's `with_plant!` picks the generic driver's instance); runs with the GIL
+//! released, interruptible (see [`crate::guard`]).
 
-use flexarm_core::closed_loop::Plant;
 use flexarm_core::error::check_positive;
-use flexarm_core::input::{Interp, SampledTorque};
 use flexarm_core::integrate::IntegratorOptions;
-use flexarm_core::simulate::{simulate_open_loop as core_simulate_open_loop, Torques, ValidityEnvelope};
-use flexarm_core::FlexError;
+use flexarm_core::sim::input::{Interp, SampledTorque};
+use flexarm_core::sim::open_loop::{simulate_open_loop as core_simulate_open_loop, Torques};
+use flexarm_core::sim::record::ValidityEnvelope;
+use flexarm_core::{with_plant, FlexError};
 use numpy::{PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -106,9 +107,8 @@ fn simulate_open_loop<'py>(
 
     let sampled = SampledTorque::new(&t_vec, &tau_vec, interp.parse::<Interp>().py_err()?).py_err()?;
     let (q0, qd0) = (q0.as_deref(), qd0.as_deref());
-    let (traj, raised) = guard::run(py, || match &plant {
-        Plant::Small(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
-        Plant::Exact(m) => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope),
+    let (traj, raised) = guard::run(py, || {
+        with_plant!(&plant, m => core_simulate_open_loop(&**m, &t_vec, Torques::Sampled(sampled), q0, qd0, &opts, envelope))
     });
     let (names, label) = (plant.coordinate_names(), plant.label());
     if let Some(e) = raised {

@@ -1,8 +1,8 @@
-//! Binding of a run's record (`flexarm_core::simulate`: trajectory, status, statistics
-//! and validity): the entries every run result dict shares, open or closed loop.
+//! Binding of a run's record (`flexarm_core::sim::record`: trajectory and validity;
+//! with `integrate`'s status and statistics): the entries every run result dict shares, open or closed loop.
 
 use flexarm_core::integrate::{Stats, Status};
-use flexarm_core::simulate::ValidityMonitor;
+use flexarm_core::sim::record::ValidityMonitor;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 

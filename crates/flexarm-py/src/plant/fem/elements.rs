@@ -1,7 +1,7 @@
-//! Binding of the beam elements (`flexarm_core::fem`): the analytic clamped-free
+//! Binding of the beam elements (`flexarm_core::plant::fem::elements`): the analytic clamped-free
 //! frequencies.
 
-use flexarm_core::fem::clamped_free_frequencies_analytic as core_cf_analytic;
+use flexarm_core::plant::fem::elements::clamped_free_frequencies_analytic as core_cf_analytic;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 

@@ -1,4 +1,4 @@
-//! Binding of the finite-element floor (`flexarm_core::fem`).
+//! Binding of the finite-element floor (`flexarm_core::plant::fem`).
 
 pub(crate) mod elements;
 
