@@ -102,10 +102,11 @@ def core_batch(ss: sweep.ScenarioSet, threads: int) -> float:
     """Wall time [s] of the binding's batch call alone on ``ss`` (what a sweep's batch
     does in Rust: parse, build, run, metrics; summaries without arrays)."""
     from flexarm import _core
-    from flexarm.scenarios import _wire_dicts
+    from flexarm.scenarios.wire import wire_dicts
+    from flexarm.sweep import metrics as sweep_metrics
 
-    dicts = _wire_dicts(ss.scenarios)
-    names = list(sweep._core_metrics(sweep._resolve_metrics(METRICS)))
+    dicts = wire_dicts(ss.scenarios)
+    names = list(sweep_metrics.core_metrics(sweep_metrics.resolve_metrics(METRICS)))
     wait_until_idle()
     t0 = time.perf_counter()
     _core.simulate_scenarios(dicts, threads=threads, record=["light", "tip"], metrics=names, arrays=False)

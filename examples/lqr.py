@@ -29,7 +29,7 @@ import numpy as np
 
 import flexarm as fa
 from flexarm import scenarios as sc
-from flexarm.linearize import _plant_model, signal_names
+from flexarm.model.linearization import plant_model, signal_names
 
 
 def design(scenario):
@@ -41,7 +41,7 @@ def design(scenario):
     # plant faster but destabilise `cb(3,3)` through the modes the design neglects.
     Q = np.diag([1e3, 1e3] + [1.0] * (n - 2) + [1.0] * n)
     K, _, poles = control.lqr(A, B, Q, np.eye(2))
-    states, _, _ = signal_names(_plant_model(scenario))
+    states, _, _ = signal_names(plant_model(scenario))
     coords = ["e1", "e2"] + states[2:n]
     inputs = coords + [c + "_dot" for c in coords]
     lqr = control.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((2, 0)), -K,

@@ -9,6 +9,7 @@ import pytest
 
 import flexarm
 from flexarm import scenarios as sc
+from flexarm.run import result as closed_loop
 
 KP, KD, KA = 800.0, 60.0, 1.0
 
@@ -202,7 +203,7 @@ def test_derived_outputs_are_computed_on_first_access():
 
     s = _exact(sc.adaptive_case1()).replace(t_end=0.3)
     r = flexarm.simulate(s)
-    assert isinstance(r.__dict__["_energy"], flexarm.closed_loop._Deferred)
+    assert isinstance(r.__dict__["_energy"], closed_loop._Deferred)
     model = flexarm.ArmModel(flexarm.ArmParams(**{k: v for k, v in s.to_dict()["plant"].items()
                                                   if k in flexarm.ArmParams().to_dict()}), "paper")
     for i in (0, 150, 300):
@@ -211,7 +212,7 @@ def test_derived_outputs_are_computed_on_first_access():
     assert r.energy is r.energy and r.adapted_frequency.shape == (len(r.t), 4)
     np.testing.assert_allclose(r.adapted_frequency[0], [1.0, 10.0, 1.0, 10.0], rtol=1e-9)  # Φ(σ0 = 1) at the start
     back = pickle.loads(pickle.dumps(flexarm.simulate(s)))
-    assert not isinstance(back.__dict__["_tip"], flexarm.closed_loop._Deferred) and back == r
+    assert not isinstance(back.__dict__["_tip"], closed_loop._Deferred) and back == r
     derived = flexarm._core.simulate_scenario(s.to_dict())["derived"]
     with pytest.raises(flexarm.ShapeError, match="payload"):
         derived.energy(r.q, r.qd, r.payload[:-1])
@@ -227,12 +228,12 @@ def test_loop_outputs_are_computed_on_first_access():
     s = sc.adaptive_case1().replace(t_end=0.4)
     s = s.replace(plant=s.plant.replace(coulomb_friction=0.05))
     lazy, eager = flexarm.simulate(s), flexarm.simulate(s, record=["e1_dot"])
-    assert all(isinstance(lazy.__dict__["_" + k], flexarm.closed_loop._Deferred) for k in ("tau", "tau_d"))
-    assert not isinstance(eager.__dict__["_tau"], flexarm.closed_loop._Deferred)
+    assert all(isinstance(lazy.__dict__["_" + k], closed_loop._Deferred) for k in ("tau", "tau_d"))
+    assert not isinstance(eager.__dict__["_tau"], closed_loop._Deferred)
     np.testing.assert_array_equal(lazy.q, eager.q)
     for key in ("tau", "tau_net", "tau_d", "theta_ddot"):
         np.testing.assert_array_equal(getattr(lazy, key), getattr(eager, key), err_msg=key)
-    assert not isinstance(lazy.__dict__["_theta_ddot"], flexarm.closed_loop._Deferred)
+    assert not isinstance(lazy.__dict__["_theta_ddot"], closed_loop._Deferred)
     p = s.plant
     v = lazy.qd[:, :2]
     f = p.viscous_friction * v + p.coulomb_friction * 2 / np.pi * np.arctan(v / p.friction_epsilon)
@@ -249,7 +250,7 @@ def test_save_load_round_trip_and_dataframe(tmp_path):
     r.save(path)
     back = flexarm.load(path)
     assert back.scenario == r.scenario
-    for key in flexarm.closed_loop.ARRAYS:
+    for key in closed_loop.ARRAYS:
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert (back.status, back.t_fail, back.stats) == (r.status, r.t_fail, r.stats)
     assert back.coordinate_names == r.coordinate_names and back.controller_state_names == r.controller_state_names

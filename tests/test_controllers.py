@@ -9,7 +9,8 @@ import pytest
 
 import flexarm
 from flexarm import scenarios as sc
-from flexarm.linearize import _plant_model, signal_names
+from flexarm.model.linearization import plant_model as _plant_model, signal_names
+from flexarm.sweep import metrics as sweep_metrics
 
 from _metric_reference import reference_row
 
@@ -200,8 +201,8 @@ def test_sweep_of_a_state_space_lqr_is_the_individual_runs():
     sset = flexarm.sweep.grid(s, {"q0": [[s.q0[0] - 1e-3 + d, s.q0[1] + 1e-3 - d, 0.0, 0.0, 0.0] for d in offsets]})
     names = ["itae", "control_energy", "final_error", "residual_vibration", "max_tip_deflection"]
     res = flexarm.sweep.run(sset, metrics=names, controller=lqr, progress=False)
-    metrics = flexarm.sweep._resolve_metrics(names)
-    assert flexarm.sweep._record_for(metrics, "metrics") == ["light", "tip"]
+    metrics = sweep_metrics.resolve_metrics(names)
+    assert sweep_metrics.record_for(metrics, "metrics") == ["light", "tip"]
 
     def decay(r):
         return {"rate": _decay(r, A, B, K)[0]}

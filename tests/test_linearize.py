@@ -10,7 +10,7 @@ import pytest
 import flexarm
 from flexarm import ArmModel, ArmParams, linearize
 from flexarm import scenarios as sc
-from flexarm.linearize import friction_slope, signal_names
+from flexarm.model.linearization import friction_slope, signal_names
 
 REDUCTIONS = ["paper", "modal(2,2)"]
 L1 = L2 = 0.5

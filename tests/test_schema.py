@@ -10,6 +10,7 @@ import pytest
 import flexarm
 from flexarm import _core
 from flexarm import scenarios as sc
+from flexarm.run import result as closed_loop
 
 SHORT = {"t_end": 0.05, "dt_out": 0.01}
 
@@ -68,7 +69,7 @@ def test_partial_dict_is_the_same_scenario_in_python_and_in_the_binding():
                "adapted_frequency": d.adapted_frequency(direct["controller_state"])}
     direct |= d.loop_outputs(direct["t"], direct["q"], direct["qd"], direct["controller_state"], direct.pop("exosystem_state"),
                              direct["payload"])
-    for key in flexarm.closed_loop.ARRAYS:
+    for key in closed_loop.ARRAYS:
         np.testing.assert_array_equal(getattr(via_python, key), direct[key], err_msg=key)
     assert via_python.stats == direct["stats"]
     # no payload schedule: constant plant.payload_mass; σ keeps its default first value
@@ -193,12 +194,12 @@ def test_core_batch_metrics_and_summaries_without_arrays():
     bare = _core.simulate_scenarios(batch, record=["light", "tip"], metrics=names, arrays=False)
     assert full[1]["status"] == "diverged" and all(math.isnan(v) for v in full[1]["metrics"].values())
     assert full[2] == bare[2] and full[2]["status"] == "invalid"
-    r = flexarm.closed_loop._result(None, full[0])
+    r = closed_loop.result_from_core(None, full[0])
     assert full[0]["metrics"]["control_energy"] == flexarm.analysis.control_energy(r.t, r.tau)
-    arrays = set(flexarm.closed_loop.ARRAYS) | {"signals"}
+    arrays = set(closed_loop.ARRAYS) | {"signals"}
     for f, b in zip(full[:2], bare[:2]):
         assert set(b) == set(f) - arrays
         for k in b:
-            assert flexarm.closed_loop._same(b[k], f[k]) or k == "wall_time", k
+            assert closed_loop._same(b[k], f[k]) or k == "wall_time", k
     with pytest.raises(flexarm.ParameterError, match="metrics.*no_such.*max_tip_deflection"):
         _core.simulate_scenarios([SHORT], metrics=["no_such"])

@@ -14,6 +14,8 @@ import pytest
 import flexarm as fa
 from flexarm import scenarios as sc
 from flexarm import sweep
+from flexarm.sweep import metrics as sweep_metrics, worker as sweep_worker
+from flexarm.run import result as closed_loop
 
 from _metric_reference import reference_row
 
@@ -113,7 +115,7 @@ def test_rebuilding_from_wire_dicts_equals_from_dict():
                               6, seed=2)
           + sweep.ScenarioSet([sc.get(n) for n in sc.SCENARIOS]))
     dicts = [s.to_dict() for s in ss]
-    rebuilt = sweep._rebuild(dicts)
+    rebuilt = sweep_worker._rebuild(dicts)
     assert rebuilt == [sc.Scenario.from_dict(d) for d in dicts] == ss.scenarios
 
 
@@ -151,7 +153,7 @@ def test_core_metrics_equal_the_analysis_formulas_bit_for_bit():
     cases = [base, short(**{"plant.payload_mass": 1.7}), short(**{"reference.kind": "step"}),
              short(**{"reference.duration": 0.295}),
              short(**{"reference.target": (base.reference.target[0], float(q0[1]))}), diverging()]
-    names = [m for m in sweep.METRICS if m in sweep._PERF]
+    names = [m for m in sweep.METRICS if m in sweep_metrics._PERF]
     assert len(names) == 18
     for extra in ([], ["within_envelope"]):
         res = sweep.run(cases, metrics=names + extra, progress=False, threads=2)
@@ -199,7 +201,7 @@ def test_trajectory_store_round_trip(tmp_path):
     assert len(store) == 7
     r = store[4]
     ref = fa.simulate(ss[4])
-    for k in fa.closed_loop.ARRAYS:
+    for k in closed_loop.ARRAYS:
         a, b = getattr(r, k), getattr(ref, k)
         assert (a is None and b is None) or np.array_equal(a, b), k
     assert r.scenario == ss[4] and r.status == "ok"
@@ -357,12 +359,12 @@ def pd_set():
 
 
 def test_sweep_records_the_light_set_plus_what_the_metrics_read():
-    resolve = sweep._resolve_metrics
-    assert sweep._record_for(resolve(None), "metrics") == ["light", "tip"]  # residual_vibration
-    assert sweep._record_for(resolve(["itae", "overshoot"]), "metrics") == "light"
-    assert sweep._record_for(resolve(["itae", "within_envelope"]), "metrics") is None
-    assert sweep._record_for(resolve([lambda r: 1.0]), "metrics") is None
-    assert sweep._record_for(resolve(["itae"]), "trajectories") is None
+    resolve = sweep_metrics.resolve_metrics
+    assert sweep_metrics.record_for(resolve(None), "metrics") == ["light", "tip"]  # residual_vibration
+    assert sweep_metrics.record_for(resolve(["itae", "overshoot"]), "metrics") == "light"
+    assert sweep_metrics.record_for(resolve(["itae", "within_envelope"]), "metrics") is None
+    assert sweep_metrics.record_for(resolve([lambda r: 1.0]), "metrics") is None
+    assert sweep_metrics.record_for(resolve(["itae"]), "trajectories") is None
     with pytest.raises(ValueError, match=r"record.*lacks tip"):
         sweep.run(pd_set()[:1], metrics=["residual_vibration"], record="light", progress=False)
     # the default metrics from the light record are those of full runs
@@ -398,7 +400,7 @@ def test_batches_go_to_the_core_as_edits_of_their_first_scenario():
     dicts; an edit of the wrong type is reported naming its field, and a first scenario
     that does not parse leaves the others running."""
     from flexarm import _core
-    from flexarm.scenarios import _wire_dicts, _wire_edits
+    from flexarm.scenarios.wire import wire_dicts as _wire_dicts, wire_edits as _wire_edits
 
     base = sc.nonadaptive_smooth().replace(t_end=0.2)
     ss = [base, base.with_values({"plant.payload_mass": 0.8}), base.with_values({"controller.kind": "pd"}),

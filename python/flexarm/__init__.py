@@ -16,9 +16,10 @@ paper's equations. Units are SI and given in brackets ([rad], [N m], [kg m²], .
 from . import _core
 from ._core import ArmModel, ArmParams, ExactArmModel, clamped_free_frequencies_analytic, link_frequencies
 from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, UnsupportedError
-from .simulation import OpenLoopResult, simulate_open_loop
-from .closed_loop import Result, load, simulate, simulate_many
-from .linearize import linearize, to_control
+from .model.open_loop import OpenLoopResult, simulate_open_loop
+from .run.result import Result, load
+from .run.simulate import simulate, simulate_many
+from .model.linearization import linearize, to_control
 from . import analysis, controllers, kinematics, scenarios, sweep
 from . import plots
 from .animate import animate

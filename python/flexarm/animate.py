@@ -17,7 +17,7 @@ from typing import Optional
 
 import numpy as np
 
-from .kinematics import arm_model
+from .model.kinematics import arm_kinematics, arm_model, rigid_joint_positions
 
 __all__ = ["animate", "arm_shape", "draw_frame"]
 
@@ -27,8 +27,6 @@ def _kinematics(result, index, scale: float, points_per_element: int, model=None
     ``scale`` times (the drawn deflection; 1 = true scale)."""
     q = np.array(result.q[index], dtype=float)
     q[..., 2:] *= scale
-    from .kinematics import arm_kinematics
-
     return arm_kinematics(model or arm_model(result.scenario), q, points_per_element)
 
 
@@ -47,8 +45,6 @@ def _setup(ax, L, result):
     ax.grid(alpha=0.3)
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
-    from .kinematics import rigid_joint_positions
-
     sp = rigid_joint_positions(tuple(L), result.theta_ref[-1])
     ax.plot(sp[:, 0], sp[:, 1], color="0.6", ls=":", lw=1.2, label="set-point (rigid)")
 

@@ -76,7 +76,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    from .closed_loop import simulate
+    from .run.simulate import simulate
 
     s = _load_scenario(args.scenario)
     r = simulate(s)
@@ -186,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _dispatch(argv: list) -> int:
     if argv[:1] == ["sweep"]:
-        from .sweep import main as sweep_main
+        from .sweep.cli import main as sweep_main
 
         return int(sweep_main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)

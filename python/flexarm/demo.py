@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from . import ArmModel, ArmParams, clamped_free_frequencies_analytic, link_frequencies, simulate_open_loop
+from ._core import ArmModel, ArmParams, clamped_free_frequencies_analytic, link_frequencies
+from .model.open_loop import simulate_open_loop
 
 #: The paper's first neglected-mode frequencies [rad/s] (link 1, link 2).
 PAPER_NEGLECTED = (344.0, 245.0)

@@ -40,8 +40,10 @@ from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from . import _core, _progress
+from . import _core
+from . import progress as _progress
 from .errors import FailedCostWarning, FlatCostWarning, ParameterError
+from .scenarios.paper import as_scenario
 
 __all__ = ["BBBC", "OptimizeHistory", "OptimizeResult", "TuneResult", "cost", "cost_terms", "minimize", "tune"]
 
@@ -847,10 +849,10 @@ def tune(
     :class:`flexarm.ParameterError` (a ``ValueError``) for an unknown gain name (named
     in the message), bounds outside a gain's valid range, invalid options or weights.
     """
-    from .closed_loop import _as_scenario, simulate, simulate_many
-    from .controllers import as_statespace, gains as declared_gains, scenario_with
+    from .run.simulate import simulate, simulate_many
+    from .run.controllers import as_statespace, gains as declared_gains, scenario_with
 
-    original = _as_scenario(scenario)
+    original = as_scenario(scenario)
     factory = controller if callable(controller) and not hasattr(controller, "output") and not isinstance(controller, dict) \
         and not _is_control_system(controller) else None
     linear = None if controller is None or factory is not None else as_statespace(controller)

@@ -32,7 +32,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from .kinematics import arm_model, of_result
+from .model.kinematics import arm_model, rigid_joint_positions, tip_deflection
+from .run.events import event_times
 
 __all__ = [
     "payload_schedule",
@@ -84,25 +85,6 @@ def _caption(fig, axes, own, title):
 # helpers
 
 
-def event_times(result) -> list:
-    """Switch times of a run as ``(time, kind, label)``: payload changes, σ switches
-    and the adaptation start, restricted to the record."""
-    s = result.scenario
-    t0, t1 = float(result.t[0]), float(result.t[-1])
-    ev = []
-    pay = s.payload
-    if pay.masses and pay.times:
-        for tt, m in zip(pay.times, pay.masses[1:]):
-            ev.append((float(tt), "payload", f"payload → {m:g} kg"))
-    if s.disturbance.kind == "exosystem":
-        for tt, sv in zip(s.disturbance.sigma_times, s.disturbance.sigma_values[1:]):
-            ev.append((float(tt), "sigma", f"σ → {sv:g}"))
-    if s.controller.kind in ("adaptive", "sim"):
-        im = s.controller.sim if s.controller.kind == "sim" else s.controller.internal_model
-        ev.append((float(im.t_adapt), "adapt", "adaptation on"))
-    return sorted(e for e in ev if t0 <= e[0] <= t1)
-
-
 def _mark_events(ax, result, labels=True):
     """Vertical lines at the run's switch times, labelled just inside the top edge."""
     for tt, kind, label in event_times(result):
@@ -144,13 +126,6 @@ def _robust_limits(y, q=99.0, pad=0.15):
     lo, hi = np.percentile(y, [100 - q, q])
     span = max(hi - lo, 1e-12)
     return lo - pad * span, hi + pad * span
-
-
-def tip_deflection(result, model=None) -> np.ndarray:
-    """Physical end deflections (M, 2) [m]: u_e = w1(L1) and w2(L2) in the link frames,
-    from :func:`flexarm.kinematics.arm_kinematics` on the plant's model."""
-    k = of_result(result, model=model)
-    return np.column_stack([k["w1"][:, -1], k["w2"][:, -1]])
 
 
 # --------------------------------------------------------------------------------------
@@ -628,8 +603,6 @@ def overview(result, quantities: Sequence[str] = OVERVIEW_QUANTITIES, joints: Se
                 ax.plot(t, result.tau[:, j], color=f"C{j}", lw=1.0, label=f"$\\tau_{j + 1}$")
             ax.set_ylabel("τ [N m]")
         elif q == "tip":
-            from .kinematics import rigid_joint_positions
-
             rigid = rigid_joint_positions(tuple(result.scenario.plant.link_lengths), result.theta)[:, 2]
             for c, name in enumerate("xy"):
                 ax.plot(t, result.tip[:, c], color=f"C{c + 2}", lw=1.2, label=f"tip {name}")

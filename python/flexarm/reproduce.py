@@ -46,7 +46,7 @@ import numpy as np
 from . import analysis as an
 from . import clamped_free_frequencies_analytic, link_frequencies, ArmModel, ArmParams
 from . import scenarios as S
-from .closed_loop import simulate_many
+from .run.simulate import simulate_many
 
 __all__ = ["main", "run", "FIGURES", "EXTRA_FILES", "BUDGETS", "PAPER_NEGLECTED"]
 

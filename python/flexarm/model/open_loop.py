@@ -8,7 +8,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from . import _core
+from .._core import ArmModel, ExactArmModel
+from .._core import simulate_open_loop as _simulate_open_loop
 
 __all__ = ["OpenLoopResult", "simulate_open_loop"]
 
@@ -75,7 +76,7 @@ class OpenLoopResult:
 
 
 def simulate_open_loop(
-    model: "_core.ArmModel | _core.ExactArmModel",
+    model: ArmModel | ExactArmModel,
     t,
     tau,
     *,
@@ -117,7 +118,7 @@ def simulate_open_loop(
     "interrupted").
     """
     try:
-        r = _core.simulate_open_loop(
+        r = _simulate_open_loop(
             model,
             t,
             tau,

@@ -52,10 +52,12 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from . import _core
-from .errors import ParameterError
+from .._core import ArmModel
+from ..errors import ParameterError
+from ..scenarios.paper import get
+from ..scenarios.schema import Scenario
 
-__all__ = ["Linearization", "linearize", "signal_names", "to_control", "friction_slope", "TIP_FD_STEP"]
+__all__ = ["Linearization", "linearize", "signal_names", "to_control", "friction_slope", "plant_model", "TIP_FD_STEP"]
 
 #: Central-difference step for the tip rows of C (see the module docstring).
 TIP_FD_STEP = 1e-6
@@ -82,25 +84,24 @@ def signal_names(model) -> tuple:
     return (q + [f"{c}_dot" for c in q], ["tau1", "tau2"], ["theta1", "theta2", "tip_x", "tip_y"])
 
 
-def _plant_model(scenario):
-    """The plant model of a scenario: ``ArmModel(plant fields, plant.reduction)``."""
+def plant_model(scenario) -> ArmModel:
+    """The plant model :func:`linearize` uses for a scenario: ``ArmModel(plant fields,
+    plant.reduction)``."""
     d = scenario.plant.to_dict()
     reduction = d.pop("reduction")
-    return _core.ArmModel(d, reduction)
+    return ArmModel(d, reduction)
 
 
 def _resolve(model_or_scenario, at):
-    from .scenarios import Scenario, get
-
     obj = model_or_scenario
     if isinstance(obj, str):
         obj = get(obj)
     if isinstance(obj, Scenario):
-        model = _plant_model(obj)
+        model = plant_model(obj)
         if at is None:
             at = obj.reference.target
         return model, at
-    if isinstance(obj, _core.ArmModel):
+    if isinstance(obj, ArmModel):
         return obj, at
     raise TypeError(
         f"model_or_scenario: expected a flexarm.ArmModel, a flexarm.scenarios.Scenario or a scenario name, "

@@ -1,12 +1,7 @@
-"""Closed-loop runs of a :class:`~flexarm.scenarios.Scenario` (SPEC 4.1).
-
-``simulate(scenario)`` runs one scenario in the Rust core with the GIL released;
-``simulate_many(scenarios)`` runs a batch in parallel in Rust and returns one
-:class:`Result` per scenario in input order — a scenario that cannot run gives a
-Result with status "invalid" (rejected at set-up) or "error" (failed while running)
-and the exception in ``message``, and the others still run. Results hold named numpy
-arrays, the scenario that made them, ``to_dataframe()`` and ``save``/``load``
-(``.npz`` with the scenario stored beside the arrays).
+"""The record of a closed-loop run: :class:`Result` (named arrays, some derived on first
+access, the scenario that made it, ``to_dataframe()``, ``save``) and :func:`load`
+(``.npz`` with the scenario stored beside the arrays); :func:`result_from_core` and
+:func:`failed_result` build one from the core's answer (SPEC 4.1).
 """
 
 from __future__ import annotations
@@ -15,14 +10,14 @@ import functools
 import json
 import zipfile
 from dataclasses import dataclass, field, fields
-from typing import Iterable, Optional
+from typing import Optional
 
 import numpy as np
 
-from . import _core
-from .scenarios import Scenario, _wire_dicts, _wire_edits
+from ..errors import FormatError
+from ..scenarios.schema import Scenario
 
-__all__ = ["Result", "STATUSES", "simulate", "simulate_many", "load"]
+__all__ = ["Result", "STATUSES", "ARRAYS", "load", "result_from_core", "failed_result"]
 
 #: Every run status: "ok", or why the run stopped early.
 STATUSES = ("ok", "diverged", "step_size_too_small", "max_steps_exceeded", "rhs_failed", "controller_error")
@@ -259,8 +254,6 @@ def load(path) -> Result:
     Raises ``FileNotFoundError`` for a missing file and :class:`flexarm.errors.FormatError`
     (a ``ValueError``) naming the file for one that is not such a result (truncated,
     corrupt, or another ``.npz``)."""
-    from .errors import FormatError
-
     try:
         with np.load(path, allow_pickle=False) as z:
             scenario = Scenario.from_dict(json.loads(str(z["scenario"])))
@@ -283,7 +276,7 @@ def load(path) -> Result:
         raise FormatError(f"`{path}` is not a flexarm result file (Result.save): {type(e).__name__}: {e}") from e
 
 
-def _result(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result:
+def result_from_core(scenario: Scenario, d: dict, number: Optional[int] = None) -> Result:
     """A Result from a core result dict, or from a core error entry (``status``
     "invalid"/"error", ``error_type``, ``message`` "scenario {index}: ...", ``index``);
     ``number`` relabels the scenario (e.g. its run number in a sweep)."""
@@ -333,130 +326,3 @@ def failed_result(scenario: Optional[Scenario], status: str, message: str) -> Re
                   controller_state=np.empty((0, 0)), adapted_frequency=None, status=status, t_fail=None, stats={},
                   validity={"within_envelope": False}, coordinate_names=(), controller_state_names=(),
                   reduction="", controller="", message=message)
-
-
-def _as_scenario(s) -> Scenario:
-    if isinstance(s, Scenario):
-        return s
-    if isinstance(s, str):
-        from .scenarios import get
-
-        return get(s)
-    raise TypeError(f"scenario: expected a flexarm.scenarios.Scenario or a scenario name, got {type(s).__name__}")
-
-
-def _interrupted(e: KeyboardInterrupt, scenarios: list) -> None:
-    """Turns the core's partial result dict(s) on ``e.partial`` into :class:`Result` objects."""
-    p = getattr(e, "partial", None)
-    if isinstance(p, dict):
-        e.partial = _result(scenarios[0], p)
-    elif isinstance(p, list):
-        e.partial = [_result(s, d) for s, d in zip(scenarios, p)]
-
-
-def simulate(scenario, controller=None, record=None) -> Result:
-    """Runs one scenario (a :class:`Scenario` or a SPEC 6 name such as
-    "adaptive-case1"), with ``controller`` instead of the scenario's own if given (a
-    python-control StateSpace/TransferFunction/nlsys, a
-    :func:`flexarm.controllers.statespace` section or a :class:`flexarm.controllers.Protocol`
-    object, see :mod:`flexarm.controllers`; a linear one becomes the scenario's own,
-    so ``Result.scenario`` carries it). ``record``: None (every array of
-    :data:`ARRAYS`), ``"light"`` (t, q, qd, theta_ref, tau only; the others None, the
-    validity monitor off) or a list of signal names (see :mod:`flexarm.controllers`)
-    recorded in addition into ``Result.signals`` (with ``"light"`` in the list, on top
-    of the light set: ``["light", "tip"]``). Divergence and controller failures
-    are statuses of the result, not exceptions; invalid values raise
-    :class:`flexarm.ParameterError` naming the field.
-
-    Ctrl-C stops the run within a fraction of a second with ``KeyboardInterrupt``;
-    its ``partial`` attribute is the :class:`Result` so far (status "interrupted")."""
-    from .controllers import _split
-
-    s, spec = _split(scenario, controller)
-    try:
-        return _result(s, _core.simulate_scenario(s.to_dict(), spec, record))
-    except KeyboardInterrupt as e:
-        _interrupted(e, [s])
-        raise
-
-
-def simulate_many(scenarios: Iterable, threads: Optional[int] = None, controller=None, record=None) -> list:
-    """Runs scenarios in parallel in Rust (``threads`` rayon threads, 1 … 1024, None =
-    all cores) with the GIL released. Returns one :class:`Result` per scenario, in input
-    order; a scenario that cannot run gives a Result with status "invalid" or "error"
-    and ``message`` (the others still run). ``controller``: None, one linear
-    controller (a state-space one, see :mod:`flexarm.controllers`) for every scenario,
-    or a list of them (None entries keep the scenario's own); a Python controller
-    raises TypeError (it runs with the GIL, one run at a time: use :func:`simulate`). ``record`` as in
-    :func:`simulate` (``"light"`` for sweeps that only need the tuning signals).
-
-    Ctrl-C raises ``KeyboardInterrupt`` with ``partial`` = the list of results (status
-    "interrupted" for the runs that were stopped)."""
-    return _simulate_many([_as_scenario(s) for s in scenarios], threads, controller=controller, record=record)[0]
-
-
-def _simulate_many(ss: list, threads: Optional[int], numbers: Optional[list] = None, controller=None, record=None,
-                   metrics: tuple = (), arrays: bool = True) -> tuple[list, list]:
-    """:func:`simulate_many` of Scenarios; error messages name ``numbers[i]`` (default i).
-    Returns ``(results, values)``: ``values[i]`` maps each name of ``metrics`` (run
-    metrics computed by the core in the parallel run, NaN unless "ok") to its value for
-    run i, ``{}`` for a run that could not run. ``arrays=False``: a run's entry is its
-    :class:`_RunSummary` (a scenario that could not run still its Result), for sweeps
-    that keep just metrics."""
-    from .controllers import scenario_with
-
-    if not ss:
-        return [], []
-    if controller is not None:
-        cs = controller if isinstance(controller, (list, tuple)) else [controller] * len(ss)
-        if len(cs) != len(ss):
-            from .errors import ShapeError
-
-            raise ShapeError(f"`controller` has {len(cs)} entries, expected {len(ss)} (one per scenario)")
-        ss = [s if c is None else scenario_with(s, c) for s, c in zip(ss, cs)]
-    wire = _wire_edits(ss)
-    base = None if wire is None else wire[0]
-
-    def run(scenarios, base=None):
-        return _core.simulate_scenarios(scenarios, threads=threads, record=record, metrics=list(metrics),
-                                        arrays=arrays, base=base)
-
-    try:
-        try:
-            out = run(wire[1], base) if base is not None else None
-        except (TypeError, ValueError):
-            # The first scenario itself does not parse (a value of the wrong type or out
-            # of range): the batch goes whole, so that only that entry is invalid.
-            base = None
-        if base is None:
-            out = run(_wire_dicts(ss))
-    except KeyboardInterrupt as e:
-        _interrupted(e, ss)
-        raise
-    if base is not None:
-        # An edit of the wrong type fails as serde's message without its path: the
-        # whole scenario's parser names the field.
-        for i, d in enumerate(out):
-            if d.get("bad_edit"):
-                d = run(_wire_dicts([ss[i]]))[0]
-                if "error_type" in d:
-                    d["message"], d["index"] = f"scenario {i}: " + d["message"].removeprefix("scenario 0: "), i
-                out[i] = d
-    numbers = numbers if numbers is not None else [None] * len(ss)
-    if arrays:
-        results = [_result(s, d, n) for s, d, n in zip(ss, out, numbers)]
-    else:
-        results = [_result(s, d, n) if "error_type" in d else _RunSummary(d) for s, d, n in zip(ss, out, numbers)]
-    return results, [d.get("metrics", {}) for d in out]
-
-
-class _RunSummary:
-    """What a sweep's row reads of a run that kept no arrays: ``status``, ``t_fail``,
-    ``message``, ``wall_time``, ``stats`` and ``validity`` as in :class:`Result`,
-    without building one (a sweep's rows cost the GIL per run)."""
-
-    __slots__ = ("status", "t_fail", "message", "wall_time", "stats", "validity")
-
-    def __init__(self, d: dict):
-        self.status, self.t_fail, self.message = d["status"], d["t_fail"], d["message"]
-        self.wall_time, self.stats, self.validity = d["wall_time"], d["stats"], d["validity"]
