@@ -14,7 +14,7 @@ from .metrics import DEFAULT_METRICS
 from .runner import run
 from .sets import ScenarioSet, grid, monte_carlo
 
-__all__ = ['main']
+__all__ = ["main"]
 
 
 def _parse_value(text: str):

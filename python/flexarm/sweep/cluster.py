@@ -11,7 +11,7 @@ import uuid
 from ..progress import bar as progress_bar
 from .worker import run_batch
 
-__all__ = ['get_client', 'default_batch_size', 'run_on_dask', 'lost_rows']
+__all__ = ["get_client", "default_batch_size", "run_on_dask", "lost_rows"]
 
 
 def get_client(client):

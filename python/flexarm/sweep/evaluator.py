@@ -13,7 +13,7 @@ from .cluster import get_client
 from .sets import as_set
 from .worker import outcomes
 
-__all__ = ['population_evaluator']
+__all__ = ["population_evaluator"]
 
 
 #: The arrays of the light record (besides t).

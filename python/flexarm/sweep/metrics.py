@@ -13,7 +13,7 @@ from typing import Mapping
 from .._core import run_metrics
 from .sets import plain_value
 
-__all__ = ['METRICS', 'DEFAULT_METRICS', 'record_for', 'resolve_metrics', 'metric_row', 'needs_arrays', 'core_metrics']
+__all__ = ["METRICS", "DEFAULT_METRICS", "record_for", "resolve_metrics", "metric_row", "needs_arrays", "core_metrics"]
 
 
 #: Performance metrics → description; their values come from the core

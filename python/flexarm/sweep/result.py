@@ -11,7 +11,7 @@ from typing import Any, Optional
 from .sets import require_pandas
 from .store import TrajectoryStore
 
-__all__ = ['SweepResult']
+__all__ = ["SweepResult"]
 
 
 @dataclass

@@ -20,7 +20,7 @@ from .sets import ScenarioSet, as_set
 from .store import FORMAT, FORMAT_VERSION, batch_file
 from .worker import batch_rows, outcomes
 
-__all__ = ['run']
+__all__ = ["run"]
 
 
 def run(scenarios, metrics=None, keep: str = "metrics", client=None, batch_size: Optional[int] = None,

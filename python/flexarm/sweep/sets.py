@@ -14,7 +14,7 @@ import numpy as np
 from ..scenarios.paper import get
 from ..scenarios.schema import Scenario
 
-__all__ = ['ScenarioSet', 'grid', 'monte_carlo', 'as_set', 'plain_value', 'require_pandas']
+__all__ = ["ScenarioSet", "grid", "monte_carlo", "as_set", "plain_value", "require_pandas"]
 
 
 def plain_value(v):

@@ -17,7 +17,7 @@ import numpy as np
 from ..run.result import ARRAYS, Result
 from ..scenarios.schema import Scenario
 
-__all__ = ['FORMAT', 'FORMAT_VERSION', 'batch_file', 'write_batch', 'TrajectoryStore', 'open_trajectories']
+__all__ = ["FORMAT", "FORMAT_VERSION", "batch_file", "write_batch", "TrajectoryStore", "open_trajectories"]
 
 
 FORMAT = "flexarm-sweep"

@@ -15,7 +15,7 @@ from ..scenarios.schema import Scenario
 from .metrics import core_metrics, metric_row, needs_arrays, resolve_metrics
 from .store import batch_file, write_batch
 
-__all__ = ['outcomes', 'run_batch', 'batch_rows']
+__all__ = ["outcomes", "run_batch", "batch_rows"]
 
 
 _MISMATCH = object()
