@@ -8,7 +8,7 @@ import pytest
 from matplotlib.figure import Figure
 
 import flexarm
-from flexarm.animate import animate, arm_shape, frame_indices
+from flexarm.viz.animation import animate, arm_shape, frame_indices
 from flexarm import kinematics as kin
 from flexarm import plots
 from flexarm import scenarios as sc

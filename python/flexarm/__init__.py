@@ -22,7 +22,7 @@ from .run.simulate import simulate, simulate_many
 from .model.linearization import linearize, to_control
 from . import analysis, controllers, kinematics, scenarios, sweep
 from . import plots
-from .animate import animate
+from .viz.animation import animate
 
 __version__ = _core.__version__
 

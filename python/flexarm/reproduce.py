@@ -483,7 +483,7 @@ def _lead_figures(res: dict, tuned: dict, out: pathlib.Path, budget: dict, log: 
     coordinates and adapted frequency, BB-BC convergence, the GIF and its frame), one
     callable per file, for :func:`_alongside`."""
     from . import plots
-    from .animate import animate, draw_frame
+    from .viz.animation import animate, draw_frame
 
     def paper_figure(fname, cap, kind, key, joint):
         r = res[key]

@@ -17,7 +17,7 @@ from typing import Optional
 
 import numpy as np
 
-from .model.kinematics import arm_kinematics, arm_model, rigid_joint_positions
+from ..model.kinematics import arm_kinematics, arm_model, rigid_joint_positions
 
 __all__ = ["animate", "arm_shape", "draw_frame"]
 
