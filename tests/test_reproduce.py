@@ -144,7 +144,7 @@ def test_cli_simulate_toml(tmp_path):
 
 
 def test_claim9_outside_a_checkout_uses_the_packaged_summary_or_says_not_measured(tmp_path, monkeypatch):
-    from flexarm import reproduce
+    from flexarm.paper import claims as reproduce
 
     # A package location and working directory with no checkout above them.
     pkg = tmp_path / "site" / "flexarm"

@@ -3,7 +3,7 @@
 Subcommands:
 
 * ``flexarm reproduce [--out DIR] [--quick] [--seed N] [--jobs N]`` — the paper's
-  figures, claims table and report (:mod:`flexarm.reproduce`);
+  figures, claims table and report (:mod:`flexarm.reproduce`, :mod:`flexarm.paper`);
 * ``flexarm simulate SCENARIO.toml [--out result.npz] [--plot PNG [--quantities
   theta,tau,tip,flex] [--joint 1|2]]`` — one closed-loop run of a scenario file
   (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status and key metrics;
@@ -18,12 +18,19 @@ import sys
 
 import numpy as np
 
+from . import analysis as an
+from .errors import FlexarmError
+from .paper.cli import build_parser as reproduce_parser
+from .paper.cli import main as reproduce_main
+from .run.simulate import simulate
+from .scenarios.schema import Scenario
+from .sweep.cli import main as sweep_main
+from .viz.plots import OVERVIEW_QUANTITIES, overview
+
 __all__ = ["main", "build_parser"]
 
 
 def _load_scenario(path):
-    from .scenarios import Scenario
-
     try:
         return Scenario.from_toml(path)
     except FileNotFoundError:
@@ -33,8 +40,6 @@ def _load_scenario(path):
 
 
 def _metrics(r) -> list:
-    from . import analysis as an
-
     lines = [f"status          {r.status}" + (f" at t = {r.t_fail:.4g} s" if r.t_fail is not None else ""),
              f"samples         {r.t.size} (t = {r.t[0]:g} … {r.t[-1]:g} s), wall {r.wall_time:.3f} s, "
              f"steps {r.stats.get('steps')}, rejected {r.stats.get('rejected')}"]
@@ -62,8 +67,6 @@ def _metrics(r) -> list:
 
 
 def _cmd_reproduce(args) -> int:
-    from . import reproduce
-
     argv = ["--out", args.out, "--seed", str(args.seed)]
     if args.quick:
         argv.append("--quick")
@@ -72,12 +75,10 @@ def _cmd_reproduce(args) -> int:
     if args.repo_root:
         argv += ["--repo-root", args.repo_root]
     argv += ["--quiet"] * args.quiet + ["--verbose"] * args.verbose
-    return reproduce.main(argv)
+    return reproduce_main(argv)
 
 
 def _cmd_simulate(args) -> int:
-    from .run.simulate import simulate
-
     s = _load_scenario(args.scenario)
     r = simulate(s)
     print(f"scenario {s.name!r} ({s.controller.kind} controller, reduction {s.plant.reduction}, t_end {s.t_end:g} s)")
@@ -87,10 +88,8 @@ def _cmd_simulate(args) -> int:
         r.save(args.out)
         print(f"result written to {args.out}")
     if args.plot:
-        from . import plots
-
         joints = (1, 2) if args.joint is None else (args.joint,)
-        fig = plots.overview(r, args.plot_quantities, joints=joints, title=s.name)
+        fig = overview(r, args.plot_quantities, joints=joints, title=s.name)
         fig.savefig(args.plot, dpi=110)
         print(f"plot written to {args.plot}")
     return 0 if r.status == "ok" else 1
@@ -98,8 +97,6 @@ def _cmd_simulate(args) -> int:
 
 def _quantities(text: str) -> list:
     """``--quantities``: comma-separated names of plots.OVERVIEW_QUANTITIES."""
-    from .plots import OVERVIEW_QUANTITIES
-
     qs = [q.strip() for q in text.split(",") if q.strip()]
     bad = [q for q in qs if q not in OVERVIEW_QUANTITIES]
     if bad or not qs:
@@ -108,7 +105,8 @@ def _quantities(text: str) -> list:
 
 
 def _cmd_tune(args) -> int:
-    from . import optimize
+    # flexarm.optimize imports SciPy when it is installed: only this command pays for it.
+    from .optimize.tune import tune
 
     s = _load_scenario(args.scenario)
     params = tuple(p.strip() for p in args.params.split(",") if p.strip())
@@ -127,9 +125,7 @@ def _cmd_tune(args) -> int:
             bounds = tuple(defaults[p.lower()] for p in params)
         except KeyError as e:
             raise SystemExit(f"flexarm: no default bounds for {e.args[0]!r}; give --bounds") from None
-    if not hasattr(optimize, "tune"):
-        raise SystemExit("flexarm: this flexarm build has no flexarm.optimize.tune")
-    tr = optimize.tune(s, params, bounds, population=args.population, iterations=args.iterations, seed=args.seed,
+    tr = tune(s, params, bounds, population=args.population, iterations=args.iterations, seed=args.seed,
                        threads=args.jobs, progress=None)
     print(f"tuned {', '.join(params)} of {s.name!r} in {tr.nfev} runs ({tr.nfail} failed):")
     for k, v in tr.gains.items():
@@ -147,11 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="{reproduce,simulate,tune,sweep}")
     sub.required = True
 
-    from .reproduce import build_parser as rp
-
     r = sub.add_parser("reproduce", help="reproduce the paper's figures and claims",
                        description="Reproduce the seed paper's figures, claims table and report (SPEC 6).")
-    rp(r)
+    reproduce_parser(r)
     r.set_defaults(func=_cmd_reproduce)
 
     s = sub.add_parser("simulate", help="run one scenario TOML file",
@@ -186,8 +180,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _dispatch(argv: list) -> int:
     if argv[:1] == ["sweep"]:
-        from .sweep.cli import main as sweep_main
-
         return int(sweep_main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
@@ -204,8 +196,6 @@ def main(argv=None) -> int:
         print("flexarm: interrupted", file=sys.stderr)
         return 130
     except (ArithmeticError, ImportError, LookupError, OSError, RuntimeError, TypeError, ValueError) as e:
-        from .errors import FlexarmError
-
         what = "" if isinstance(e, (FlexarmError, OSError)) else f"{type(e).__name__}: "
         print(f"flexarm: {what}{e}", file=sys.stderr)
         return 1
