@@ -11,20 +11,25 @@ package as ``flexarm/docs/SPEC.md`` (``importlib.resources.files("flexarm") / "d
 "SPEC.md"``), the engineering reading of Doğan & Stefanopoulos, "Optimal Nonlinear
 Control of Two-Link Flexible Arm with Adaptive Internal Model"; "eq. (n)" are that
 paper's equations. Units are SI and given in brackets ([rad], [N m], [kg m²], ...).
+
+The package is a house of rooms, each importing only from the rooms below it (checked
+by ``lint-imports``, contracts in ``pyproject.toml``): ``errors``, ``progress`` →
+``scenarios`` → ``model``, ``analysis`` → ``run`` → ``sweep``, ``optimize``, ``viz`` →
+``paper`` → the command line (``cli``, ``demo``, ``reproduce``). ``plots``,
+``kinematics`` and ``controllers`` are public paths that re-export ``viz.plots``,
+``model.kinematics`` and ``run.controllers``; this ``__init__`` re-exports the names
+above. Nothing inside the package imports this ``__init__``.
 """
 
-from . import _core
 from ._core import ArmModel, ArmParams, ExactArmModel, clamped_free_frequencies_analytic, link_frequencies
+from ._core import __version__ as __version__
 from .errors import FlexarmError, NumericalError, ParameterError, ShapeError, UnsupportedError
+from .model.linearization import linearize, to_control
 from .model.open_loop import OpenLoopResult, simulate_open_loop
 from .run.result import Result, load
 from .run.simulate import simulate, simulate_many
-from .model.linearization import linearize, to_control
-from . import analysis, controllers, kinematics, scenarios, sweep
-from . import plots
 from .viz.animation import animate
-
-__version__ = _core.__version__
+from . import analysis, controllers, kinematics, plots, scenarios, sweep
 
 __all__ = [
     "ArmModel",
@@ -58,7 +63,7 @@ __all__ = [
 
 def __getattr__(name):
     # `optimize` is imported on first use, so that a problem there cannot break
-    # `import flexarm`.
+    # `import flexarm` (and `import flexarm` does not import SciPy).
     if name == "optimize":
         import importlib
 

@@ -16,6 +16,9 @@ located by linear interpolation between samples.
 
 Bad input (mismatched shapes, non-finite values, non-increasing ``t``, out-of-range
 options) raises ``ValueError`` naming the offending argument.
+
+A room of its own beside :mod:`flexarm.model`: it imports only ``flexarm._core`` and
+works on arrays, so every room above (the figures, the paper) may use it.
 """
 
 from __future__ import annotations
@@ -23,7 +26,9 @@ from __future__ import annotations
 from collections import namedtuple
 import numpy as np
 
-from . import _core
+from ._core import (metric_control_energy, metric_decay_rate, metric_entry_time, metric_half_peak_to_peak, metric_ise,
+                    metric_itae, metric_overshoot, metric_peak_abs, metric_rise_time, metric_rms_about_mean,
+                    metric_settling_time, metric_steady_state_error)
 
 __all__ = [
     "overshoot",
@@ -135,7 +140,7 @@ def overshoot(t, y, target, start=None):
     step size. ``start`` defaults to ``y[0]``. Returns 0 if ``y`` never passes the target.
     """
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    return _out(_core.metric_overshoot(y2, tgt, st), was_1d)
+    return _out(metric_overshoot(y2, tgt, st), was_1d)
 
 
 def rise_time(t, y, target, start=None, lo=0.1, hi=0.9):
@@ -148,7 +153,7 @@ def rise_time(t, y, target, start=None, lo=0.1, hi=0.9):
     if not (0.0 <= lo < hi <= 1.0):
         raise ValueError(f"lo, hi: need 0 <= lo < hi <= 1, got lo={lo}, hi={hi}")
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    return _out(_core.metric_rise_time(t, y2, tgt, st, lo, hi), was_1d)
+    return _out(metric_rise_time(t, y2, tgt, st, lo, hi), was_1d)
 
 
 def settling_time(t, y, target, band=0.02, start=None):
@@ -164,7 +169,7 @@ def settling_time(t, y, target, band=0.02, start=None):
     """
     band = _positive("band", band)
     t, y2, was_1d, tgt, st, size = _step(t, y, target, start)
-    return _out(_core.metric_settling_time(t, y2, tgt, st, band), was_1d)
+    return _out(metric_settling_time(t, y2, tgt, st, band), was_1d)
 
 
 def steady_state_error(t, y, target, window=1.0):
@@ -177,7 +182,7 @@ def steady_state_error(t, y, target, window=1.0):
     t = _check_time(t)
     y2, was_1d = _check_signal("y", y, t.size)
     tgt = _per_column("target", target, y2.shape[1])
-    return _out(_core.metric_steady_state_error(t, y2, tgt, window), was_1d)
+    return _out(metric_steady_state_error(t, y2, tgt, window), was_1d)
 
 
 # --------------------------------------------------------------------------------------
@@ -188,7 +193,7 @@ def ise(t, e):
     """Integral of squared error, ``∫ e² dt`` over the record (trapezoid), per column."""
     t = _check_time(t)
     e2, was_1d = _check_signal("e", e, t.size)
-    return _out(_core.metric_ise(t, e2), was_1d)
+    return _out(metric_ise(t, e2), was_1d)
 
 
 def itae(t, e, t0=None):
@@ -203,14 +208,14 @@ def itae(t, e, t0=None):
         t0 = t[0]
     elif not np.isfinite(float(t0)):
         raise ValueError(f"t0: must be finite, got {t0!r}")
-    return _out(_core.metric_itae(t, e2, float(t0)), was_1d)
+    return _out(metric_itae(t, e2, float(t0)), was_1d)
 
 
 def control_energy(t, tau):
     """Control effort ``∫ Σ_i τ_i² dt`` (trapezoid), summed over the columns of ``tau``."""
     t = _check_time(t)
     tau2, _ = _check_signal("tau", tau, t.size)
-    return float(_core.metric_control_energy(t, tau2))
+    return float(metric_control_energy(t, tau2))
 
 
 def peak_torque(tau):
@@ -222,7 +227,7 @@ def peak_torque(tau):
         raise ValueError("tau: contains non-finite values")
     was_1d = tau.ndim == 1
     tau2 = tau[:, None] if was_1d else tau
-    return _out(_core.metric_peak_abs(tau2), was_1d)
+    return _out(metric_peak_abs(tau2), was_1d)
 
 
 # --------------------------------------------------------------------------------------
@@ -238,7 +243,7 @@ def residual_vibration_half_p2p(t, q_flex, window=None):
     t = _check_time(t)
     q2, was_1d = _check_signal("q_flex", q_flex, t.size)
     m = _window_mask("window", t, window)
-    return _out(_core.metric_half_peak_to_peak(q2[m]), was_1d)
+    return _out(metric_half_peak_to_peak(q2[m]), was_1d)
 
 
 def residual_vibration_rms(t, q_flex, window=None):
@@ -251,7 +256,7 @@ def residual_vibration_rms(t, q_flex, window=None):
     t = _check_time(t)
     q2, was_1d = _check_signal("q_flex", q_flex, t.size)
     m = _window_mask("window", t, window)
-    return _out(_core.metric_rms_about_mean(t[m], q2[m]), was_1d)
+    return _out(metric_rms_about_mean(t[m], q2[m]), was_1d)
 
 
 def residual_vibration(t, q_flex, window=None, measure="half_p2p"):
@@ -289,7 +294,7 @@ def decay_rate(t, q_flex, window=None, min_peaks=4, tol=1e-3):
         raise ValueError(f"min_peaks: need at least 3, got {min_peaks}")
     if not (np.isfinite(float(tol)) and float(tol) >= 0):
         raise ValueError(f"tol: must be finite and >= 0, got {tol!r}")
-    return _out(_core.metric_decay_rate(t[m], q2[m], min_peaks, float(tol)), was_1d)
+    return _out(metric_decay_rate(t[m], q2[m], min_peaks, float(tol)), was_1d)
 
 
 # --------------------------------------------------------------------------------------
@@ -359,7 +364,7 @@ def adaptation_time(t, freq, sigma_schedule, tol=0.05, t_adapt=None):
         band = tol * abs(sigma[n])
         for j in range(f2.shape[1]):
             dev = np.abs(f2[seg, j] - sigma[n])
-            entry = _core.metric_entry_time(ts, dev, band)
+            entry = metric_entry_time(ts, dev, band)
             if np.isfinite(entry) and np.all(dev <= band):
                 entry = te  # inside from the event on
             delays[n, j] = entry - te
