@@ -8,8 +8,10 @@ torques, the arm's kinematics and its linearisation (SPEC 1, 4).
 * :mod:`~flexarm.model.linearization`: :func:`linearize` about a rest configuration,
   ``to_control`` (python-control); ``flexarm.linearize`` is the function.
 
-May import: ``flexarm._core``, :mod:`flexarm.errors` and :mod:`flexarm.scenarios` (a
-scenario names the plant to build or linearise). Nothing of the closed loop.
+May import (``lint-imports`` checks it) the rooms below it: :mod:`flexarm.scenarios` (a
+scenario names the plant to build or linearise), :mod:`flexarm.errors`,
+:mod:`flexarm.progress`, and the core; not :mod:`flexarm.analysis` beside it, nothing of
+the closed loop. Its three modules are independent of each other.
 """
 
 from .kinematics import arm_kinematics, arm_model, of_result, rigid_joint_positions, tip_deflection

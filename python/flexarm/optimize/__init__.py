@@ -30,11 +30,13 @@ errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
 
 The room: :mod:`~flexarm.optimize.result` (results and history),
 :mod:`~flexarm.optimize.options` (checked options), :mod:`~flexarm.optimize.minimize`
-and :mod:`~flexarm.optimize.bbbc` — the generic optimiser, which may import only
-``flexarm._core``, :mod:`flexarm.errors` and :mod:`flexarm.progress` — and, on top of
-it, the arm's gain tuning: :mod:`~flexarm.optimize.cost` and
-:mod:`~flexarm.optimize.tune`, which may also import :mod:`flexarm.scenarios` and
-:mod:`flexarm.run`. Never :mod:`flexarm.sweep` (an evaluator from there is passed in).
+and :mod:`~flexarm.optimize.bbbc` — the generic optimiser, which imports only
+``flexarm._core``, :mod:`flexarm.errors` and :mod:`flexarm.progress` (``lint-imports``
+forbids it the arm's rooms) — and, on top of it, the arm's gain tuning:
+:mod:`~flexarm.optimize.cost` and :mod:`~flexarm.optimize.tune`, which may import the
+rooms below ``optimize`` (they use :mod:`flexarm.scenarios` and :mod:`flexarm.run`).
+Never :mod:`flexarm.sweep` or :mod:`flexarm.viz` beside it (an evaluator from the sweep
+is passed in).
 """
 
 from .bbbc import BBBC

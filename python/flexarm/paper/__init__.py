@@ -23,13 +23,15 @@ Stages (each printed with its elapsed time):
 Everything is deterministic for a given ``--seed``. ``--quick`` uses the same
 figures with smaller budgets (tuning, sweeps, animation frames).
 
-The room: :mod:`~flexarm.paper.measures` (what is measured on a run, the report's number
-format), :mod:`~flexarm.paper.runs` (budgets and the reproduction's scenarios),
-:mod:`~flexarm.paper.claims` (the claims as data: id, text, measurement, verdict rule),
-:mod:`~flexarm.paper.figures` (the figure tables), :mod:`~flexarm.paper.report` (the
-report writer), :mod:`~flexarm.paper.pipeline` (the stages, :func:`run`) and
-:mod:`~flexarm.paper.cli`. ``python -m flexarm.reproduce`` is the public path. May
-import every room below it (scenarios, model, analysis, run, optimize, viz); nothing
-imports it but the command line. This ``__init__`` re-exports nothing, so that
-``flexarm --help`` reads the parser without importing the stages (and SciPy).
+The room: :mod:`~flexarm.paper.log` (the logger), :mod:`~flexarm.paper.measures` (what
+is measured on a run, the report's number format), :mod:`~flexarm.paper.runs` (budgets
+and the reproduction's scenarios), :mod:`~flexarm.paper.claims` (the claims as data: id,
+text, measurement, verdict rule), :mod:`~flexarm.paper.figures` (the figure tables),
+:mod:`~flexarm.paper.report` (the report writer), :mod:`~flexarm.paper.pipeline` (the
+stages, ``run``) and :mod:`~flexarm.paper.cli`, each importing only ones listed before
+it. ``python -m flexarm.reproduce`` is the public path. May import every room below it
+(scenarios, model, analysis, run, sweep, optimize, viz, errors, progress; ``lint-imports``
+checks it); nothing imports it but the command line. This ``__init__`` re-exports
+nothing, so that ``flexarm --help`` reads the parser without importing the stages (and
+SciPy).
 """

@@ -10,8 +10,11 @@
   :mod:`flexarm.controllers`;
 * :mod:`~flexarm.run.events`: the switch times of a run (payload, σ, adaptation).
 
-May import: ``flexarm._core``, :mod:`flexarm.errors` and :mod:`flexarm.scenarios`.
-Nothing here knows sweeps, optimisers or figures.
+May import (``lint-imports`` checks it) the rooms below it: :mod:`flexarm.model`,
+:mod:`flexarm.analysis`, :mod:`flexarm.scenarios`, :mod:`flexarm.errors`,
+:mod:`flexarm.progress` and the core (it uses the scenarios, the errors and the core).
+Nothing here knows sweeps, optimisers or figures. ``simulate`` is on top of the record
+and the controllers; those and ``events`` are independent.
 """
 
 from .events import event_times

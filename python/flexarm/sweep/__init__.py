@@ -104,14 +104,16 @@ Command line
 The room
 --------
 :mod:`~flexarm.sweep.sets` (scenario sets), :mod:`~flexarm.sweep.metrics` (the
-registry and a run's row), :mod:`~flexarm.sweep.worker` (a batch: rebuild, run, rows),
-:mod:`~flexarm.sweep.store` (the trajectory files), :mod:`~flexarm.sweep.result`
+registry and a run's row), :mod:`~flexarm.sweep.store` (the trajectory files),
+:mod:`~flexarm.sweep.worker` (a batch: rebuild, run, rows), :mod:`~flexarm.sweep.result`
 (:class:`SweepResult`), :mod:`~flexarm.sweep.cluster` (Dask),
 :mod:`~flexarm.sweep.runner` (:func:`run`), :mod:`~flexarm.sweep.evaluator` (the
-tuner's populations) and :mod:`~flexarm.sweep.cli`. May import ``flexarm._core``,
-:mod:`flexarm.errors`, :mod:`flexarm.progress`, :mod:`flexarm.scenarios` and
-:mod:`flexarm.run`; never :mod:`flexarm.optimize` (the tuner takes an evaluator from
-here, not the other way round), the figures or the paper.
+tuner's populations) and :mod:`~flexarm.sweep.cli`, each importing only ones listed
+before it. May import (``lint-imports`` checks it) the rooms below it: :mod:`flexarm.run`,
+:mod:`flexarm.model`, :mod:`flexarm.analysis`, :mod:`flexarm.scenarios`,
+:mod:`flexarm.errors`, :mod:`flexarm.progress` and the core; never
+:mod:`flexarm.optimize` (the tuner takes an evaluator from here, not the other way
+round), the figures or the paper.
 """
 
 from .cli import main
