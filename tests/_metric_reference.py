@@ -1,5 +1,5 @@
 """An independent reference for the sweep's performance metrics (computed by the core,
-``flexarm_core::run_metrics``): each one written out from a :class:`flexarm.Result`
+``flexarm_core::scenario::run_metrics``): each one written out from a :class:`flexarm.Result`
 with ``flexarm.analysis`` and numpy, as the sweep computed them in Python before they
 moved into the parallel run. Values that cannot be computed are NaN."""
 

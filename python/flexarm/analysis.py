@@ -1,7 +1,7 @@
 """Performance metrics for closed-loop runs (SPEC 4.1 outputs, SPEC 5 cost, SPEC 6 claims).
 
 Every function works on plain numpy arrays. The numbers come from the Rust core
-(``flexarm-core/src/metrics.rs``), the same implementation the tuning cost and the sweep
+(``flexarm-core/src/analysis/metrics.rs``), the same implementation the tuning cost and the sweep
 metrics use; this module checks the arguments and arranges columns:
 
 * ``t`` is the time grid, shape ``(N,)``, finite and strictly increasing, ``N >= 2``;

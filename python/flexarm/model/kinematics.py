@@ -1,4 +1,4 @@
-"""Arm kinematics from the Rust core (``flexarm-core/src/kinematics.rs``, SPEC 1.3).
+"""Arm kinematics from the Rust core (``flexarm-core/src/plant/kinematics.rs``, SPEC 1.3).
 
 One implementation of the link frames, the joint and tip positions and the deflection
 field of each link, used by the figures, the animation, the sweep metrics and the

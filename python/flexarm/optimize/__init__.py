@@ -25,7 +25,7 @@ when SciPy is installed: ``x, fun, success, status, message, nit, nfev`` plus BB
 :class:`BBBC` is the same optimiser in ask/tell form (as pycma's
 ``CMAEvolutionStrategy``). :func:`tune` tunes controller gains of a closed-loop
 scenario with ``optimizer="bbbc"`` (default, the paper's), ``"cma"`` or ``"de"`` on
-the cost functional of ``flexarm_core::tuning`` (:func:`cost`): ITAE of the joint
+the cost functional of ``flexarm_core::optim::tuning`` (:func:`cost`): ITAE of the joint
 errors + w_u ∫ τ² dt + w_os · overshoot %, failed runs penalised.
 
 The room: :mod:`~flexarm.optimize.result` (results and history),

@@ -1,4 +1,4 @@
-"""The tuning cost functional of a closed-loop run (``flexarm_core::tuning``): ITAE of the
+"""The tuning cost functional of a closed-loop run (``flexarm_core::optim::tuning``): ITAE of the
 joint errors + w_u ∫ τ² dt + w_os · overshoot % (+ the adaptation time), failed runs
 penalised; :func:`cost` and :func:`cost_terms` compute it in the core, the same
 functional :func:`flexarm.optimize.tune` minimises."""
@@ -14,7 +14,7 @@ from ..errors import ParameterError
 
 __all__ = ["DEFAULT_WEIGHTS", "check_weights", "cost_terms", "cost"]
 
-#: Default weights of the cost functional (``flexarm_core::tuning::CostWeights``).
+#: Default weights of the cost functional (``flexarm_core::optim::tuning::CostWeights``).
 DEFAULT_WEIGHTS = {
     "itae": 1.0,
     "control_energy": 1e-4,
@@ -42,7 +42,7 @@ def cost_terms(result, weights: Optional[dict] = None) -> dict:
     ``total``, ``itae`` [rad s²], ``control_energy`` [N² m² s], ``overshoot`` [%],
     ``adaptation_time`` [s] (0 without an internal model; NaN for a failed run, like the
     others) and ``failed_at`` (None, or the time the run stopped).
-    Computed by the core (``flexarm_core::tuning::cost``), so it equals the cost
+    Computed by the core (``flexarm_core::optim::tuning::cost``), so it equals the cost
     :func:`tune` optimises."""
     return tune_cost(
         np.ascontiguousarray(result.t, dtype=float),

@@ -115,7 +115,7 @@ def minimize(
         point so far in every crunch; ``tol``: stop when the spread (fraction of the
         box width) falls below it; ``penalty``: cost of failed evaluations (all
         methods); ``shift_epsilon``: weight shift of the centre of mass (smaller: the
-        best candidate dominates more; see ``flexarm_core::bbbc``).
+        best candidate dominates more; see ``flexarm_core::optim::bbbc``).
 
     Raises
     ------

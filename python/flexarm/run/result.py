@@ -44,7 +44,7 @@ ARRAYS = {
 
 #: The loop's algebraic outputs at the samples, recomputed from the record together on
 #: first access where the loop allows it (a continuous-time controller of the core, no
-#: recorded signals; ``flexarm_core::closed_loop::recompute_loop_outputs``).
+#: recorded signals; ``flexarm_core::sim::closed_loop::recompute_loop_outputs``).
 _LOOP_OUTPUTS = ("tau", "tau_net", "tau_d", "theta_ddot")
 
 

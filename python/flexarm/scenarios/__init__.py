@@ -3,7 +3,7 @@
 Plain, editable dataclasses holding every parameter of SPEC Tables I/II (SPEC 1.1,
 1.6, 3, 3.4) plus the integration settings (SPEC 4.2). Nothing here simulates: the
 nested dict from :meth:`Scenario.to_dict` is what the Rust binding parses into the
-core's scenario schema (``flexarm_core::schema``), so the field names below are a
+core's scenario schema (``flexarm_core::scenario``), so the field names below are a
 contract. Every default is the core's: the dataclasses read them from
 ``flexarm._core.scenario_defaults()``, and a dict missing keys gives the same
 scenario here and in ``_core.simulate_scenario``. Types and ranges are validated in

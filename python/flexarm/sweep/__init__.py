@@ -26,7 +26,7 @@ Execution
 Scenarios are cut into batches of ``batch_size``. Each batch is one call of
 :func:`flexarm.sweep.worker.run_batch`, which rebuilds the scenarios from their ``to_dict()`` dicts and runs
 them in Rust on rayon threads: each run is built, integrated and its performance
-metrics computed (``flexarm_core::run_metrics``) on the pool with the GIL released;
+metrics computed (``flexarm_core::scenario::run_metrics``) on the pool with the GIL released;
 only the dicts' conversion and the rows are Python's (with the runs' arrays only when a
 callable metric or the trajectory store needs them), so a sweep scales with the
 threads. It returns small row dicts (trajectories, when kept, go to disk from the

@@ -17,7 +17,7 @@ __all__ = ["METRICS", "DEFAULT_METRICS", "record_for", "resolve_metrics", "metri
 
 
 #: Performance metrics → description; their values come from the core
-#: (``flexarm_core::run_metrics``), computed inside the parallel run.
+#: (``flexarm_core::scenario::run_metrics``), computed inside the parallel run.
 _PERF = dict(run_metrics())
 
 _INFO = {

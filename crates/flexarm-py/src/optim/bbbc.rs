@@ -287,7 +287,7 @@ macro_rules! bbbc_bindings {
     };
 }
 
-/// BB-BC as an ask/tell state (`flexarm_core::bbbc::Bbbc`): `ask()` gives the next
+/// BB-BC as an ask/tell state (`flexarm_core::optim::bbbc::Bbbc`): `ask()` gives the next
 /// iteration's candidates as an (n, d) array (the same until told), `tell(costs)`
 /// takes their n costs and returns the iteration record; `stop_reason` is None while
 /// the run goes on; `result()` is the result dict of `bbbc_minimize`.

@@ -42,7 +42,7 @@ pub(crate) fn with_controller(mut cfg: ClosedLoopConfig, spec: Option<&Bound<'_,
 
 /// Runs one scenario (a dict from `Scenario.to_dict()`; missing keys take the core
 /// defaults), with `controller` (a spec dict from `flexarm.controllers`) instead of the
-/// scenario's own if given and the `record` set (see `controllers::record_from`); the
+/// scenario's own if given and the `record` set (see `sim::closed_loop::record_from`); the
 /// GIL is released while Rust integrates (a Python controller takes it per call).
 /// Returns a dict of arrays (see `flexarm.Result`) with `wall_time`, the seconds spent
 /// integrating.
@@ -142,8 +142,8 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool
 /// Runs many scenarios in parallel on `threads` rayon threads (None = all cores, at
 /// most 1024). The dicts are read with the GIL held; building each run (models,
 /// bases, controller), integrating it and computing its `metrics` (names of
-/// `flexarm_core::run_metrics`) happen on the pool with the GIL released, started in
-/// input order (`flexarm_core::batch::run_in_order`: put the costly ones first). Returns one
+/// `flexarm_core::scenario::run_metrics`) happen on the pool with the GIL released, started in
+/// input order (`flexarm_core::sim::batch::run_in_order`: put the costly ones first). Returns one
 /// outcome per scenario, in input order: the result dict of `simulate_scenario` (with
 /// `metrics`, a dict name → value, when metrics are asked for), or for a scenario that
 /// could not run an error entry (`status` "invalid" or "error", `error_type`,
@@ -154,7 +154,7 @@ fn build_and_run(s: &Scenario, rec: &Record, metrics: &[RunMetric], arrays: bool
 ///
 /// With `base` (a scenario dict of finite numbers), each entry of `scenarios` is
 /// instead a dict of dotted paths → values (a value may be a whole section's dict)
-/// that turns the base into that run's scenario (`schema::ScenarioTemplate`), applied
+/// that turns the base into that run's scenario (`scenario::ScenarioTemplate`), applied
 /// on the pool: a sweep's runs then cost the GIL their few values, not a scenario each.
 /// An entry whose edits do not make a scenario of the schema is "invalid" with
 /// `bad_edit` True (serde's message names no field: parse that run whole for one that does).

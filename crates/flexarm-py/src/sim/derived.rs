@@ -12,7 +12,7 @@ use crate::errors::IntoPy;
 use crate::sim::closed_loop::Deferred;
 
 /// The plant and controller of a run, which compute the outputs derived from its
-/// record (tip, energy, adapted frequencies; `flexarm_core::derived`) when asked:
+/// record (tip, energy, adapted frequencies; `flexarm_core::sim::derived`) when asked:
 /// `flexarm.Result` does so on first access instead of during the run. Each call
 /// releases the GIL.
 #[pyclass(name = "DerivedOutputs", module = "flexarm._core", frozen)]
@@ -39,7 +39,7 @@ impl PyDerivedOutputs {
     /// The loop's outputs at the recorded samples of a run that deferred them: a dict of
     /// `tau`, `tau_net`, `tau_d` and `theta_ddot` (M, 2) from the rows of `t` (M,), `q`,
     /// `qd` (M, n), `controller_state` (M, n_c), `exosystem_state` (M, 2; empty
-    /// without exosystem) and `payload` (M,) (`flexarm_core::closed_loop::recompute_loop_outputs`).
+    /// without exosystem) and `payload` (M,) (`flexarm_core::sim::closed_loop::recompute_loop_outputs`).
     #[allow(clippy::too_many_arguments)]
     fn loop_outputs<'py>(
         &self,
