@@ -12,6 +12,7 @@ use std::time::Instant;
 use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::integrate::{IntegratorOptions, Method};
 use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::PlantModel;
 use flexarm_core::plant::params::ArmParams;
 use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
 use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};

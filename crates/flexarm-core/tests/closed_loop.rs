@@ -12,6 +12,7 @@ use flexarm_core::integrate::{IntegratorOptions, Status};
 use flexarm_core::plant::reduced::ArmModel;
 use flexarm_core::plant::params::{joint_friction, ArmParams};
 use flexarm_core::sim::record::ValidityEnvelope;
+use flexarm_core::plant::PlantModel;
 
 const TARGET: [f64; 2] = [FRAC_PI_2, -FRAC_PI_2];
 

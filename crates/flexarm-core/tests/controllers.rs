@@ -13,6 +13,7 @@ use flexarm_core::plant::params::ArmParams;
 use flexarm_core::sim::record::ValidityEnvelope;
 use flexarm_core::{FlexError, Result};
 use nalgebra::DMatrix;
+use flexarm_core::plant::PlantModel;
 
 const TARGET: [f64; 2] = [FRAC_PI_2, -FRAC_PI_2];
 

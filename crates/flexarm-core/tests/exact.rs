@@ -18,7 +18,7 @@ fn frictionless() -> ArmParams {
 fn cantilever_equilibrium(m: &ExactArmModel, load: &dyn Fn(&[f64]) -> DVector<f64>, mut q: Vec<f64>) -> Vec<f64> {
     let rg = m.link_range(1);
     let r = rg.len();
-    let k = m.stiffness().view((rg.start, rg.start), (r, r)).into_owned();
+    let k = m.stiffness_matrix().view((rg.start, rg.start), (r, r)).into_owned();
     for it in 0..60 {
         let res = &k * DVector::from_column_slice(&q[rg.clone()]) - load(&q);
         if res.amax() < 1e-13 * k.amax() {
@@ -65,7 +65,7 @@ fn pure_end_moment_bends_a_circular_arc() {
     let r1 = m.link_range(0);
     let kl = std::f64::consts::FRAC_PI_2;
     let kappa = kl / l1;
-    let k11 = m.stiffness().view((r1.start, r1.start), (r1.len(), r1.len())).into_owned();
+    let k11 = m.stiffness_matrix().view((r1.start, r1.start), (r1.len(), r1.len())).into_owned();
     let mut rhs = DVector::zeros(r1.len());
     rhs[r1.len() - 1] = kappa * ei;
     let a = k11.cholesky().unwrap().solve(&rhs);
@@ -223,7 +223,7 @@ fn energy_is_conserved_from_a_large_deflected_start() {
     q0[1] = 0.4;
     let idx: Vec<usize> = (2..n).collect();
     let m0 = m.mass_matrix(&q0).unwrap();
-    let k = m.stiffness();
+    let k = m.stiffness_matrix();
     let (_, modes) = flexarm_core::plant::fem::elements::generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m0.select_rows(&idx).select_columns(&idx)).unwrap();
     let first = modes.column(0);
     for (j, &i) in idx.iter().enumerate() {

@@ -13,6 +13,7 @@ use flexarm_core::sim::closed_loop::{simulate_closed_loop, ClosedLoopResult};
 use flexarm_core::integrate::Status;
 use flexarm_core::scenario::Scenario;
 use flexarm_core::plant::exact::ExactArmModel;
+use flexarm_core::plant::PlantModel;
 use flexarm_core::plant::fem::elements::hermite_dx;
 use flexarm_core::plant::reduced::ArmModel;
 use flexarm_core::plant::params::ArmParams;

@@ -8,6 +8,7 @@ use std::cell::Cell;
 use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::plant::reduced::ArmModel;
 use flexarm_core::plant::params::{ArmParams, Damping};
+use flexarm_core::plant::PlantModel;
 
 struct Counting;
 

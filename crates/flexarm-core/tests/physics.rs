@@ -7,6 +7,7 @@ use flexarm_core::plant::params::ArmParams;
 use flexarm_core::sim::input::{Interp, SampledTorque};
 use flexarm_core::sim::open_loop::{simulate_open_loop, Torques};
 use flexarm_core::sim::record::{ArmTrajectory, ValidityEnvelope};
+use flexarm_core::plant::PlantModel;
 use flexarm_core::FlexError;
 
 mod common;

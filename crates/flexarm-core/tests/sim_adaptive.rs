@@ -23,6 +23,7 @@ use flexarm_core::sim::closed_loop::*;
 use flexarm_core::control::*;
 use flexarm_core::integrate::{integrate, IntegratorOptions, OdeSystem, Status};
 use flexarm_core::plant::reduced::ArmModel;
+use flexarm_core::plant::PlantModel;
 use flexarm_core::plant::params::ArmParams;
 use flexarm_core::sim::record::ValidityEnvelope;
 use nalgebra::{Complex, Matrix2, Matrix4, Vector2, Vector4};

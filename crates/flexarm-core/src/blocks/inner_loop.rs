@@ -12,6 +12,7 @@ use super::controller::{Command, OutputKind};
 use crate::error::{FlexError, Result};
 use crate::plant::reduced::{ArmData, ArmModel, Kept, Links, PayloadSolve};
 use crate::plant::params::joint_friction;
+use crate::plant::interface::PlantModel;
 
 /// Joint torque as an affine function of θ̈: τ = τ0 + A θ̈.
 #[derive(Debug, Clone, Copy, PartialEq)]

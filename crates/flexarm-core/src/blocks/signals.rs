@@ -24,6 +24,7 @@
 use crate::control::RefSample;
 use crate::error::{FlexError, Result};
 use crate::plant::reduced::ArmModel;
+use crate::plant::interface::PlantModel;
 
 /// One scalar signal (see the module table). Indices are 0-based joints, tip axes or
 /// flexible coordinates of the controller model.

@@ -364,6 +364,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::interface::PlantModel;
     use crate::blocks::{NonAdaptive, ZeroTorque};
     use crate::sim::closed_loop::DisturbanceEntry;
     use crate::control::{NonAdaptiveGains, PiecewiseConstant, Reference};

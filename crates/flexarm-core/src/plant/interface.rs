@@ -53,22 +53,74 @@ pub struct Deflection {
     pub max_slope: [f64; 2],
 }
 
+/// What every plant of the arm lays out the same way: its parameters, the coordinates
+/// q = (θ1, θ2, link 1's, link 2's) with their names and link blocks, and the constant
+/// stiffness K and structural damping C. A plant holds one and hands it to
+/// [`PlantModel::layout`], which gives the accessors below to every plant.
+#[derive(Debug, Clone)]
+pub struct PlantLayout {
+    pub params: ArmParams,
+    /// θ1, θ2, then the flexible coordinates of link 1 and of link 2.
+    pub names: Vec<String>,
+    /// Number of flexible coordinates per link r_k.
+    pub r: [usize; 2],
+    /// Offset of link k's coordinates in q: off[0] = 2, off[1] = 2 + r1.
+    pub off: [usize; 2],
+    /// K (n × n, zero on the joint rows).
+    pub stiffness: DMatrix<f64>,
+    /// Structural damping C (n × n, zero unless `params.damping` is set).
+    pub damping: DMatrix<f64>,
+}
+
+impl PlantLayout {
+    /// The layout of `flex` = (link 1's, link 2's) coordinate names, with K and C zero.
+    pub fn new(params: ArmParams, flex: [Vec<String>; 2]) -> Self {
+        let r = [flex[0].len(), flex[1].len()];
+        let n = 2 + r[0] + r[1];
+        let mut names = vec!["theta1".to_string(), "theta2".to_string()];
+        names.extend(flex.into_iter().flatten());
+        PlantLayout { params, names, r, off: [2, 2 + r[0]], stiffness: DMatrix::zeros(n, n), damping: DMatrix::zeros(n, n) }
+    }
+}
+
 /// What running and recording a plant needs: the small-deflection [`ArmModel`] and the
 /// geometrically exact [`ExactArmModel`] implement it, so both share the open-loop
 /// driver, the recorder, the validity monitor and the allocating conveniences below.
 pub trait PlantModel {
     /// Per-run workspace (preallocated buffers of the right-hand side).
     type Data: Workspace;
+    /// Parameters, coordinates and the constant K and C.
+    fn layout(&self) -> &PlantLayout;
     /// Number of coordinates n.
-    fn ndof(&self) -> usize;
+    fn ndof(&self) -> usize {
+        let l = self.layout();
+        2 + l.r[0] + l.r[1]
+    }
     /// The physical parameters (friction, payload, …).
-    fn params(&self) -> &ArmParams;
+    fn params(&self) -> &ArmParams {
+        &self.layout().params
+    }
+    /// The coordinate names (θ1, θ2, then the flexible coordinates).
+    fn coordinate_names(&self) -> &[String] {
+        &self.layout().names
+    }
+    /// Offset and count of link k's flexible coordinates in q.
+    fn link_range(&self, link: usize) -> std::ops::Range<usize> {
+        let l = self.layout();
+        l.off[link]..l.off[link] + l.r[link]
+    }
+    /// K (n × n), V = ½ qᵀKq.
+    fn stiffness_matrix(&self) -> &DMatrix<f64> {
+        &self.layout().stiffness
+    }
+    /// Structural damping C (n × n).
+    fn damping_matrix(&self) -> &DMatrix<f64> {
+        &self.layout().damping
+    }
     /// A fresh workspace.
     fn data(&self) -> Self::Data;
     /// M(q) and h(q, q̇) into `d`. Allocation-free.
     fn dynamics(&self, d: &mut Self::Data, q: &[f64], qd: &[f64]);
-    /// K (n × n), V = ½ qᵀKq.
-    fn stiffness_matrix(&self) -> &DMatrix<f64>;
     /// q̈ for joint torques τ (friction subtracted) into `qdd`. Allocation-free.
     fn accel(&self, d: &mut Self::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()>;
     /// T + V = ½ q̇ᵀM q̇ + ½ qᵀK q with the payload held in `d`.
@@ -150,20 +202,14 @@ pub trait PlantModel {
 /// A shared model is the model (call sites hold plants as `Arc`).
 impl<P: PlantModel> PlantModel for std::sync::Arc<P> {
     type Data = P::Data;
-    fn ndof(&self) -> usize {
-        (**self).ndof()
-    }
-    fn params(&self) -> &ArmParams {
-        (**self).params()
+    fn layout(&self) -> &PlantLayout {
+        (**self).layout()
     }
     fn data(&self) -> P::Data {
         (**self).data()
     }
     fn dynamics(&self, d: &mut P::Data, q: &[f64], qd: &[f64]) {
         (**self).dynamics(d, q, qd)
-    }
-    fn stiffness_matrix(&self) -> &DMatrix<f64> {
-        (**self).stiffness_matrix()
     }
     fn accel(&self, d: &mut P::Data, q: &[f64], qd: &[f64], tau: [f64; 2], qdd: &mut [f64]) -> Result<()> {
         (**self).accel(d, q, qd, tau, qdd)

@@ -18,6 +18,7 @@ use crate::plant::exact::ExactArmModel;
 use crate::plant::frames::{rigid_joint_positions, LinkFrames};
 use crate::plant::reduced::{add_slope_gram, reduce_square, reduced_row, ArmModel};
 use nalgebra::DMatrix;
+use crate::plant::interface::PlantModel;
 
 /// Largest accepted number of sample points per element.
 pub const MAX_POINTS_PER_ELEMENT: usize = 1000;

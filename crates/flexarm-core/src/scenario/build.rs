@@ -21,6 +21,7 @@ use crate::plant::exact::ExactArmModel;
 use crate::plant::reduced::ArmModel;
 use crate::plant::params::{ArmParams, Damping};
 use crate::sim::record::ValidityEnvelope;
+use crate::plant::interface::PlantModel;
 
 /// Builds a plant kind from the plant section (errors are named `{prefix}field`).
 type BuildPlant = fn(&Plant, &str) -> Result<crate::plant::dispatch::Plant>;

@@ -6,6 +6,7 @@ use crate::error::FlexError;
 use crate::integrate::IntegratorOptions;
 use crate::plant::params::ArmParams;
 use crate::sim::closed_loop::simulate_closed_loop;
+use crate::plant::interface::PlantModel;
 
 /// The error's field, or the whole message for other kinds.
 fn field(e: &FlexError) -> String {

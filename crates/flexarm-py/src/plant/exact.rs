@@ -6,6 +6,7 @@
 use std::sync::Arc;
 
 use flexarm_core::plant::exact::ExactArmModel;
+use flexarm_core::plant::PlantModel;
 use flexarm_core::FlexError;
 use numpy::PyArray1;
 use pyo3::prelude::*;

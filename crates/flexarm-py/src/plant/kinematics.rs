@@ -5,6 +5,7 @@
 //! returned arrays drop the leading M axis when `q` is 1-D. Runs with the GIL released.
 
 use flexarm_core::plant::kinematics::{trajectory, ArmKinematics, ExactKinematics, LinkSampling};
+use flexarm_core::plant::PlantModel;
 use flexarm_core::FlexError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

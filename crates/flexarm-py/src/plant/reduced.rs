@@ -8,6 +8,7 @@ use std::sync::Arc;
 use flexarm_core::plant::fem::basis::Reduction;
 use flexarm_core::plant::kinematics::{ArmKinematics, LinkField, LinkSampling};
 use flexarm_core::plant::reduced::{link_frequencies as core_link_frequencies, ArmModel};
+use flexarm_core::plant::PlantModel;
 use flexarm_core::FlexError;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -67,7 +68,7 @@ plant_pymethods! {
 
         /// Structural damping C, (n, n) (zero unless damping is set).
         fn damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-            matrix_to_py(py, self.inner.damping())
+            matrix_to_py(py, self.inner.damping_matrix())
         }
 
         /// B, (n, 2).

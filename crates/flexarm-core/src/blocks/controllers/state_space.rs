@@ -21,6 +21,7 @@ use crate::blocks::controller::{resolve_gains, Command, Controller, Gain, Output
 use crate::blocks::signals::{Measurement, Signal};
 use crate::error::{FlexError, Result};
 use crate::plant::reduced::ArmModel;
+use crate::plant::interface::PlantModel;
 
 /// (A, B, C, D) on named input signals with output τ or ν.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,6 +5,7 @@ use crate::blocks::signals::{Measurement, Signal};
 use crate::control::VibrationFeedback;
 use crate::error::{FlexError, Result};
 use crate::plant::reduced::ArmModel;
+use crate::plant::interface::PlantModel;
 
 /// θ, θ̇, the reference, and the flexible rates when vibration feedback is on.
 pub(super) fn joint_inputs(vibration: &VibrationFeedback) -> Vec<Signal> {

@@ -9,6 +9,7 @@ use crate::plant::coupling::{apply, LoopPlant};
 use crate::plant::exact::sampler::ClampedSampler;
 use crate::plant::exact::{ExactArmModel, ExactData};
 use crate::plant::reduced::{ArmModel, Links};
+use crate::plant::interface::PlantModel;
 
 /// Measurement map of the exact plant (SPEC 1.2 coordinates from the exact
 /// configuration). Per link k the controller's FEM nodal vector is sampled at its

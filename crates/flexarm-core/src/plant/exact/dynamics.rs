@@ -4,19 +4,18 @@
 use super::{dot2, perp, ExactArmModel, ExactData};
 use crate::error::Result;
 use crate::num::linalg::solve_spd;
-use crate::plant::interface::{Deflection, PlantModel};
-use crate::plant::params::{joint_friction, ArmParams, Damping};
-use nalgebra::DMatrix;
+use crate::plant::interface::{Deflection, PlantLayout, PlantModel};
+use crate::plant::params::{joint_friction, Damping};
 
 impl ExactArmModel {
     /// Fills `d.mass` = M(q) and `d.bias` = h(q, q̇) (module doc). Allocation-free.
     pub fn compute_dynamics(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
         let (p1, g) = (self.degree + 1, self.gauss);
-        let ne = self.params.elements;
+        let ne = self.layout.params.elements;
         let nch = ne[0] + ne[1];
         let ends = self.walk(d, q, Some(qd));
-        let rho_a = self.params.rho_a();
+        let rho_a = self.layout.params.rho_a();
 
         // Suffix sums over the chain (point masses sit at their boundary).
         let mut acc = (0.0, [0.0; 2], 0.0, [0.0; 2], 0.0);
@@ -40,7 +39,7 @@ impl ExactArmModel {
                 }
             }
             if beta == ne[0] {
-                add(&mut acc, self.params.joint2_mass, ends[0].0, ends[0].1);
+                add(&mut acc, self.layout.params.joint2_mass, ends[0].0, ends[0].1);
             }
             d.s0[beta] = acc.0;
             d.s1[beta] = acc.1;
@@ -71,7 +70,7 @@ impl ExactArmModel {
             let k = usize::from(chain >= ne[0]);
             let (l, e) = (self.le[k], if k == 0 { chain } else { chain - ne[0] });
             for a in 0..p1 {
-                let Some(ia) = Self::local_dof(self.off[k], self.degree, e, a) else { continue };
+                let Some(ia) = Self::local_dof(self.layout.off[k], self.degree, e, a) else { continue };
                 let (mut sa, mut sra, mut ha) = ([0.0; 2], 0.0, 0.0);
                 for kk in 0..g {
                     let m = rho_a * l * self.w[kk];
@@ -82,7 +81,7 @@ impl ExactArmModel {
                     sra += m * dot2(perp(d.rp[pt]), col);
                     ha += m * dot2(col, d.ap[pt]);
                     for b in 0..=a {
-                        let Some(ib) = Self::local_dof(self.off[k], self.degree, e, b) else { continue };
+                        let Some(ib) = Self::local_dof(self.layout.off[k], self.degree, e, b) else { continue };
                         let v = m * dot2(col, d.cols[pt * p1 + b]);
                         // ib < ia: upper triangle entry (ib, ia).
                         m_sl[ib + ia * n] += v;
@@ -129,12 +128,12 @@ impl ExactArmModel {
     /// d.rhs = B(τ − f(θ̇)) − h − Kq − Cq̇ (friction only if `friction`), with `d.bias` computed.
     pub fn generalized_force_into(&self, d: &mut ExactData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) {
         let n = self.ndof();
-        let has_damping = !matches!(self.params.damping, Damping::None);
+        let has_damping = !matches!(self.layout.params.damping, Damping::None);
         let rhs = d.rhs.as_mut_slice();
         for (r, b) in rhs.iter_mut().zip(d.bias.iter()) {
             *r = -b;
         }
-        let (k_sl, c_sl) = (self.stiffness.as_slice(), self.damping.as_slice());
+        let (k_sl, c_sl) = (self.layout.stiffness.as_slice(), self.layout.damping.as_slice());
         for j in 2..n {
             for (i, r) in rhs.iter_mut().enumerate() {
                 *r -= k_sl[i + j * n] * q[j];
@@ -146,19 +145,16 @@ impl ExactArmModel {
         rhs[0] += tau[0];
         rhs[1] += tau[1];
         if friction {
-            rhs[0] -= joint_friction(&self.params, qd[0]);
-            rhs[1] -= joint_friction(&self.params, qd[1]);
+            rhs[0] -= joint_friction(&self.layout.params, qd[0]);
+            rhs[1] -= joint_friction(&self.layout.params, qd[1]);
         }
     }
 }
 
 impl PlantModel for ExactArmModel {
     type Data = ExactData;
-    fn ndof(&self) -> usize {
-        ExactArmModel::ndof(self)
-    }
-    fn params(&self) -> &ArmParams {
-        ExactArmModel::params(self)
+    fn layout(&self) -> &PlantLayout {
+        &self.layout
     }
     fn data(&self) -> ExactData {
         ExactArmModel::data(self)
@@ -170,9 +166,6 @@ impl PlantModel for ExactArmModel {
     }
     fn dynamics(&self, d: &mut ExactData, q: &[f64], qd: &[f64]) {
         self.compute_dynamics(d, q, qd)
-    }
-    fn stiffness_matrix(&self) -> &DMatrix<f64> {
-        self.stiffness()
     }
     fn joint_and_tip(&self, d: &mut ExactData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         let nodes = self.node_positions_with(d, q);

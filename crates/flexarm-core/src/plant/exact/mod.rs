@@ -50,6 +50,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{FlexError, Result};
 use crate::num::quadrature::gauss_legendre;
+use crate::plant::interface::{PlantLayout, PlantModel};
 use crate::plant::params::{ArmParams, Damping};
 use crate::plant::reduced::link_damping;
 
@@ -110,15 +111,12 @@ pub(super) fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// [`ExactData`].
 #[derive(Debug, Clone)]
 pub struct ExactArmModel {
-    params: ArmParams,
+    /// Parameters, coordinates (DOFs per link r_k = n_k·p), K and C.
+    layout: PlantLayout,
     degree: usize,
     gauss: usize,
     /// Element length of each link.
     le: [f64; 2],
-    /// DOFs per link r_k = n_k·p; offsets of a_k in q.
-    r: [usize; 2],
-    off: [usize; 2],
-    names: Vec<String>,
     /// Gauss weights w_j.
     w: Vec<f64>,
     /// Lagrange shape functions of φ at the Gauss nodes, g × (p + 1) row-major.
@@ -130,8 +128,6 @@ pub struct ExactArmModel {
     finish: Vec<usize>,
     rigid: Vec<f64>,
     rotary_mass: DMatrix<f64>,
-    stiffness: DMatrix<f64>,
-    damping: DMatrix<f64>,
 }
 
 /// Per-run workspace of an [`ExactArmModel`] (every buffer the right-hand side needs).
@@ -193,13 +189,9 @@ impl ExactArmModel {
         }
         let ne = params.elements;
         let le = [params.link_lengths[0] / ne[0] as f64, params.link_lengths[1] / ne[1] as f64];
-        let r = [ne[0] * degree, ne[1] * degree];
-        let off = [2, 2 + r[0]];
-        let n = 2 + r[0] + r[1];
-        let mut names = vec!["theta1".to_string(), "theta2".to_string()];
-        for k in 0..2 {
-            names.extend((1..=r[k]).map(|j| format!("phi{}_{j}", k + 1)));
-        }
+        let flex = |k: usize| (1..=ne[k] * degree).map(|j| format!("phi{}_{j}", k + 1)).collect();
+        let mut layout = PlantLayout::new(params, [flex(0), flex(1)]);
+        let (r, off, n) = (layout.r, layout.off, 2 + layout.r[0] + layout.r[1]);
 
         let rule = gauss_legendre(gauss);
         let xi: Vec<f64> = rule.iter().map(|&(x, _)| x).collect();
@@ -237,8 +229,8 @@ impl ExactArmModel {
         }
 
         // Strain energy ½EI∫φ'²: Lagrange derivative products, (p + 1)-point rule exact.
-        let ei = params.ei();
-        let mut stiffness = DMatrix::zeros(n, n);
+        let ei = layout.params.ei();
+        let stiffness = &mut layout.stiffness;
         let kr = gauss_legendre(degree + 1);
         for k in 0..2 {
             for e in 0..ne[k] {
@@ -256,33 +248,28 @@ impl ExactArmModel {
         }
 
         let mut model = ExactArmModel {
-            params,
+            layout,
             degree,
             gauss,
             le,
-            r,
-            off,
-            names,
             w,
             shape,
             integ,
             finish,
             rigid,
             rotary_mass: DMatrix::zeros(n, n),
-            stiffness,
-            damping: DMatrix::zeros(n, n),
         };
         model.rotary_mass = model.build_rotary_mass();
-        if !matches!(model.params.damping, Damping::None) {
+        if !matches!(model.layout.params.damping, Damping::None) {
             let ends = [
-                (model.params.joint2_mass, model.params.joint2_stator_inertia),
-                (model.params.payload_mass, model.params.payload_inertia),
+                (model.layout.params.joint2_mass, model.layout.params.joint2_stator_inertia),
+                (model.layout.params.payload_mass, model.layout.params.payload_inertia),
             ];
             for k in 0..2 {
                 let rg = model.link_range(k);
-                let kk = model.stiffness.view((rg.start, rg.start), (r[k], r[k])).into_owned();
-                let c = link_damping(&model.params.damping, &kk, &model.link_linear_mass(k, ends[k]))?;
-                model.damping.view_mut((rg.start, rg.start), (r[k], r[k])).copy_from(&c);
+                let kk = model.layout.stiffness.view((rg.start, rg.start), (r[k], r[k])).into_owned();
+                let c = link_damping(&model.layout.params.damping, &kk, &model.link_linear_mass(k, ends[k]))?;
+                model.layout.damping.view_mut((rg.start, rg.start), (r[k], r[k])).copy_from(&c);
             }
         }
         Ok(model)
@@ -299,11 +286,11 @@ impl ExactArmModel {
     /// I11 (θ̇1 + φ̇1(L1)), I12 α̇, I_P (α̇ + φ̇2(L2)).
     fn build_rotary_mass(&self) -> DMatrix<f64> {
         let n = self.ndof();
-        let p = &self.params;
+        let p = &self.layout.params;
         let mut hub = DVector::zeros(n);
         hub[0] = 1.0;
         let mut stator = hub.clone();
-        stator[self.off[0] + self.r[0] - 1] = 1.0;
+        stator[self.layout.off[0] + self.layout.r[0] - 1] = 1.0;
         let mut rotor = stator.clone();
         rotor[1] = 1.0;
         let mut payload = rotor.clone();
@@ -319,11 +306,11 @@ impl ExactArmModel {
     /// free end: ρA∫W_aW_b ds + m W_a(L)W_b(L) + I N_a(L)N_b(L), W_a = ∫₀ˢ N_a (the
     /// small-deflection transverse displacement of φ = N_a).
     fn link_linear_mass(&self, k: usize, end: (f64, f64)) -> DMatrix<f64> {
-        let (p, g, l, rk) = (self.degree, self.gauss, self.le[k], self.r[k]);
+        let (p, g, l, rk) = (self.degree, self.gauss, self.le[k], self.layout.r[k]);
         let mut m = DMatrix::zeros(rk, rk);
         let mut carry = vec![0.0; rk]; // W_i at the element start
-        let rho_a = self.params.rho_a();
-        for e in 0..self.params.elements[k] {
+        let rho_a = self.layout.params.rho_a();
+        for e in 0..self.layout.params.elements[k] {
             let dofs: Vec<Option<usize>> = (0..=p).map(|a| Self::local_dof(0, p, e, a)).collect();
             let mut end_w = carry.clone();
             let mut wk = vec![vec![0.0; rk]; g];
@@ -360,20 +347,6 @@ impl ExactArmModel {
         m
     }
 
-    /// Number of coordinates n = 2 + r1 + r2.
-    pub fn ndof(&self) -> usize {
-        2 + self.r[0] + self.r[1]
-    }
-
-    /// Names: theta1, theta2, phi1_1 … phi1_r1, phi2_1 … phi2_r2 (nodal tangent angles).
-    pub fn coordinate_names(&self) -> &[String] {
-        &self.names
-    }
-
-    pub fn params(&self) -> &ArmParams {
-        &self.params
-    }
-
     /// Polynomial degree of φ per element.
     pub fn degree(&self) -> usize {
         self.degree
@@ -389,32 +362,17 @@ impl ExactArmModel {
         format!("exact(p={},g={})", self.degree, self.gauss)
     }
 
-    /// Offset and count of link k's φ-DOFs in q.
-    pub fn link_range(&self, link: usize) -> std::ops::Range<usize> {
-        self.off[link]..self.off[link] + self.r[link]
-    }
-
-    /// K (n × n): ½ qᵀKq = ½EI Σ_k ∫φ_k'² ds.
-    pub fn stiffness(&self) -> &DMatrix<f64> {
-        &self.stiffness
-    }
-
-    /// Structural damping C (zero unless `params.damping` is set).
-    pub fn damping(&self) -> &DMatrix<f64> {
-        &self.damping
-    }
-
     /// A fresh workspace with the model's nominal payload.
     pub fn data(&self) -> ExactData {
         let n = self.ndof();
-        let ne = self.params.elements[0] + self.params.elements[1];
+        let ne = self.layout.params.elements[0] + self.layout.params.elements[1];
         let (g, p1) = (self.gauss, self.degree + 1);
         ExactData {
             mass: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
             rhs: DVector::zeros(n),
             input_gain: DMatrix::zeros(n, 2),
-            payload_mass: self.params.payload_mass,
+            payload_mass: self.layout.params.payload_mass,
             b: vec![[0.0; 2]; n],
             s0: vec![0.0; ne + 2],
             s1: vec![[0.0; 2]; ne + 2],
@@ -436,7 +394,7 @@ impl ExactArmModel {
         if k == 0 {
             x[0]
         } else {
-            x[0] + x[self.off[0] + self.r[0] - 1] + x[1]
+            x[0] + x[self.layout.off[0] + self.layout.r[0] - 1] + x[1]
         }
     }
 
@@ -446,7 +404,7 @@ impl ExactArmModel {
     fn walk(&self, d: &mut ExactData, q: &[f64], qd: Option<&[f64]>) -> [([f64; 2], [f64; 2]); 2] {
         let (p, g) = (self.degree, self.gauss);
         let p1 = p + 1;
-        let ne = self.params.elements;
+        let ne = self.layout.params.elements;
         let mut st = Walk { r: [0.0; 2], a: [0.0; 2], carry: [0.0; 2] };
         let mut ends = [([0.0; 2], [0.0; 2]); 2];
         d.b[0] = [0.0; 2];
@@ -463,7 +421,7 @@ impl ExactArmModel {
             }
             for e in 0..ne[k] {
                 let dofs: [Option<usize>; MAX_DEGREE + 1] =
-                    std::array::from_fn(|a| if a <= p { Self::local_dof(self.off[k], p, e, a) } else { None });
+                    std::array::from_fn(|a| if a <= p { Self::local_dof(self.layout.off[k], p, e, a) } else { None });
                 // Angle and rate at the Gauss nodes.
                 for j in 0..g {
                     let row = &self.shape[j * p1..(j + 1) * p1];

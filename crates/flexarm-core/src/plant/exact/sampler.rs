@@ -126,7 +126,7 @@ impl ExactArmModel {
     pub fn deflection_with(&self, d: &mut ExactData, q: &[f64]) -> Deflection {
         self.walk_positions(d, q);
         let mut out = Deflection::default();
-        let ne = self.params.elements;
+        let ne = self.layout.params.elements;
         for k in 0..2 {
             out.max_slope[k] = q[self.link_range(k)].iter().fold(0.0f64, |m, x| m.max(x.abs()));
             let (first, psi) = (if k == 0 { 0 } else { ne[0] }, self.frame(k, q));
@@ -135,7 +135,7 @@ impl ExactArmModel {
             for j in 1..=ne[k] {
                 let p = d.nodes[first + j];
                 let w = -s * (p[0] - o[0]) + c * (p[1] - o[1]);
-                out.max_deflection_ratio[k] = out.max_deflection_ratio[k].max(w.abs() / self.params.link_lengths[k]);
+                out.max_deflection_ratio[k] = out.max_deflection_ratio[k].max(w.abs() / self.layout.params.link_lengths[k]);
             }
         }
         out
@@ -144,8 +144,8 @@ impl ExactArmModel {
     /// The sampler of link k's clamped-frame field at the material points `s` (arc
     /// lengths, strictly increasing in (0, L_k]): see [`ClampedSampler`].
     pub fn clamped_sampler(&self, k: usize, s: &[f64]) -> Result<ClampedSampler> {
-        let (l, ne, p) = (self.le[k], self.params.elements[k], self.degree);
-        let length = self.params.link_lengths[k];
+        let (l, ne, p) = (self.le[k], self.layout.params.elements[k], self.degree);
+        let length = self.layout.params.link_lengths[k];
         if s.iter().any(|x| !(x.is_finite() && *x > 0.0 && *x <= length * (1.0 + 1e-12))) || s.windows(2).any(|w| w[1] <= w[0]) {
             return Err(FlexError::param("s", format!("{s:?}"), format!("must increase strictly within (0, {length}]")));
         }
@@ -158,7 +158,7 @@ impl ExactArmModel {
             let vals = lagrange(&lag_nodes, xi);
             let mut pt = SamplePoint { weight, dofs: [0; MAX_DEGREE + 1], shape: [0.0; MAX_DEGREE + 1] };
             for a in 0..=p {
-                if let Some(i) = Self::local_dof(self.off[k], p, e, a) {
+                if let Some(i) = Self::local_dof(self.layout.off[k], p, e, a) {
                     (pt.dofs[a], pt.shape[a]) = (i, vals[a]);
                 }
             }
@@ -190,7 +190,7 @@ impl ExactArmModel {
     pub fn linear_frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
         let n = self.ndof();
         let m = self.mass_matrix(&vec![0.0; n])?;
-        let k = &self.stiffness;
+        let k = &self.layout.stiffness;
         if joints_locked {
             let idx: Vec<usize> = (2..n).collect();
             Ok(generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m.select_rows(&idx).select_columns(&idx))?.0)

@@ -4,12 +4,13 @@
 
 use super::{ArmData, ArmModel, Link2Frame, PayloadRows, PointKin};
 use crate::num::linalg::{dot, mirror_upper, small_n};
+use crate::plant::interface::PlantModel;
 
 impl ArmModel {
     /// Point kinematics on link k at quadrature point p (or the end when `p` is None).
     /// Fills `gq` with G η when geometric stiffening is on.
     pub(super) fn point_kin(&self, k: usize, p: Option<usize>, q: &[f64], qd: &[f64], gq: &mut [f64]) -> PointKin {
-        let (r, o) = (self.r[k], self.off[k]);
+        let (r, o) = (self.layout.r[k], self.layout.off[k]);
         let (eta, etad) = (&q[o..o + r], &qd[o..o + r]);
         let (x, shape, g) = match p {
             Some(p) => {
@@ -17,7 +18,7 @@ impl ArmModel {
                 let g = if pts.fshort.is_empty() { &[][..] } else { &pts.fshort[p * r * r..(p + 1) * r * r] };
                 (pts.x[p], &pts.shape[p * r..(p + 1) * r], g)
             }
-            None => (self.params.link_lengths[k], &self.ends[k].u[..], &self.ends[k].g[..]),
+            None => (self.layout.params.link_lengths[k], &self.ends[k].u[..], &self.ends[k].g[..]),
         };
         let w = dot(shape, eta);
         let wd = dot(shape, etad);
@@ -38,13 +39,13 @@ impl ArmModel {
     /// body-frame velocity and velocity-product acceleration (v, a).
     #[allow(clippy::too_many_arguments)] // the kinematic quantities of one point, as in the formulas
     pub(super) fn link1_rows(&self, pk: &PointKin, shape: &[f64], gs: bool, qd: &[f64], gq: &[f64], jx: &mut [f64], jy: &mut [f64]) -> ([f64; 2], [f64; 2]) {
-        let o = self.off[0];
+        let o = self.layout.off[0];
         let th1d = qd[0];
         jx.fill(0.0);
         jy.fill(0.0);
         jx[0] = -pk.w;
         jy[0] = pk.s;
-        for i in 0..self.r[0] {
+        for i in 0..self.layout.r[0] {
             jy[o + i] = shape[i];
             if gs {
                 jx[o + i] = -gq[i];
@@ -65,10 +66,10 @@ impl ArmModel {
     /// [`Self::compute_dynamics`] without mirroring: M(q) on the upper triangle of
     /// `d.mass` only (what the bordered solve reads; the lower triangle is stale).
     pub(super) fn dynamics_upper(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
-        let base = if self.params.geometric_stiffening { &self.rotary_mass } else { &self.moment_base };
+        let base = if self.layout.params.geometric_stiffening { &self.rotary_mass } else { &self.moment_base };
         d.mass.as_mut_slice().copy_from_slice(base.as_slice());
         d.bias.as_mut_slice().fill(0.0);
-        if self.params.geometric_stiffening {
+        if self.layout.params.geometric_stiffening {
             self.dynamics_points(d, q, qd);
         } else {
             self.dynamics_moments(d, q, qd);
@@ -91,7 +92,7 @@ impl ArmModel {
     pub(super) fn dynamics_moments(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         // Small reductions: the same kernel with the sizes known to the compiler (the
         // loops are a few iterations long; unrolled they cost a fraction).
-        match (self.r[0], self.r[1]) {
+        match (self.layout.r[0], self.layout.r[1]) {
             (2, 1) => self.moments_kernel(d, q, qd, 2, 1),
             (1, 1) => self.moments_kernel(d, q, qd, 1, 1),
             (2, 2) => self.moments_kernel(d, q, qd, 2, 2),
@@ -101,7 +102,7 @@ impl ArmModel {
         }
     }
 
-    /// [`Self::dynamics_moments`] for link sizes r1 = `self.r[0]`, r2 = `self.r[1]`.
+    /// [`Self::dynamics_moments`] for link sizes r1 = `self.layout.r[0]`, r2 = `self.layout.r[1]`.
     #[inline(always)]
     pub(super) fn moments_kernel(&self, d: &mut ArmData, q: &[f64], qd: &[f64], r1: usize, r2: usize) {
         let n = 2 + r1 + r2;
@@ -130,7 +131,7 @@ impl ArmModel {
 
         // Joint 2 at x = L1: velocity V_e = (−θ̇1 u_e, u̇_e + θ̇1 L1), velocity-product
         // acceleration (−θ̇1 u̇_e, 0), both in link 1's frame; rotated by −β below.
-        let l1 = self.params.link_lengths[0];
+        let l1 = self.layout.params.link_lengths[0];
         let (urow, vrow) = (&self.ends[0].u[..r1], &self.ends[0].v[..r1]);
         let (u_e, u_ed) = (dot(urow, eta1), dot(urow, eta1d));
         let (v_e, v_ed) = (dot(vrow, eta1), dot(vrow, eta1d));
@@ -156,7 +157,7 @@ impl ArmModel {
         // Link 2 with the current payload (a point at x = L2 with shape row u_tip).
         let (eta2, eta2d) = (&q[o2..o2 + r2], &qd[o2..o2 + r2]);
         let mo = &self.moments[1];
-        let (mp, l2) = (*payload_mass, self.params.link_lengths[1]);
+        let (mp, l2) = (*payload_mass, self.layout.params.link_lengths[1]);
         let trow = &self.ends[1].u[..r2];
         let (mo_s, mo_sx, mo_ss) = (&mo.s[..r2], &mo.sx[..r2], &mo.ss[..r2 * r2]);
         let (ut, utd) = (dot(trow, eta2), dot(trow, eta2d));
@@ -253,14 +254,14 @@ impl ArmModel {
     /// terms to the upper triangle of `d.mass` and to `d.bias`.
     pub(super) fn dynamics_points(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         let n = self.ndof();
-        let gs = self.params.geometric_stiffening;
+        let gs = self.layout.params.geometric_stiffening;
         let ArmData { mass, bias, jx, jy, jex, jey, gq, payload_mass, payload_rows, .. } = d;
         let m_sl = mass.as_mut_slice();
         let h_sl = bias.as_mut_slice();
         let th1d = qd[0];
 
         // Link 1 beam points: support {θ1} ∪ η1.
-        let (r1, o1) = (self.r[0], self.off[0]);
+        let (r1, o1) = (self.layout.r[0], self.layout.off[0]);
         let pts = &self.points[0];
         for p in 0..pts.x.len() {
             let pk = self.point_kin(0, Some(p), q, qd, gq);
@@ -270,14 +271,14 @@ impl ArmModel {
 
         // End of link 1 (joint 2): its Jacobian J_e and velocity V_e feed link 2.
         let (ve, ae) = self.joint2_rows(q, qd, gq, jex, jey);
-        if self.params.joint2_mass > 0.0 {
+        if self.layout.params.joint2_mass > 0.0 {
             let a = [ae[0] - th1d * ve[1], ae[1] + th1d * ve[0]];
-            accumulate(m_sl, h_sl, n, self.params.joint2_mass, jex, jey, a, Some((o1, r1)));
+            accumulate(m_sl, h_sl, n, self.layout.params.joint2_mass, jex, jey, a, Some((o1, r1)));
         }
 
         // Link 2 beam points and the payload, in the frame at α.
         let frame = self.link2_frame(q, qd, ve, ae, jex, jey);
-        let r2 = self.r[1];
+        let r2 = self.layout.r[1];
         let pts = &self.points[1];
         let np = pts.x.len();
         for p in 0..=np {
@@ -303,14 +304,14 @@ impl ArmModel {
     pub(super) fn joint2_rows(&self, q: &[f64], qd: &[f64], gq: &mut [f64], jex: &mut [f64], jey: &mut [f64]) -> ([f64; 2], [f64; 2]) {
         let th1d = qd[0];
         let pe = self.point_kin(0, None, q, qd, gq);
-        let (ve, _) = self.link1_rows(&pe, &self.ends[0].u, self.params.geometric_stiffening, qd, gq, jex, jey);
+        let (ve, _) = self.link1_rows(&pe, &self.ends[0].u, self.layout.params.geometric_stiffening, qd, gq, jex, jey);
         (ve, [pe.sdd0 - th1d * pe.wd, th1d * pe.sd])
     }
 
     /// The frame of link 2 at α = θ1 + β, β = θ2 + v_e: rotates joint 2's rows
     /// (from [`Self::joint2_rows`]) into it in place and returns its rates.
     pub(super) fn link2_frame(&self, q: &[f64], qd: &[f64], ve: [f64; 2], ae: [f64; 2], jex: &mut [f64], jey: &mut [f64]) -> Link2Frame {
-        let (r1, o1) = (self.r[0], self.off[0]);
+        let (r1, o1) = (self.layout.r[0], self.layout.off[0]);
         let vrow = &self.ends[0].v;
         let beta = q[1] + dot(vrow, &q[o1..o1 + r1]);
         let betad = qd[1] + dot(vrow, &qd[o1..o1 + r1]);
@@ -326,8 +327,8 @@ impl ArmModel {
     /// `pk` and shape row `shape`; returns its velocity-product acceleration.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn link2_point_rows(&self, f: &Link2Frame, pk: &PointKin, shape: &[f64], gq: &[f64], jex: &[f64], jey: &[f64], jx: &mut [f64], jy: &mut [f64]) -> [f64; 2] {
-        let (r1, o1) = (self.r[0], self.off[0]);
-        let (r2, o2) = (self.r[1], self.off[1]);
+        let (r1, o1) = (self.layout.r[0], self.layout.off[0]);
+        let (r2, o2) = (self.layout.r[1], self.layout.off[1]);
         let vrow = &self.ends[0].v;
         jx.copy_from_slice(jex);
         jy.copy_from_slice(jey);
@@ -342,7 +343,7 @@ impl ArmModel {
         }
         for i in 0..r2 {
             jy[o2 + i] += shape[i];
-            if self.params.geometric_stiffening {
+            if self.layout.params.geometric_stiffening {
                 jx[o2 + i] -= gq[i];
             }
         }

@@ -33,6 +33,7 @@ use crate::num::quadrature::{GAUSS3, GAUSS4, GAUSS6};
 use crate::plant::fem::basis::{link_bases, LinkBasis, Reduction};
 use crate::plant::fem::elements::{generalized_modes, hermite, hermite_dx, link_dof, LinkFem};
 use crate::plant::fem::mass_border::{BorderData, MassBorder};
+use crate::plant::interface::{PlantLayout, PlantModel};
 use crate::plant::params::{ArmParams, Damping};
 
 mod dynamics;
@@ -81,15 +82,11 @@ struct EndRows {
 /// Immutable model of the arm in the coordinates of one reduction.
 #[derive(Debug, Clone)]
 pub struct ArmModel {
-    params: ArmParams,
+    /// Parameters, coordinates, K and C.
+    layout: PlantLayout,
     reduction: Reduction,
     links: [LinkFem; 2],
     bases: [LinkBasis; 2],
-    /// Number of reduced flexible coordinates per link r_k.
-    r: [usize; 2],
-    /// Offset of η_k in q: off[0] = 2, off[1] = 2 + r1.
-    off: [usize; 2],
-    names: Vec<String>,
     /// Gauss points (used point by point only with geometric stiffening).
     points: [LinkPoints; 2],
     /// Mass moments (moment form, without geometric stiffening); link 1 includes the
@@ -101,8 +98,6 @@ pub struct ArmModel {
     /// The moment form's starting M: `rotary_mass` plus the state-independent beam
     /// terms on the upper triangle (link 1's x2, sx and S, link 2's S).
     moment_base: DMatrix<f64>,
-    stiffness: DMatrix<f64>,
-    damping: DMatrix<f64>,
     /// Border/interior partition of M(q) when it pays ([`crate::plant::fem::mass_border`]).
     border: Option<MassBorder>,
     /// Coordinates before η2 on which joint 2's rows (E_x, E_y, c) can be nonzero: θ1,
@@ -203,12 +198,9 @@ impl ArmModel {
             FlexError::Numerical { .. } => params.unusable(&e.to_string()),
             other => other,
         })?;
-        let r = [bases[0].t.ncols(), bases[1].t.ncols()];
-        let off = [2, 2 + r[0]];
-        let n = 2 + r[0] + r[1];
-        let mut names = vec!["theta1".to_string(), "theta2".to_string()];
-        names.extend(bases[0].names.iter().cloned());
-        names.extend(bases[1].names.iter().cloned());
+        let mut layout = PlantLayout::new(params, [bases[0].names.clone(), bases[1].names.clone()]);
+        let (r, off, n) = (layout.r, layout.off, 2 + layout.r[0] + layout.r[1]);
+        let params = &layout.params;
 
         let gs = params.geometric_stiffening;
         let points = [link_points(&links[0], &bases[0], gs), link_points(&links[1], &bases[1], gs)];
@@ -218,33 +210,26 @@ impl ArmModel {
             link_moments(&points[1], r[1], (0.0, params.link_lengths[1], &end_rows[1].u)),
         ];
 
-        let mut stiffness = DMatrix::zeros(n, n);
-        let mut damping = DMatrix::zeros(n, n);
         for k in 0..2 {
             let t = &bases[k].t;
             let kr = t.transpose() * &links[k].stiffness * t;
             let mr = t.transpose() * links[k].mass_with_end(ends[k].0, ends[k].1) * t;
-            let c = link_damping(&params.damping, &kr, &mr)?;
-            stiffness.view_mut((off[k], off[k]), (r[k], r[k])).copy_from(&kr);
-            damping.view_mut((off[k], off[k]), (r[k], r[k])).copy_from(&c);
+            let c = link_damping(&layout.params.damping, &kr, &mr)?;
+            layout.stiffness.view_mut((off[k], off[k]), (r[k], r[k])).copy_from(&kr);
+            layout.damping.view_mut((off[k], off[k]), (r[k], r[k])).copy_from(&c);
         }
 
         let mut model = ArmModel {
-            params,
+            layout,
             reduction,
             links,
             bases,
-            r,
-            off,
-            names,
             points,
             moments,
             ends: end_rows,
             rotary_mass: DMatrix::zeros(n, n),
             moment_base: DMatrix::zeros(n, n),
-            stiffness,
             elastic_rows: vec![],
-            damping,
             border: None,
             joint2_support: vec![],
             tip_support: vec![],
@@ -254,7 +239,7 @@ impl ArmModel {
         model.tip_support = (0..r[1]).filter(|&j| model.ends[1].u[j] != 0.0).collect();
         model.elastic_rows = (0..n)
             .map(|j| {
-                let nz = |i: &usize| model.stiffness[(*i, j)] != 0.0 || model.damping[(*i, j)] != 0.0;
+                let nz = |i: &usize| model.layout.stiffness[(*i, j)] != 0.0 || model.layout.damping[(*i, j)] != 0.0;
                 let lo = (0..n).find(nz).unwrap_or(0);
                 let hi = (0..n).rfind(nz).map_or(lo, |i| i + 1);
                 lo..hi
@@ -273,7 +258,7 @@ impl ArmModel {
     /// size-specialised dense solve is faster.
     fn mass_border(&self) -> Option<MassBorder> {
         let n = self.ndof();
-        if self.params.geometric_stiffening || n <= 12 {
+        if self.layout.params.geometric_stiffening || n <= 12 {
             return None;
         }
         let mut d = self.data();
@@ -290,7 +275,7 @@ impl ArmModel {
         let mut d = self.data();
         self.compute_dynamics(&mut d, &vec![0.0; self.ndof()], &vec![0.0; self.ndof()]);
         let finite = |m: &DMatrix<f64>| m.iter().all(|v| v.is_finite());
-        let what = if !(finite(&self.stiffness) && finite(&self.damping) && self.bases.iter().all(|b| finite(&b.t))) {
+        let what = if !(finite(&self.layout.stiffness) && finite(&self.layout.damping) && self.bases.iter().all(|b| finite(&b.t))) {
             "the stiffness, damping or reduction basis is not finite".to_string()
         } else if !finite(&d.mass) {
             "the mass matrix M(0) is not finite".to_string()
@@ -302,14 +287,14 @@ impl ArmModel {
             }
             format!("the mass matrix M(0) is not positive definite in double precision (eigenvalues {lo:.3e} … {hi:.3e})")
         };
-        Err(self.params.unusable(&what))
+        Err(self.layout.params.unusable(&what))
     }
 
     /// Rotary terms ½ I ω² with ω = c·q̇ (SPEC 1.4): I0 θ̇1, I11 (θ̇1 + v̇_e), I12 α̇,
     /// I_P (α̇ + v̇_tip).
     fn build_rotary_mass(&self) -> DMatrix<f64> {
         let n = self.ndof();
-        let p = &self.params;
+        let p = &self.layout.params;
         let mut hub = DVector::zeros(n);
         hub[0] = 1.0;
         let mut stator = hub.clone();
@@ -335,7 +320,7 @@ impl ArmModel {
     fn build_moment_base(&self) -> DMatrix<f64> {
         let mut m = self.rotary_mass.clone();
         let (m1, m2) = (&self.moments[0], &self.moments[1]);
-        let (o1, o2, r1, r2) = (self.off[0], self.off[1], self.r[0], self.r[1]);
+        let (o1, o2, r1, r2) = (self.layout.off[0], self.layout.off[1], self.layout.r[0], self.layout.r[1]);
         m[(0, 0)] += m1.x2;
         for j in 0..r1 {
             m[(0, o1 + j)] += m1.sx[j];
@@ -353,22 +338,8 @@ impl ArmModel {
 
     fn add_row(&self, c: &mut DVector<f64>, link: usize, row: &[f64]) {
         for (i, v) in row.iter().enumerate() {
-            c[self.off[link] + i] += v;
+            c[self.layout.off[link] + i] += v;
         }
-    }
-
-    /// Number of reduced coordinates n.
-    pub fn ndof(&self) -> usize {
-        2 + self.r[0] + self.r[1]
-    }
-
-    /// Names of the coordinates, e.g. ["theta1", "theta2", "q3", "v_e", "q5"].
-    pub fn coordinate_names(&self) -> &[String] {
-        &self.names
-    }
-
-    pub fn params(&self) -> &ArmParams {
-        &self.params
     }
 
     pub fn reduction(&self) -> Reduction {
@@ -383,21 +354,6 @@ impl ArmModel {
     /// The FEM discretisation of link k.
     pub fn link_fem(&self, link: usize) -> &LinkFem {
         &self.links[link]
-    }
-
-    /// Offset and count of link k's flexible coordinates in q.
-    pub fn link_range(&self, link: usize) -> std::ops::Range<usize> {
-        self.off[link]..self.off[link] + self.r[link]
-    }
-
-    /// K (n × n, zero on the joint rows).
-    pub fn stiffness(&self) -> &DMatrix<f64> {
-        &self.stiffness
-    }
-
-    /// Structural damping C (n × n, zero unless `params.damping` is set).
-    pub fn damping(&self) -> &DMatrix<f64> {
-        &self.damping
     }
 
     /// B (n × 2): τ1 acts on θ1, τ2 on θ2.
@@ -417,7 +373,7 @@ impl ArmModel {
             rhs: DVector::zeros(n),
             input_gain: DMatrix::zeros(n, 2),
             payload_gain: vec![0.0; 2 * n],
-            payload_mass: self.params.payload_mass,
+            payload_mass: self.layout.params.payload_mass,
             border: self.border.as_ref().map(MassBorder::data),
             payload_rows: PayloadRows { jx: vec![0.0; n], jy: vec![0.0; n], a: [0.0; 2] },
             jx: vec![0.0; n],
@@ -425,7 +381,7 @@ impl ArmModel {
             jex: vec![0.0; n],
             jey: vec![0.0; n],
             aux: vec![0.0; n],
-            gq: vec![0.0; self.r[0].max(self.r[1])],
+            gq: vec![0.0; self.layout.r[0].max(self.layout.r[1])],
         }
     }
 }

@@ -6,18 +6,14 @@ use super::{ArmData, ArmModel};
 use crate::error::Result;
 use crate::num::linalg::solve_spd;
 use crate::plant::fem::basis::Reduction;
-use crate::plant::interface::{Deflection, PlantModel};
-use crate::plant::params::ArmParams;
+use crate::plant::interface::{Deflection, PlantLayout, PlantModel};
 
 crate::impl_workspace!(ArmData);
 
 impl PlantModel for ArmModel {
     type Data = ArmData;
-    fn ndof(&self) -> usize {
-        ArmModel::ndof(self)
-    }
-    fn params(&self) -> &ArmParams {
-        ArmModel::params(self)
+    fn layout(&self) -> &PlantLayout {
+        &self.layout
     }
     fn data(&self) -> ArmData {
         ArmModel::data(self)
@@ -29,9 +25,6 @@ impl PlantModel for ArmModel {
     }
     fn dynamics(&self, d: &mut ArmData, q: &[f64], qd: &[f64]) {
         self.compute_dynamics(d, q, qd)
-    }
-    fn stiffness_matrix(&self) -> &DMatrix<f64> {
-        self.stiffness()
     }
     fn joint_and_tip(&self, _d: &mut ArmData, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         self.joint_and_tip_position(q)
@@ -46,10 +39,10 @@ impl PlantModel for ArmModel {
         self.reduction().to_string()
     }
     fn stiff_part(&self, d: &mut ArmData, q: &[f64], qd: &[f64], minv_kc: &mut DMatrix<f64>) -> bool {
-        let n = ArmModel::ndof(self);
+        let n = self.ndof();
         self.compute_dynamics(d, q, qd);
-        minv_kc.columns_mut(0, n).copy_from(self.stiffness());
-        minv_kc.columns_mut(n, n).copy_from(ArmModel::damping(self));
+        minv_kc.columns_mut(0, n).copy_from(self.stiffness_matrix());
+        minv_kc.columns_mut(n, n).copy_from(self.damping_matrix());
         solve_spd(&mut d.mass, &mut d.rhs, Some(minv_kc)).is_ok()
     }
     fn alternatives(&self) -> &'static str {

@@ -70,7 +70,7 @@ impl ArmModel {
     pub fn accel_after_payload_change(&self, d: &mut ArmData, from: &PayloadSolve<'_>, factor: &DMatrix<f64>, qd: &[f64], tau: [f64; 2], gain: bool) -> Result<()> {
         let n = self.ndof();
         let dm = d.payload_mass - from.payload;
-        let tau = net_joint_torque(&self.params, tau, qd);
+        let tau = net_joint_torque(&self.layout.params, tau, qd);
         let ArmData { rhs, input_gain, payload_gain: w, .. } = d;
         let rows = from.rows;
         let ok = small_n!(
@@ -135,14 +135,14 @@ impl ArmModel {
     /// d.rhs = B(τ − f(θ̇)) − h − K q − C q̇ (friction only if `friction`), using
     /// `d.bias` already computed.
     pub fn generalized_force_into(&self, d: &mut ArmData, q: &[f64], qd: &[f64], tau: [f64; 2], friction: bool) {
-        let damping = (!matches!(self.params.damping, Damping::None)).then(|| self.damping.as_slice());
+        let damping = (!matches!(self.layout.params.damping, Damping::None)).then(|| self.layout.damping.as_slice());
         let (rhs, bias) = (d.rhs.as_mut_slice(), d.bias.as_slice());
-        small_n!(self.ndof(), elastic_force, rhs, bias, self.stiffness.as_slice(), damping, &self.elastic_rows, q, qd);
+        small_n!(self.ndof(), elastic_force, rhs, bias, self.layout.stiffness.as_slice(), damping, &self.elastic_rows, q, qd);
         d.rhs[0] += tau[0];
         d.rhs[1] += tau[1];
         if friction {
-            d.rhs[0] -= joint_friction(&self.params, qd[0]);
-            d.rhs[1] -= joint_friction(&self.params, qd[1]);
+            d.rhs[0] -= joint_friction(&self.layout.params, qd[0]);
+            d.rhs[1] -= joint_friction(&self.layout.params, qd[1]);
         }
     }
 
@@ -150,10 +150,10 @@ impl ArmModel {
     /// through the link frames of [`crate::plant::kinematics`] from the model's end rows.
     pub fn joint_and_tip_position(&self, q: &[f64]) -> ([f64; 2], [f64; 2]) {
         let end = |k: usize| -> [f64; 3] {
-            let r = self.r[k];
-            let eta = &q[self.off[k]..self.off[k] + r];
+            let r = self.layout.r[k];
+            let eta = &q[self.layout.off[k]..self.layout.off[k] + r];
             let g = &self.ends[k].g;
-            let mut s = self.params.link_lengths[k];
+            let mut s = self.layout.params.link_lengths[k];
             if !g.is_empty() {
                 for i in 0..r {
                     s -= 0.5 * eta[i] * dot(&g[i * r..(i + 1) * r], eta);
@@ -172,7 +172,7 @@ impl ArmModel {
         let mut out = Deflection::default();
         for k in 0..2 {
             let t = &self.bases[k].t;
-            let eta = &q[self.off[k]..self.off[k] + self.r[k]];
+            let eta = &q[self.layout.off[k]..self.layout.off[k] + self.layout.r[k]];
             // T is column-major: row i of T η is Σ_c T[c·rows + i] η_c; the (w, w') pairs
             // of the nodes are rows (2j, 2j + 1).
             let (rows, ts) = (t.nrows(), t.as_slice());
@@ -186,7 +186,7 @@ impl ArmModel {
                 w = w.max(a.abs());
                 slope = slope.max(b.abs());
             }
-            out.max_deflection_ratio[k] = w / self.params.link_lengths[k];
+            out.max_deflection_ratio[k] = w / self.layout.params.link_lengths[k];
             out.max_slope[k] = slope;
         }
         out
@@ -198,7 +198,7 @@ impl ArmModel {
     pub fn linear_frequencies(&self, joints_locked: bool) -> Result<Vec<f64>> {
         let n = self.ndof();
         let m = self.mass_matrix(&vec![0.0; n])?;
-        let k = &self.stiffness;
+        let k = &self.layout.stiffness;
         if joints_locked {
             let idx: Vec<usize> = (2..n).collect();
             let (w, _) = generalized_modes(&k.select_rows(&idx).select_columns(&idx), &m.select_rows(&idx).select_columns(&idx))?;

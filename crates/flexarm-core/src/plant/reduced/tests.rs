@@ -432,7 +432,7 @@ fn rotating_link_softens_without_and_stiffens_with_foreshortening() {
                 kc[(r, c)] = (h[i] - h0[i]) / eps;
             }
         }
-        let k22 = m.stiffness().select_rows(&idx).select_columns(&idx);
+        let k22 = m.stiffness_matrix().select_rows(&idx).select_columns(&idx);
         let m22 = m.mass_matrix(&q).unwrap().select_rows(&idx).select_columns(&idx);
         let (w_spin, _) = generalized_modes(&(&k22 + &kc), &m22).unwrap();
         let (w0, _) = generalized_modes(&k22, &m22).unwrap();
@@ -477,7 +477,7 @@ fn projection_recovers_fields_in_the_target_span() {
     let full = model("full", |_| {});
     let p = paper.projection_from(&full).unwrap();
     for (k, pk) in p.iter().enumerate() {
-        let eta = DVector::from_iterator(paper.r[k], (0..paper.r[k]).map(|i| 0.3 + i as f64));
+        let eta = DVector::from_iterator(paper.layout.r[k], (0..paper.layout.r[k]).map(|i| 0.3 + i as f64));
         let field = paper.basis(k) * &eta; // the field in full (FEM) coordinates
         let back = pk * field;
         assert!((back - &eta).amax() < 1e-10);
