@@ -210,6 +210,71 @@ fn small_amplitude_agrees_with_the_full_model() {
     }
 }
 
+/// The joint block of M⁻¹ (= the joint rows of M⁻¹B, the input gain D_r that the closed
+/// loop's θ̈ loop and the disturbance's acceleration entry use) at a small deflection: on
+/// the same mesh at degree 2 the exact plant and the FEM `full` model *with* geometric
+/// stiffening (the foreshortening s(x) = x − ½∫w'², summed point by point) agree to third
+/// order in the deflection, while `full` without it (the paper's default) misses the
+/// foreshortening's inertia terms — second order at θ2 = 0, first order at θ2 ≠ 0 (under
+/// θ̇1 a link-2 point moves along link 1 by sin θ2 per unit lever, which couples to
+/// ṡ1(L1) = −∫w1'ẇ1'). Joint 2 carries no actuator inertia (Table I), so [M⁻¹]₂₂ ≈ 1.7e7
+/// (kg m²)⁻¹ and these terms show: at slopes of 3e-4 rad it moves by 0.3 % at θ2 = 0 and
+/// 3 % at θ2 = −0.2 without stiffening. (They do not explain the gap between the exact
+/// plant and `full` under the acceleration laws of issue 23: `full` with stiffening shows
+/// the same gap.)
+#[test]
+fn joint_inverse_inertia_of_the_deflected_arm_is_the_foreshortened_fem_models() {
+    let params = ArmParams { elements: [10, 10], ..frictionless() };
+    let full = ArmModel::new(params.clone(), Reduction::Full).unwrap();
+    let full_gs = ArmModel::new(ArmParams { geometric_stiffening: true, ..params.clone() }, Reduction::Full).unwrap();
+    let ex = ExactArmModel::new(params.clone(), 2, 6).unwrap();
+    let joint_block = |m: DMatrix<f64>| {
+        let inv = m.try_inverse().expect("M positive definite");
+        [inv[(0, 0)], inv[(0, 1)], inv[(1, 1)]]
+    };
+    // w_k(x) = a_k x²(3L − x): a cubic, so exact in both discretisations (Hermite nodal
+    // values and slopes; φ = w' at the degree-2 nodes); slopes up to 3 a_k L².
+    let state = |theta2: f64, s: f64| {
+        let a = [1e-4 * s, -2e-4 * s];
+        let mut qf = vec![0.0; full.ndof()];
+        let mut qe = vec![0.0; ex.ndof()];
+        (qf[1], qe[1]) = (theta2, theta2);
+        for k in 0..2 {
+            let (l, n) = (params.link_lengths[k], params.elements[k]);
+            let (rf, re) = (full.link_range(k), ex.link_range(k));
+            for j in 1..=n {
+                let x = l * j as f64 / n as f64;
+                qf[rf.start + 2 * (j - 1)] = a[k] * x * x * (3.0 * l - x);
+                qf[rf.start + 2 * (j - 1) + 1] = a[k] * (6.0 * l * x - 3.0 * x * x);
+            }
+            for g in 1..=2 * n {
+                let x = l * g as f64 / (2 * n) as f64;
+                qe[re.start + g - 1] = a[k] * (6.0 * l * x - 3.0 * x * x);
+            }
+        }
+        (qf, qe)
+    };
+    let rel = |x: [f64; 3], y: [f64; 3]| (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max) / y[2].abs();
+    // The order of the missing terms: θ2 = 0 second (×100 per decade of amplitude),
+    // θ2 = −0.2 first (×10).
+    for (theta2, order) in [(0.0, 2), (-0.2, 1)] {
+        let mut no_gs = vec![];
+        for s in [1.0, 0.1] {
+            let (qf, qe) = state(theta2, s);
+            let de = joint_block(ex.mass_matrix(&qe).unwrap());
+            let dg = joint_block(full_gs.mass_matrix(&qf).unwrap());
+            let d0 = joint_block(full.mass_matrix(&qf).unwrap());
+            eprintln!("θ2 = {theta2}, slopes ×{s}: exact vs full+stiffening {:.2e}, vs full {:.2e} ([M⁻¹]₂₂ = {:.4e})", rel(de, dg), rel(de, d0), de[2]);
+            // κ(M) ≈ 1e8: agreement within the round-off of the inversion.
+            assert!(rel(de, dg) < 1e-8, "exact vs full with stiffening: {:e}", rel(de, dg));
+            no_gs.push(rel(de, d0));
+        }
+        let ratio = no_gs[0] / no_gs[1];
+        let want = 10f64.powi(order);
+        assert!((ratio / want - 1.0).abs() < 0.1, "θ2 = {theta2}: full without stiffening differs by {no_gs:?}, ratio {ratio} (order {order})");
+    }
+}
+
 /// No friction, no damping, no input, released from a large bend (the first
 /// joints-locked mode scaled to a 1 rad peak tangent angle, θ2 = 0.4): T + V stays
 /// constant. The semi-discrete system is exactly conservative (module doc); what drifts
