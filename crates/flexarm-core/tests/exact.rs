@@ -239,17 +239,17 @@ fn joint_inverse_inertia_of_the_deflected_arm_is_the_foreshortened_fem_models() 
         let mut qf = vec![0.0; full.ndof()];
         let mut qe = vec![0.0; ex.ndof()];
         (qf[1], qe[1]) = (theta2, theta2);
-        for k in 0..2 {
+        for (k, &ak) in a.iter().enumerate() {
             let (l, n) = (params.link_lengths[k], params.elements[k]);
             let (rf, re) = (full.link_range(k), ex.link_range(k));
             for j in 1..=n {
                 let x = l * j as f64 / n as f64;
-                qf[rf.start + 2 * (j - 1)] = a[k] * x * x * (3.0 * l - x);
-                qf[rf.start + 2 * (j - 1) + 1] = a[k] * (6.0 * l * x - 3.0 * x * x);
+                qf[rf.start + 2 * (j - 1)] = ak * x * x * (3.0 * l - x);
+                qf[rf.start + 2 * (j - 1) + 1] = ak * (6.0 * l * x - 3.0 * x * x);
             }
             for g in 1..=2 * n {
                 let x = l * g as f64 / (2 * n) as f64;
-                qe[re.start + g - 1] = a[k] * (6.0 * l * x - 3.0 * x * x);
+                qe[re.start + g - 1] = ak * (6.0 * l * x - 3.0 * x * x);
             }
         }
         (qf, qe)
