@@ -4,11 +4,14 @@ Subcommands:
 
 * ``flexarm reproduce [--out DIR] [--quick] [--seed N] [--jobs N]`` — the paper's
   figures, claims table and report (:mod:`flexarm.reproduce`, :mod:`flexarm.paper`);
-* ``flexarm simulate SCENARIO.toml [--out result.npz] [--plot PNG [--quantities
+* ``flexarm simulate SCENARIO [--out result.npz] [--plot PNG [--quantities
   theta,tau,tip,flex] [--joint 1|2]]`` — one closed-loop run of a scenario file
-  (:meth:`flexarm.scenarios.Scenario.to_toml`); prints the status and key metrics;
-* ``flexarm tune SCENARIO.toml [--params kc1,kc2] [--population N] [--iterations N]
-  [--seed N] [--out tuned.toml]`` — BB-BC gain tuning (:func:`flexarm.optimize.tune`).
+  (:meth:`flexarm.scenarios.Scenario.to_toml`) or a built-in scenario by name
+  (:func:`flexarm.scenarios.get`, e.g. ``adaptive-case1``); prints the status and key
+  metrics;
+* ``flexarm tune SCENARIO [--params kc1,kc2] [--population N] [--iterations N]
+  [--seed N] [--out tuned.toml]`` — BB-BC gain tuning (:func:`flexarm.optimize.tune`);
+* ``flexarm --version``.
 """
 
 from __future__ import annotations
@@ -22,7 +25,9 @@ from . import analysis as an
 from .errors import FlexarmError
 from .paper.cli import build_parser as reproduce_parser
 from .paper.cli import main as reproduce_main
+from ._core import __version__
 from .run.simulate import simulate
+from .scenarios.paper import SCENARIOS, get
 from .scenarios.schema import Scenario
 from .sweep.cli import main as sweep_main
 from .viz.plots import OVERVIEW_QUANTITIES, overview
@@ -31,10 +36,13 @@ __all__ = ["main", "build_parser"]
 
 
 def _load_scenario(path):
+    """A scenario TOML file, or a built-in scenario by name (as ``flexarm sweep --scenario``)."""
+    if str(path).replace("_", "-") in SCENARIOS:
+        return get(path)
     try:
         return Scenario.from_toml(path)
     except FileNotFoundError:
-        raise SystemExit(f"flexarm: scenario file not found: {path}") from None
+        raise SystemExit(f"flexarm: scenario file not found: {path} (nor a built-in scenario: {', '.join(SCENARIOS)})") from None
     except ValueError as e:
         raise SystemExit(f"flexarm: invalid scenario file {path}: {e}") from None
 
@@ -140,6 +148,7 @@ def _cmd_tune(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flexarm", description="Flexible two-link arm simulator: reproduce the paper, "
                                 "simulate or tune a scenario.")
+    p.add_argument("--version", action="version", version=f"flexarm {__version__}")
     sub = p.add_subparsers(dest="command", metavar="{reproduce,simulate,tune,sweep}")
     sub.required = True
 
@@ -151,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="run one scenario TOML file",
                        description="Run one closed-loop scenario (TOML as written by Scenario.to_toml) and print "
                                    "its status and key metrics. Exit status 1 if the run did not finish ok.")
-    s.add_argument("scenario", help="scenario TOML file")
+    s.add_argument("scenario", help="scenario TOML file, or a built-in scenario's name (e.g. adaptive-case1)")
     s.add_argument("--out", help="write the result as .npz (flexarm.load reads it)")
     s.add_argument("--plot", help="write a PNG of the run's signals (see --quantities)")
     s.add_argument("--quantities", dest="plot_quantities", type=_quantities, default=["theta"],
@@ -163,7 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("tune", help="tune controller gains of a scenario with BB-BC",
                        description="Tune controller gains of a scenario with Big Bang - Big Crunch (SPEC 5).")
-    t.add_argument("scenario", help="scenario TOML file")
+    t.add_argument("scenario", help="scenario TOML file, or a built-in scenario's name (e.g. adaptive-case1)")
     t.add_argument("--params", default="kc1,kc2", help="comma-separated gain names (default kc1,kc2)")
     t.add_argument("--bounds", default=None, help="lo1,hi1,lo2,hi2,… (default per gain, e.g. kc1 1..500, kc2 0.1..100)")
     t.add_argument("--population", type=int, default=20, help="candidates per iteration (default 20)")

@@ -287,12 +287,17 @@ class Scenario(Section):
     max_steps: int = _d("max_steps")
     state_bound: float = _d("state_bound")
 
-    def to_toml(self, path) -> None:
-        """Write as TOML (``tomli_w``); ``None`` fields are left out."""
+    def to_toml(self, path=None) -> Optional[str]:
+        """The scenario as TOML (``tomli_w``; ``None`` fields are left out): written to
+        ``path``, or returned as a string when ``path`` is None."""
         import tomli_w
 
+        data = drop_none(self.to_dict())
+        if path is None:
+            return tomli_w.dumps(data)
         with open(path, "wb") as fh:
-            tomli_w.dump(drop_none(self.to_dict()), fh)
+            tomli_w.dump(data, fh)
+        return None
 
     @classmethod
     def from_toml(cls, path) -> "Scenario":
