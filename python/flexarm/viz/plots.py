@@ -55,6 +55,7 @@ __all__ = [
     "event_times",
     "arm_model",
     "tip_deflection",
+    "OVERVIEW_QUANTITIES",
 ]
 
 _ENVELOPE_NOTE = "outside the small-deflection envelope (SPEC 1.7)"
